@@ -1,0 +1,49 @@
+cmake_minimum_required(VERSION 3.22)
+project(colrio_dds VERSION 0.1.0 LANGUAGES CXX)
+
+# Release by default: benchmarks and the mission runs are only meaningful optimised.
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+find_program(CCACHE_PROGRAM ccache)
+if(CCACHE_PROGRAM)
+  set(CMAKE_CXX_COMPILER_LAUNCHER ${CCACHE_PROGRAM})
+endif()
+
+# Warnings for our own code only (targets call colrio_warnings()). No -march=native: Debian's PCL
+# is built without it and a mismatch changes Eigen's alignment (see DESIGN.md section 8).
+function(colrio_warnings target)
+  target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic -Wno-unused-parameter)
+endfunction()
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(Threads REQUIRED)
+find_package(yaml-cpp REQUIRED)
+find_package(spdlog REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(zstd REQUIRED)
+find_package(nanoflann REQUIRED)
+find_package(Ceres REQUIRED)
+find_package(PCL 1.12 REQUIRED COMPONENTS common io)
+find_package(fastcdr REQUIRED)
+find_package(fastrtps 2.9 REQUIRED)
+
+option(COLRIO_BUILD_TESTS "Build the tests and colrio_bench" ON)
+
+add_subdirectory(core)
+add_subdirectory(idl)
+add_subdirectory(qos)
+add_subdirectory(robot_node)
+add_subdirectory(central_server)
+if(COLRIO_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(test)
+endif()

@@ -1,0 +1,1 @@
+colrio_module(geometry)

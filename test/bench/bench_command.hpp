@@ -1,0 +1,32 @@
+#pragma once
+// colrio_bench sub-commands register themselves here. Each one parses its own arguments, prints
+// exactly one JSON object on stdout (progress and logs go to stderr) and returns an exit code.
+#include <functional>
+#include <map>
+#include <string>
+#include <vector>
+
+namespace colrio::bench {
+
+using Command = std::function<int(int argc, char** argv)>;
+
+struct CommandInfo {
+  std::string summary;
+  Command run;
+};
+
+std::map<std::string, CommandInfo>& commands();
+
+struct Registrar {
+  Registrar(const std::string& name, const std::string& summary, Command run) {
+    commands()[name] = {summary, std::move(run)};
+  }
+};
+
+}  // namespace colrio::bench
+
+#define COLRIO_BENCH_CONCAT_(a, b) a##b
+#define COLRIO_BENCH_CONCAT(a, b) COLRIO_BENCH_CONCAT_(a, b)
+/// COLRIO_BENCH_COMMAND("gicp", "one line of help", run_gicp) at namespace scope in a .cpp.
+#define COLRIO_BENCH_COMMAND(name, summary, fn) \
+  static ::colrio::bench::Registrar COLRIO_BENCH_CONCAT(colrio_bench_registrar_, __LINE__)(name, summary, fn)
