@@ -7,6 +7,12 @@
 function(colrio_module name)
   cmake_parse_arguments(ARG "" "" "DEPS" ${ARGN})
   file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
+  if(NOT sources)  # header-only so far
+    add_library(colrio_${name} INTERFACE)
+    target_include_directories(colrio_${name} INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/include)
+    target_link_libraries(colrio_${name} INTERFACE Eigen3::Eigen ${ARG_DEPS})
+    return()
+  endif()
   add_library(colrio_${name} STATIC ${sources})
   target_include_directories(colrio_${name} PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
   target_link_libraries(colrio_${name} PUBLIC Eigen3::Eigen ${ARG_DEPS})
