@@ -1,1 +1,11 @@
-# filled in by the foundation work
+# central_server: a thin process around core (validation, keyframe store, DDS entities, threads).
+add_library(colrio_server STATIC
+  src/validation.cpp src/keyframe_store.cpp src/server_config.cpp src/central_server.cpp)
+target_include_directories(colrio_server PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
+target_link_libraries(colrio_server PUBLIC colrio_codec colrio_io colrio_msgs colrio_qos spdlog::spdlog
+                      nlohmann_json::nlohmann_json)
+colrio_warnings(colrio_server)
+
+add_executable(central_server src/main.cpp)
+target_link_libraries(central_server PRIVATE colrio_server CLI11::CLI11)
+colrio_warnings(central_server)

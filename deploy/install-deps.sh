@@ -4,7 +4,7 @@
 set -euo pipefail
 
 PACKAGES=(
-  build-essential cmake ccache pkg-config git
+  build-essential cmake ccache pkg-config git python3
   libeigen3-dev libceres-dev libsuitesparse-dev libpcl-dev libnanoflann-dev
   libfastrtps-dev libfastcdr-dev fastddsgen fastdds-tools
   libyaml-cpp-dev libspdlog-dev libcli11-dev nlohmann-json3-dev libzstd-dev libtbb-dev

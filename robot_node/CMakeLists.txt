@@ -1,1 +1,9 @@
-# filled in by the foundation work
+# robot_node: a thin process around core (source, codec, DDS entities, threads).
+add_library(colrio_robot STATIC src/robot_config.cpp src/keyframe_generator.cpp src/robot_node.cpp)
+target_include_directories(colrio_robot PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
+target_link_libraries(colrio_robot PUBLIC colrio_codec colrio_geometry colrio_msgs colrio_qos spdlog::spdlog)
+colrio_warnings(colrio_robot)
+
+add_executable(robot_node src/main.cpp)
+target_link_libraries(robot_node PRIVATE colrio_robot CLI11::CLI11)
+colrio_warnings(robot_node)

@@ -4,7 +4,11 @@ include(GoogleTest)
 # Real data recorded by others lives beside the checkout; tests read it in place.
 get_filename_component(COLRIO_SHARED_DATA ${PROJECT_SOURCE_DIR}/../shared/data ABSOLUTE)
 
-# One gtest executable per directory under unit/: colrio_<dir>_tests, linked against colrio_core.
+# One gtest executable per directory under unit/: colrio_<dir>_tests, linked against colrio_core,
+# plus the process libraries for the directories that test them.
+set(COLRIO_TEST_LIBS_server colrio_server)
+set(COLRIO_TEST_LIBS_robot colrio_robot)
+set(COLRIO_TEST_LIBS_qos colrio_qos colrio_msgs)
 file(GLOB unit_dirs LIST_DIRECTORIES true ${CMAKE_CURRENT_SOURCE_DIR}/unit/*)
 foreach(dir ${unit_dirs})
   if(IS_DIRECTORY ${dir})
@@ -12,7 +16,7 @@ foreach(dir ${unit_dirs})
     file(GLOB sources CONFIGURE_DEPENDS ${dir}/*.cpp)
     if(sources)
       add_executable(colrio_${name}_tests ${sources})
-      target_link_libraries(colrio_${name}_tests PRIVATE colrio_core GTest::gtest_main)
+      target_link_libraries(colrio_${name}_tests PRIVATE colrio_core ${COLRIO_TEST_LIBS_${name}} GTest::gtest_main)
       target_compile_definitions(colrio_${name}_tests PRIVATE
         COLRIO_SHARED_DATA="${COLRIO_SHARED_DATA}" COLRIO_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
       colrio_warnings(colrio_${name}_tests)
@@ -25,3 +29,11 @@ if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/integration/CMakeLists.txt)
   add_subdirectory(integration)
 endif()
 add_subdirectory(bench)
+add_subdirectory(fuzz)  # libFuzzer targets, only with -DCOLRIO_FUZZ=ON and clang
+
+# colrio_eval_tests also run the colrio_eval command line (deploy/tools/colrio_eval.cpp).
+if(TARGET colrio_eval_tests AND TARGET colrio_eval_cli)
+  target_compile_definitions(colrio_eval_tests PRIVATE COLRIO_EVAL_TOOL="$<TARGET_FILE:colrio_eval_cli>")
+  target_link_libraries(colrio_eval_tests PRIVATE nlohmann_json::nlohmann_json)
+  add_dependencies(colrio_eval_tests colrio_eval_cli)
+endif()

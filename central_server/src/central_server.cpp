@@ -1,0 +1,281 @@
+#include "central_server.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <filesystem>
+#include <iomanip>
+
+#include <nlohmann/json.hpp>
+#include <spdlog/spdlog.h>
+
+#include <colrio/io/trajectory.hpp>
+#include <colrio/msgs/convert.hpp>
+
+namespace colrio::server {
+
+namespace dds = eprosima::fastdds::dds;
+using namespace std::chrono_literals;
+
+CentralServer::CentralServer(ServerConfig config) : config_(std::move(config)) {
+  std::filesystem::create_directories(config_.out_dir);
+  journal_.open(config_.out_dir + "/keyframes.csv");
+  status_csv_.open(config_.out_dir + "/status.csv");
+  if (!journal_ || !status_csv_) throw std::runtime_error("cannot write to output directory '" + config_.out_dir + "'");
+  journal_ << "robot_id,session_id,index,stamp,cloud_bytes,points\n";
+  status_csv_ << "uptime_s,topic,bytes_sent,samples_sent,bytes_received,samples_received\n";
+
+  participant_ = qos::create_participant(config_.dds);
+  publisher_ = participant_->create_publisher(dds::PUBLISHER_QOS_DEFAULT);
+  subscriber_ = participant_->create_subscriber(dds::SUBSCRIBER_QOS_DEFAULT);
+  if (!publisher_ || !subscriber_) throw qos::QosError("cannot create publisher or subscriber");
+
+  status_ = std::make_unique<qos::Writer<msgs::NodeStatus, msgs::NodeStatusPubSubType>>(
+      participant_, publisher_, qos::topic::kStatus, qos::profile::kStatusWriter, traffic_);
+  ranges_ = std::make_unique<qos::Reader<msgs::RangeBatch, msgs::RangeBatchPubSubType>>(
+      participant_, subscriber_, qos::topic::kRange, qos::profile::kRangeReader, traffic_, config_.queue_capacity);
+  keyframes_ = std::make_unique<qos::Reader<msgs::Keyframe, msgs::KeyframePubSubType>>(
+      participant_, subscriber_, qos::topic::kKeyframe, qos::profile::kKeyframeReader, traffic_,
+      config_.queue_capacity, [this](const dds::LivelinessChangedStatus& s) {
+        std::lock_guard<std::mutex> lock(events_mutex_);
+        if (events_.size() < 1024)
+          events_.push_back({s.last_publication_handle, s.alive_count_change, s.not_alive_count_change});
+      });
+
+  keyframe_thread_ = std::thread([this] { keyframe_worker(); });
+  range_thread_ = std::thread([this] { range_worker(); });
+  spdlog::info("central_server: domain {}, transport {}, output '{}'", config_.dds.domain_id,
+               config_.dds.transport, config_.out_dir);
+}
+
+CentralServer::~CentralServer() {
+  workers_stop_ = true;
+  if (keyframe_thread_.joinable()) keyframe_thread_.join();
+  if (range_thread_.joinable()) range_thread_.join();
+  keyframes_.reset();
+  ranges_.reset();
+  status_.reset();
+  corrections_.clear();
+  qos::destroy_participant(participant_);
+}
+
+void CentralServer::reject(const char* what, std::uint16_t robot, std::uint32_t index, const Problem& problem) {
+  ++rejections_[static_cast<std::size_t>(problem.reason)];
+  spdlog::warn("rejected {} robot={} index={} reason={}: {}", what, robot, index, to_string(problem.reason),
+               problem.detail);
+}
+
+void CentralServer::keyframe_worker() {
+  qos::Received<msgs::Keyframe> item;
+  while (!workers_stop_) {
+    if (!keyframes_->pop(item, 100ms)) continue;
+    const auto& kf = item.msg;
+    auto problem = validate(kf, config_.limits);
+    std::lock_guard<std::mutex> lock(state_mutex_);
+    if (!problem) problem = store_.insert(kf);
+    if (problem) {
+      reject("keyframe", kf.robot_id(), kf.index(), *problem);
+      continue;
+    }
+    writer_robot_[item.publication] = kf.robot_id();
+    RobotState& robot = robots_[kf.robot_id()];
+    const bool joined = !robot.joined;
+    robot.joined = true;
+    if (joined) {
+      spdlog::info("robot {} joined (session {})", kf.robot_id(), kf.session_id());
+    } else if (!robot.alive) {
+      spdlog::info("robot {} is back (session {})", kf.robot_id(), kf.session_id());
+    } else if (robot.session_id != kf.session_id()) {
+      spdlog::info("robot {} started a new session {}", kf.robot_id(), kf.session_id());
+    }
+    if (joined || robot.session_id != kf.session_id()) robot.correction_due = true;
+    robot.alive = true;
+    robot.session_id = kf.session_id();
+    journal_ << kf.robot_id() << ',' << kf.session_id() << ',' << kf.index() << ',' << std::setprecision(17)
+             << kf.stamp() << ',' << kf.cloud().size() << ',' << kf.cloud_point_count() << '\n';
+    journal_.flush();  // the journal must survive a SIGKILL
+  }
+}
+
+void CentralServer::range_worker() {
+  qos::Received<msgs::RangeBatch> item;
+  while (!workers_stop_) {
+    if (!ranges_->pop(item, 100ms)) continue;
+    const auto problem = validate(item.msg, config_.limits);
+    std::lock_guard<std::mutex> lock(state_mutex_);
+    if (problem) {
+      reject("range batch", item.msg.robot_id(), item.msg.batch_index(), *problem);
+      continue;
+    }
+    ++range_batches_;
+    range_count_ += item.msg.ranges().size();
+    robots_[item.msg.robot_id()].ranges_accepted += item.msg.ranges().size();
+  }
+}
+
+void CentralServer::handle_liveliness_events() {
+  std::deque<LivelinessEvent> events;
+  {
+    std::lock_guard<std::mutex> lock(events_mutex_);
+    events.swap(events_);
+  }
+  std::lock_guard<std::mutex> lock(state_mutex_);
+  for (const auto& e : events) {
+    const auto it = writer_robot_.find(e.writer);
+    spdlog::debug("liveliness: writer {} alive {:+d} not alive {:+d}", it == writer_robot_.end() ? -1 : int(it->second),
+                  e.alive_change, e.not_alive_change);
+    if (it == writer_robot_.end()) continue;  // a writer that has sent nothing yet
+    RobotState& robot = robots_[it->second];
+    // A lost lease raises not_alive; a writer whose participant vanished is removed (alive -1).
+    if ((e.not_alive_change > 0 || e.alive_change < 0) && robot.alive) {
+      robot.alive = false;
+      spdlog::info("robot {} left ({})", it->second, e.not_alive_change > 0 ? "liveliness lost" : "writer gone");
+    } else if (e.alive_change > 0 && !robot.alive) {
+      robot.alive = true;
+      spdlog::info("robot {} is back (liveliness regained)", it->second);
+    }
+  }
+}
+
+void CentralServer::publish_corrections() {
+  std::vector<msgs::Correction> due;
+  {
+    std::lock_guard<std::mutex> lock(state_mutex_);
+    const auto ids = store_.robots();
+    for (auto& [id, robot] : robots_) {
+      if (!robot.joined || !robot.correction_due) continue;
+      robot.correction_due = false;
+      msgs::Correction c;
+      c.schema_version(msgs::CORRECTION_SCHEMA_VERSION);
+      c.robot_id(id);
+      c.session_id(robot.session_id);
+      c.version(++robot.correction_version);
+      // Until the back-end aligns robots, the first robot's odometry frame is the world frame and
+      // every other robot is reported as not yet aligned.
+      const bool world_robot = !ids.empty() && ids.front() == id && store_.sessions(id).size() == 1;
+      c.aligned(world_robot);
+      c.world_T_odom(msgs::to_msg(Eigen::Isometry3d::Identity()));
+      due.push_back(std::move(c));
+    }
+  }
+  for (auto& c : due) {
+    auto& writer = corrections_[c.robot_id()];
+    if (!writer)
+      writer = std::make_unique<qos::Writer<msgs::Correction, msgs::CorrectionPubSubType>>(
+          participant_, publisher_, qos::topic::correction(c.robot_id()), qos::profile::kCorrectionWriter, traffic_);
+    if (!writer->write(c)) spdlog::warn("correction for robot {} could not be written", c.robot_id());
+  }
+}
+
+void CentralServer::publish_status() {
+  msgs::NodeStatus s;
+  s.schema_version(msgs::NODE_STATUS_SCHEMA_VERSION);
+  s.node_id(msgs::SERVER_NODE_ID);
+  s.uptime_s(process_.uptime_s());
+  s.cpu_percent(process_.cpu_percent());
+  s.rss_bytes(qos::ProcessStats::rss_bytes());
+  for (const auto& t : traffic_.snapshot()) {
+    msgs::TopicTraffic tt;
+    tt.topic(t.topic.substr(0, 64));
+    tt.bytes_sent(t.bytes_sent);
+    tt.samples_sent(t.samples_sent);
+    tt.bytes_received(t.bytes_received);
+    tt.samples_received(t.samples_received);
+    if (s.traffic().size() < 16) s.traffic().push_back(tt);
+    status_csv_ << std::fixed << std::setprecision(3) << s.uptime_s() << ',' << t.topic << ',' << t.bytes_sent
+                << ',' << t.samples_sent << ',' << t.bytes_received << ',' << t.samples_received << '\n';
+  }
+  status_csv_.flush();
+  auto add = [&s](const std::string& name, std::uint64_t value) {
+    msgs::Counter c;
+    c.name(name);
+    c.value(value);
+    if (s.counters().size() < 64) s.counters().push_back(c);
+  };
+  {
+    std::lock_guard<std::mutex> lock(state_mutex_);
+    add("keyframes", store_.total_keyframes());
+    add("range_batches", range_batches_);
+    add("ranges", range_count_);
+    std::uint64_t alive = 0;
+    for (const auto& [id, r] : robots_) alive += r.alive ? 1 : 0;
+    add("robots_alive", alive);
+    add("robots_known", store_.robots().size());
+    for (std::size_t i = 0; i < rejections_.size(); ++i)
+      if (rejections_[i]) add(std::string("rejected.") + to_string(static_cast<Rejection>(i)), rejections_[i]);
+  }
+  add("keyframe_queue", keyframes_->queued());
+  status_->write(s);
+}
+
+void CentralServer::run(const std::atomic<bool>& stop) {
+  auto next_status = std::chrono::steady_clock::now();
+  while (!stop) {
+    handle_liveliness_events();
+    publish_corrections();
+    if (std::chrono::steady_clock::now() >= next_status) {
+      publish_status();
+      next_status += std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+          std::chrono::duration<double>(config_.status_period_s));
+    }
+    std::this_thread::sleep_for(50ms);
+  }
+  spdlog::info("central_server: stopping");
+  workers_stop_ = true;
+  keyframe_thread_.join();
+  range_thread_.join();
+  write_outputs();
+}
+
+void CentralServer::write_outputs() {
+  std::lock_guard<std::mutex> lock(state_mutex_);
+  nlohmann::json summary;
+  summary["keyframes"] = store_.total_keyframes();
+  summary["range_batches"] = range_batches_;
+  summary["ranges"] = range_count_;
+  nlohmann::json rejected = nlohmann::json::object();
+  for (std::size_t i = 0; i < rejections_.size(); ++i)
+    if (rejections_[i]) rejected[to_string(static_cast<Rejection>(i))] = rejections_[i];
+  summary["rejected"] = rejected;
+  summary["traffic"] = nlohmann::json::array();
+  for (const auto& t : traffic_.snapshot())
+    summary["traffic"].push_back({{"topic", t.topic}, {"bytes_sent", t.bytes_sent}, {"samples_sent", t.samples_sent},
+                                  {"bytes_received", t.bytes_received}, {"samples_received", t.samples_received}});
+  summary["robots"] = nlohmann::json::object();
+  for (const auto id : store_.robots()) {
+    // One TUM file per robot: its keyframes in the odometry frame of each session, in time order.
+    io::Trajectory trajectory;
+    nlohmann::json sessions = nlohmann::json::array();
+    for (const auto& session : store_.sessions(id)) {
+      sessions.push_back({{"session_id", session.session_id}, {"keyframes", session.keyframes.size()}});
+      for (const auto& kf : session.keyframes) {
+        trajectory.stamps.push_back(kf.stamp);
+        trajectory.poses.push_back(kf.odom_T_body);
+      }
+    }
+    std::vector<std::size_t> order(trajectory.size());
+    for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
+    std::stable_sort(order.begin(), order.end(),
+                     [&](std::size_t a, std::size_t b) { return trajectory.stamps[a] < trajectory.stamps[b]; });
+    io::Trajectory sorted;
+    for (const auto i : order) {
+      sorted.stamps.push_back(trajectory.stamps[i]);
+      sorted.poses.push_back(trajectory.poses[i]);
+    }
+    const std::string path = config_.out_dir + "/robot_" + std::to_string(id) + ".tum";
+    try {
+      io::write_tum(path, sorted);
+    } catch (const std::exception& e) {
+      spdlog::error("cannot write trajectory '{}': {}", path, e.what());
+    }
+    const auto r = robots_.find(id);
+    summary["robots"][std::to_string(id)] = {{"keyframes", store_.keyframe_count(id)},
+                                             {"sessions", sessions},
+                                             {"alive", r != robots_.end() && r->second.alive},
+                                             {"ranges", r != robots_.end() ? r->second.ranges_accepted : 0}};
+  }
+  std::ofstream(config_.out_dir + "/summary.json") << summary.dump(2) << '\n';
+  spdlog::info("central_server: wrote {} trajectories and summary.json to '{}'", store_.robots().size(),
+               config_.out_dir);
+}
+
+}  // namespace colrio::server

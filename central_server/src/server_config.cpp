@@ -1,0 +1,34 @@
+#include "server_config.hpp"
+
+#include <colrio/qos/config.hpp>
+
+namespace colrio::server {
+
+ServerConfig load_server_config(const std::string& path) {
+  ServerConfig config;
+  config.dds.name = "central_server";
+  auto root = qos::ConfigReader::from_file(path);
+  qos::read_participant_config(root.section("dds"), config.dds);
+  root.read("out_dir", config.out_dir);
+  root.read("status_period_s", config.status_period_s);
+  std::uint32_t capacity = static_cast<std::uint32_t>(config.queue_capacity);
+  root.read("queue_capacity", capacity);
+  config.queue_capacity = capacity;
+  auto limits = root.section("limits");
+  limits.read("max_robots", config.limits.max_robots);
+  limits.read("max_cloud_points", config.limits.max_cloud_points);
+  limits.read("max_cloud_bytes", config.limits.max_cloud_bytes);
+  limits.read("max_descriptor_bytes", config.limits.max_descriptor_bytes);
+  limits.read("max_ranges_per_batch", config.limits.max_ranges_per_batch);
+  limits.reject_unknown_keys();
+  root.reject_unknown_keys();
+  if (config.limits.max_robots == 0 || config.limits.max_robots >= 65535)
+    throw qos::ConfigError("config '" + path + "': key 'limits.max_robots': must be in 1..65534");
+  if (!(config.status_period_s > 0.0))
+    throw qos::ConfigError("config '" + path + "': key 'status_period_s': must be positive");
+  if (config.queue_capacity == 0)
+    throw qos::ConfigError("config '" + path + "': key 'queue_capacity': must be positive");
+  return config;
+}
+
+}  // namespace colrio::server

@@ -1,0 +1,32 @@
+#pragma once
+// IMU model: the ideal specific force and angular rate of a MotionState plus white noise, a
+// turn-on bias and a bias random walk (continuous-time densities, discretised at the sample rate).
+#include <Eigen/Core>
+
+#include "colrio/io/dataset.hpp"
+#include "colrio/sim/random.hpp"
+#include "colrio/sim/trajectory.hpp"
+
+namespace colrio::sim {
+
+/// Noise-free measurement: body angular rate and R^T (a - g_world), g_world = (0, 0, -gravity).
+io::ImuSample ideal_imu(const MotionState& state, double gravity);
+
+class ImuSimulator {
+ public:
+  /// Draws the turn-on biases from `rng`, which then drives the noise.
+  ImuSimulator(const io::ImuInfo& info, double gravity, Rng rng);
+
+  /// The measurement at state.t; advances the bias random walk by one sample period.
+  io::ImuSample measure(const MotionState& state);
+  const Eigen::Vector3d& gyro_bias() const { return gyro_bias_; }
+  const Eigen::Vector3d& accel_bias() const { return accel_bias_; }
+
+ private:
+  io::ImuInfo info_;
+  double gravity_;
+  Rng rng_;
+  Eigen::Vector3d gyro_bias_, accel_bias_;
+};
+
+}  // namespace colrio::sim

@@ -1,0 +1,55 @@
+#pragma once
+// UWB ranging between every pair of radios (Nooploop LinkTrack class). Each pair ranges at
+// rate_hz in its own time slot, the two radios taking turns as the measuring node. A range whose
+// antenna-to-antenna segment is blocked by the world is non-line-of-sight: it gets a positive
+// bias and more noise, and the radio reports a lower signal quality.
+#include <cstdint>
+#include <functional>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "colrio/io/dataset.hpp"
+#include "colrio/sim/trajectory.hpp"
+#include "colrio/sim/world.hpp"
+
+namespace colrio::sim {
+
+struct UwbConfig {
+  io::UwbInfo info;               ///< rate per pair, LOS noise sigma, maximum range
+  double pair_bias = 0.10;        ///< m: each pair's constant bias is uniform in [-pair_bias, pair_bias]
+  double dropout = 0.03;          ///< probability a range is lost
+  double nlos_bias_min = 0.3;     ///< m, NLOS excess delay drawn uniformly in [min, max]
+  double nlos_bias_max = 2.0;
+  double nlos_noise = 0.3;        ///< m, one sigma
+  double los_quality = 0.85;      ///< mean reported quality in line of sight
+  double nlos_quality = 0.35;     ///< mean reported quality when blocked
+  double quality_noise = 0.08;    ///< one sigma of the reported quality
+};
+
+struct UwbRadio {
+  std::uint32_t robot_id;
+  const Trajectory* trajectory;
+  Eigen::Vector3d antenna;  ///< body frame
+};
+
+/// One simulated range with the robot (index into the radios) that measured it.
+struct UwbMeasurement {
+  std::size_t measurer;
+  io::UwbRange range;
+};
+
+class UwbSimulator {
+ public:
+  UwbSimulator(const UwbConfig& config, const World& world, std::vector<UwbRadio> radios, std::uint64_t seed);
+  /// Every range with a stamp in [t0, t1), in time order.
+  void run(double t0, double t1, const std::function<void(const UwbMeasurement&)>& sink) const;
+
+ private:
+  UwbConfig config_;
+  const World& world_;
+  std::vector<UwbRadio> radios_;
+  std::uint64_t seed_;
+};
+
+}  // namespace colrio::sim

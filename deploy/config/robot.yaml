@@ -1,0 +1,15 @@
+# robot_node configuration. Every key is optional; flags given on the command line win.
+robot_id: 0
+dds:
+  domain: 0
+  transport: shm_udp                # shm_udp | udp | discovery_client
+  discovery_server: 127.0.0.1:11811
+  keyframe_rate_kBps: 0             # flow-controller budget for keyframes; 0 = unlimited
+source: generator                   # synthetic keyframes (the dataset source comes with the simulator)
+generator:
+  keyframes: 100
+  points: 16384                     # 16384 raw points = 262 kB per keyframe
+  rate_hz: 10
+  robots: 3                         # swarm size, for ranges to peers
+status_period_s: 1.0
+# out_dir: robot0_out               # corrections.csv is written here when set

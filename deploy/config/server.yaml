@@ -1,0 +1,15 @@
+# central_server configuration. Every key is optional; flags given on the command line win.
+dds:
+  domain: 0                         # DDS domain id, 0..232
+  transport: shm_udp                # shm_udp | udp | discovery_client
+  discovery_server: 127.0.0.1:11811 # for discovery_client: `fastdds discovery -i 0 -l 127.0.0.1 -p 11811`
+  # profiles: /path/to/colrio_profiles.xml   (default: the qos/ file of this build)
+out_dir: server_out                 # robot_<id>.tum, keyframes.csv, status.csv, summary.json
+status_period_s: 1.0                # NodeStatus and status.csv cadence
+queue_capacity: 64                  # keyframes between the DDS listener and the worker
+limits:
+  max_robots: 64                    # robot ids 0..max_robots-1 are accepted
+  max_cloud_points: 1048576
+  max_cloud_bytes: 33554432
+  max_descriptor_bytes: 65536
+  max_ranges_per_batch: 100000

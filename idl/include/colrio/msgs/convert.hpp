@@ -1,0 +1,51 @@
+#pragma once
+// Conversions between the topic types and core's Eigen types, in the element orders fixed by
+// idl/Common.idl: position (x, y, z), quaternion (x, y, z, w), 6x6 row-major (rotation, translation).
+#include <cmath>
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+
+#include "Common.h"
+
+namespace colrio::msgs {
+
+inline Eigen::Isometry3d to_eigen(const Pose3& p) {
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  const auto& q = p.orientation();
+  T.linear() = Eigen::Quaterniond(q[3], q[0], q[1], q[2]).normalized().toRotationMatrix();
+  T.translation() = Eigen::Vector3d(p.position()[0], p.position()[1], p.position()[2]);
+  return T;
+}
+
+inline Pose3 to_msg(const Eigen::Isometry3d& T) {
+  Pose3 p;
+  const Eigen::Quaterniond q(T.rotation());
+  p.position({T.translation().x(), T.translation().y(), T.translation().z()});
+  p.orientation({q.x(), q.y(), q.z(), q.w()});
+  return p;
+}
+
+/// True when every number is finite and the quaternion has unit norm within tolerance.
+inline bool is_valid(const Pose3& p, double quaternion_tolerance = 1e-3) {
+  double n2 = 0.0;
+  for (double v : p.position())
+    if (!std::isfinite(v)) return false;
+  for (double v : p.orientation()) {
+    if (!std::isfinite(v)) return false;
+    n2 += v * v;
+  }
+  return std::abs(std::sqrt(n2) - 1.0) <= quaternion_tolerance;
+}
+
+inline Eigen::Matrix<double, 6, 6> to_eigen(const std::array<double, 36>& m) {
+  return Eigen::Map<const Eigen::Matrix<double, 6, 6, Eigen::RowMajor>>(m.data());
+}
+
+inline std::array<double, 36> to_msg(const Eigen::Matrix<double, 6, 6>& m) {
+  std::array<double, 36> out{};
+  Eigen::Map<Eigen::Matrix<double, 6, 6, Eigen::RowMajor>>(out.data()) = m;
+  return out;
+}
+
+}  // namespace colrio::msgs

@@ -1,0 +1,77 @@
+#pragma once
+// colrio_qos: the one place that turns configuration into DDS entities. QoS comes from the XML
+// profiles in qos/colrio_profiles.xml, loaded by name; nothing else in the code spells QoS out.
+#include <cstdint>
+#include <stdexcept>
+#include <string>
+
+#include <fastdds/dds/domain/DomainParticipant.hpp>
+#include <fastdds/dds/publisher/DataWriter.hpp>
+#include <fastdds/dds/publisher/Publisher.hpp>
+#include <fastdds/dds/subscriber/DataReader.hpp>
+#include <fastdds/dds/subscriber/Subscriber.hpp>
+
+namespace colrio::qos {
+
+/// Thrown for missing or unreadable profile files, unknown profile names and bad settings.
+struct QosError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+/// Profile names in colrio_profiles.xml.
+namespace profile {
+inline constexpr const char* kKeyframeWriter = "colrio.keyframe.writer";
+inline constexpr const char* kKeyframeReader = "colrio.keyframe.reader";
+inline constexpr const char* kRangeWriter = "colrio.range.writer";
+inline constexpr const char* kRangeReader = "colrio.range.reader";
+inline constexpr const char* kCorrectionWriter = "colrio.correction.writer";
+inline constexpr const char* kCorrectionReader = "colrio.correction.reader";
+inline constexpr const char* kStatusWriter = "colrio.status.writer";
+inline constexpr const char* kStatusReader = "colrio.status.reader";
+}  // namespace profile
+
+/// Topic names. Corrections use one topic per robot so that each robot receives only its own.
+namespace topic {
+inline constexpr const char* kKeyframe = "colrio/keyframe";
+inline constexpr const char* kRange = "colrio/range";
+inline constexpr const char* kStatus = "colrio/status";
+std::string correction(std::uint16_t robot_id);
+}  // namespace topic
+
+/// How a process joins the DDS network.
+struct ParticipantConfig {
+  std::string name = "colrio";                  ///< participant name, shown by DDS tools
+  int domain_id = 0;                            ///< 0..232
+  std::string profiles_file;                    ///< empty: the default (see default_profiles_file)
+  std::string transport = "shm_udp";            ///< shm_udp | udp | discovery_client
+  std::string discovery_server = "127.0.0.1:11811";  ///< host:port, for discovery_client
+  double keyframe_rate_kBps = 0.0;              ///< flow-controller budget, 0 = unlimited
+};
+
+/// The XML file built into this binary's build or install tree.
+std::string default_profiles_file();
+
+/// Loads the XML profiles once per process; throws QosError naming the file.
+void load_profiles(const std::string& file);
+
+/// Name of the flow controller registered for the keyframe writer (when the rate is limited).
+inline constexpr const char* kKeyframeFlowController = "colrio.keyframe.flow";
+
+/// Creates the process's one participant from the profile for config.transport, with the
+/// keyframe flow controller and the discovery-server address applied. Throws QosError.
+eprosima::fastdds::dds::DomainParticipant* create_participant(const ParticipantConfig& config);
+
+/// Deletes the participant and everything it created.
+void destroy_participant(eprosima::fastdds::dds::DomainParticipant* participant);
+
+/// Writer and reader QoS from a named profile; throws QosError for an unknown name.
+eprosima::fastdds::dds::DataWriterQos writer_qos(eprosima::fastdds::dds::Publisher* publisher,
+                                                 const std::string& profile_name);
+eprosima::fastdds::dds::DataReaderQos reader_qos(eprosima::fastdds::dds::Subscriber* subscriber,
+                                                 const std::string& profile_name);
+
+/// True when the participant was created with a limited keyframe rate: the keyframe writer then
+/// uses kKeyframeFlowController.
+bool keyframe_flow_limited(const ParticipantConfig& config);
+
+}  // namespace colrio::qos

@@ -1,0 +1,77 @@
+// robot_node: one robot of the swarm. Publishes keyframes and UWB range batches over DDS, applies
+// the server's corrections, publishes NodeStatus. `robot_node --help` lists the flags.
+#include <atomic>
+#include <csignal>
+
+#include <CLI/CLI.hpp>
+#include <spdlog/spdlog.h>
+
+#include <colrio/qos/config.hpp>
+
+#include "robot_node.hpp"
+
+namespace {
+std::atomic<bool> g_stop{false};
+void on_signal(int) { g_stop = true; }
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"CoLRIO-DDS robot node: publishes this robot's keyframes (colrio/keyframe) and UWB range\n"
+               "batches (colrio/range), receives its own corrections (colrio/correction/<id>) and\n"
+               "publishes NodeStatus at 1 Hz. Stops cleanly on SIGINT/SIGTERM."};
+  std::string config_path, source, transport, discovery_server, profiles, out_dir, log_level = "info";
+  int robot_id = -1, domain = -1, keyframes = -1, points = -1, robots = -1;
+  double rate = -1.0, keyframe_rate_kBps = -1.0;
+  app.add_option("-c,--config", config_path, "YAML configuration file (see deploy/config/robot.yaml)")
+      ->check(CLI::ExistingFile);
+  app.add_option("-r,--robot-id", robot_id, "this robot's id, 0..65534 (overrides robot_id; default 0)")
+      ->check(CLI::Range(0, 65534));
+  app.add_option("-d,--domain", domain, "DDS domain id, 0..232 (overrides dds.domain; default 0)")
+      ->check(CLI::Range(0, 232));
+  app.add_option("-s,--source", source, "data source: generator (synthetic keyframes)");
+  app.add_option("--keyframes", keyframes, "generator: keyframes to publish (default 100)")->check(CLI::Range(0, 100000000));
+  app.add_option("--points", points, "generator: points per cloud (default 16384, 262 kB raw)")->check(CLI::Range(1, 1 << 20));
+  app.add_option("--rate", rate, "generator: keyframes per second (default 10)")->check(CLI::Range(0.001, 1000.0));
+  app.add_option("--robots", robots, "generator: number of robots in the swarm, for ranges (default 3)")
+      ->check(CLI::Range(1, 65534));
+  app.add_option("--transport", transport, "shm_udp | udp | discovery_client (overrides dds.transport)")
+      ->check(CLI::IsMember({"shm_udp", "udp", "discovery_client"}));
+  app.add_option("--discovery-server", discovery_server, "host:port of a Fast DDS discovery server");
+  app.add_option("--profiles", profiles, "Fast DDS XML QoS profiles (default: qos/colrio_profiles.xml)")
+      ->check(CLI::ExistingFile);
+  app.add_option("--keyframe-rate-kBps", keyframe_rate_kBps, "flow-controller budget for keyframes, 0 = unlimited")
+      ->check(CLI::Range(0.0, 1e7));
+  app.add_option("-o,--out", out_dir, "directory for corrections.csv (default: none)");
+  app.add_option("--log-level", log_level, "trace | debug | info | warn | error")
+      ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error"}));
+  CLI11_PARSE(app, argc, argv);
+  spdlog::set_level(spdlog::level::from_str(log_level));
+
+  try {
+    colrio::robot::RobotConfig config;
+    if (!config_path.empty()) config = colrio::robot::load_robot_config(config_path);
+    if (robot_id >= 0) config.robot_id = static_cast<std::uint16_t>(robot_id);
+    if (domain >= 0) config.dds.domain_id = domain;
+    if (!source.empty()) config.source = source;
+    if (keyframes >= 0) config.generator.keyframes = static_cast<std::uint32_t>(keyframes);
+    if (points > 0) config.generator.points = static_cast<std::uint32_t>(points);
+    if (rate > 0.0) config.generator.rate_hz = rate;
+    if (robots > 0) config.generator.robots = static_cast<std::uint16_t>(robots);
+    if (!transport.empty()) config.dds.transport = transport;
+    if (!discovery_server.empty()) config.dds.discovery_server = discovery_server;
+    if (!profiles.empty()) config.dds.profiles_file = profiles;
+    if (keyframe_rate_kBps >= 0.0) config.dds.keyframe_rate_kBps = keyframe_rate_kBps;
+    if (!out_dir.empty()) config.out_dir = out_dir;
+    colrio::robot::check_robot_config(config);
+    spdlog::set_pattern("[%H:%M:%S.%e] [robot " + std::to_string(config.robot_id) + "] [%l] %v");
+
+    std::signal(SIGINT, on_signal);
+    std::signal(SIGTERM, on_signal);
+    colrio::robot::RobotNode node(config);
+    node.run(g_stop);
+  } catch (const std::exception& e) {
+    spdlog::error("{}", e.what());
+    return 1;
+  }
+  return 0;
+}

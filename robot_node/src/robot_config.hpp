@@ -1,0 +1,33 @@
+#pragma once
+#include <cstdint>
+#include <string>
+
+#include <colrio/qos/participant.hpp>
+
+namespace colrio::robot {
+
+/// Synthetic keyframes for DDS experiments before a dataset is given: robots drive circles in a
+/// shared world, clouds are full size (points x 16 bytes raw), ranges are true distances plus noise.
+struct GeneratorConfig {
+  std::uint32_t keyframes = 100;   ///< keyframes to publish, then the node idles
+  std::uint32_t points = 16384;    ///< points per cloud (16384 raw points = 262 kB)
+  double rate_hz = 10.0;           ///< keyframes per second of wall time
+  std::uint16_t robots = 3;        ///< robot ids 0..robots-1 exist, for ranges to peers
+};
+
+struct RobotConfig {
+  std::uint16_t robot_id = 0;
+  qos::ParticipantConfig dds;
+  std::string source = "generator";  ///< generator (a dataset source arrives with the simulator)
+  GeneratorConfig generator;
+  std::string out_dir;               ///< when set, corrections.csv is written here
+  double status_period_s = 1.0;
+};
+
+/// Reads a robot YAML file (see deploy/config/robot.yaml); throws qos::ConfigError.
+RobotConfig load_robot_config(const std::string& path);
+
+/// Checks values that flags may also have set; throws qos::ConfigError.
+void check_robot_config(const RobotConfig& config);
+
+}  // namespace colrio::robot

@@ -1,0 +1,61 @@
+#pragma once
+// The robot process around core: one participant, writers for keyframes, ranges and status, a
+// reader for this robot's own correction topic. The source thread produces keyframes; corrections
+// are applied by their own worker and never block it.
+#include <atomic>
+#include <cstdint>
+#include <fstream>
+#include <memory>
+#include <mutex>
+#include <thread>
+
+#include <Eigen/Geometry>
+
+#include <colrio/msgs/CorrectionPubSubTypes.h>
+#include <colrio/msgs/KeyframePubSubTypes.h>
+#include <colrio/msgs/NodeStatusPubSubTypes.h>
+#include <colrio/msgs/RangeBatchPubSubTypes.h>
+#include <colrio/qos/endpoint.hpp>
+#include <colrio/qos/process_stats.hpp>
+
+#include "robot_config.hpp"
+
+namespace colrio::robot {
+
+class RobotNode {
+ public:
+  explicit RobotNode(RobotConfig config);
+  ~RobotNode();
+
+  /// Publishes the source's keyframes, then keeps serving them (transient local) until stop.
+  void run(const std::atomic<bool>& stop);
+
+ private:
+  void publish_generated(const std::atomic<bool>& stop);
+  void correction_worker();
+  void publish_status();
+
+  RobotConfig config_;
+  std::uint32_t session_id_;
+  qos::Traffic traffic_;
+  qos::ProcessStats process_;
+  eprosima::fastdds::dds::DomainParticipant* participant_ = nullptr;
+  eprosima::fastdds::dds::Publisher* publisher_ = nullptr;
+  eprosima::fastdds::dds::Subscriber* subscriber_ = nullptr;
+  std::unique_ptr<qos::Writer<msgs::Keyframe, msgs::KeyframePubSubType>> keyframes_;
+  std::unique_ptr<qos::Writer<msgs::RangeBatch, msgs::RangeBatchPubSubType>> ranges_;
+  std::unique_ptr<qos::Writer<msgs::NodeStatus, msgs::NodeStatusPubSubType>> status_;
+  std::unique_ptr<qos::Reader<msgs::Correction, msgs::CorrectionPubSubType>> corrections_;
+
+  std::atomic<bool> workers_stop_{false};
+  std::thread correction_thread_, liveliness_thread_;
+  std::atomic<std::uint64_t> keyframes_sent_{0}, write_failures_{0};
+  std::atomic<std::uint64_t> corrections_received_{0}, foreign_corrections_{0};
+
+  std::mutex correction_mutex_;  // guards the applied correction
+  bool aligned_ = false;
+  Eigen::Isometry3d world_T_odom_ = Eigen::Isometry3d::Identity();
+  std::ofstream corrections_csv_;
+};
+
+}  // namespace colrio::robot

@@ -1,0 +1,233 @@
+// Integration tests: real central_server and robot_node processes over DDS on this machine, each
+// test in its own random DDS domain and temporary directory.
+#include <gtest/gtest.h>
+
+#include <csignal>
+#include <thread>
+#include <map>
+#include <memory>
+#include <regex>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "process.hpp"
+
+using namespace std::chrono_literals;
+using colrio::test::Process;
+using colrio::test::read_file;
+using colrio::test::wait_until;
+
+namespace {
+
+constexpr int kKeyframes = 100;
+
+struct Journal {
+  std::map<int, std::vector<long>> indices;  // robot -> indices in arrival order
+  std::map<int, std::map<long, int>> sessions;  // robot -> session -> count
+  std::size_t lines = 0;
+};
+
+Journal read_journal(const std::string& path) {
+  Journal j;
+  std::istringstream in(read_file(path));
+  std::string line;
+  std::getline(in, line);  // header
+  while (std::getline(in, line)) {
+    if (line.empty()) continue;
+    std::istringstream fields(line);
+    std::string robot, session, index;
+    std::getline(fields, robot, ',');
+    std::getline(fields, session, ',');
+    std::getline(fields, index, ',');
+    j.indices[std::stoi(robot)].push_back(std::stol(index));
+    ++j.sessions[std::stoi(robot)][std::stol(session)];
+    ++j.lines;
+  }
+  return j;
+}
+
+class Mission : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = colrio::test::make_temp_dir("colrio_it_");
+    domain_ = colrio::test::random_domain();
+  }
+
+  std::unique_ptr<Process> start_server(const std::string& name, std::vector<std::string> extra = {}) {
+    std::vector<std::string> argv = {CENTRAL_SERVER, "--domain", std::to_string(domain_), "--out", dir_ + "/" + name};
+    argv.insert(argv.end(), extra.begin(), extra.end());
+    auto p = std::make_unique<Process>(argv, dir_ + "/" + name + ".log");
+    EXPECT_TRUE(wait_until([&] { return read_file(dir_ + "/" + name + ".log").find("output") != std::string::npos; }, 20s))
+        << read_file(dir_ + "/" + name + ".log");
+    return p;
+  }
+
+  std::unique_ptr<Process> start_robot(int id, int keyframes = kKeyframes, double rate = 20.0,
+                                       const std::string& tag = "") {
+    const std::string name = "robot" + std::to_string(id) + tag;
+    return std::make_unique<Process>(
+        std::vector<std::string>{ROBOT_NODE, "--robot-id", std::to_string(id), "--domain", std::to_string(domain_),
+                                 "--keyframes", std::to_string(keyframes), "--rate", std::to_string(rate),
+                                 "--robots", "3", "--out", dir_ + "/" + name},
+        dir_ + "/" + name + ".log");
+  }
+
+  std::string journal(const std::string& server) const { return dir_ + "/" + server + "/keyframes.csv"; }
+  std::string log(const std::string& name) const { return read_file(dir_ + "/" + name + ".log"); }
+
+  /// Stops a server with SIGTERM and returns its summary.json.
+  nlohmann::json stop_server(Process& server, const std::string& name) {
+    server.signal(SIGTERM);
+    int code = -1;
+    EXPECT_TRUE(server.wait(20s, &code)) << "server did not stop on SIGTERM";
+    EXPECT_EQ(code, 0) << log(name);
+    return nlohmann::json::parse(read_file(dir_ + "/" + name + "/summary.json"));
+  }
+
+  std::string dir_;
+  int domain_ = 0;
+};
+
+void expect_every_keyframe_once_in_order(const Journal& j, int robots, int keyframes) {
+  for (int r = 0; r < robots; ++r) {
+    const auto it = j.indices.find(r);
+    ASSERT_NE(it, j.indices.end()) << "no keyframe from robot " << r;
+    ASSERT_EQ(it->second.size(), static_cast<std::size_t>(keyframes)) << "robot " << r;
+    for (int i = 0; i < keyframes; ++i) EXPECT_EQ(it->second[i], i) << "robot " << r << " position " << i;
+  }
+}
+
+}  // namespace
+
+// 1. Three robots, 100 full-size keyframes each: every keyframe arrives exactly once, in order, and
+// each robot receives corrections for itself only.
+TEST_F(Mission, EveryKeyframeArrivesOnceInOrder) {
+  auto server = start_server("server");
+  std::vector<std::unique_ptr<Process>> robots;
+  for (int r = 0; r < 3; ++r) robots.push_back(start_robot(r));
+  ASSERT_TRUE(wait_until([&] { return read_journal(journal("server")).lines >= 3 * kKeyframes; }, 60s))
+      << read_journal(journal("server")).lines << " keyframes\n" << log("server");
+  std::this_thread::sleep_for(1s);  // a duplicate would show up here
+  const auto summary = stop_server(*server, "server");
+  const Journal j = read_journal(journal("server"));
+  EXPECT_EQ(j.lines, 3u * kKeyframes);
+  expect_every_keyframe_once_in_order(j, 3, kKeyframes);
+  EXPECT_EQ(summary["keyframes"], 3 * kKeyframes);
+  EXPECT_TRUE(summary["rejected"].empty()) << summary.dump();
+
+  // Payloads are full size: at least 250 kB of cloud per keyframe.
+  std::istringstream in(read_file(journal("server")));
+  std::string line;
+  std::getline(in, line);
+  while (std::getline(in, line)) {
+    std::vector<std::string> f;
+    std::istringstream fields(line);
+    for (std::string x; std::getline(fields, x, ',');) f.push_back(x);
+    ASSERT_EQ(f.size(), 6u);
+    EXPECT_GE(std::stol(f[4]), 250000) << line;
+  }
+
+  for (int r = 0; r < 3; ++r) {
+    robots[r]->signal(SIGTERM);
+    int code = -1;
+    ASSERT_TRUE(robots[r]->wait(20s, &code));
+    EXPECT_EQ(code, 0) << log("robot" + std::to_string(r));
+    const std::string corrections = read_file(dir_ + "/robot" + std::to_string(r) + "/corrections.csv");
+    std::istringstream cin(corrections);
+    std::getline(cin, line);
+    int own = 0;
+    while (std::getline(cin, line)) {
+      EXPECT_EQ(line.substr(0, line.find(',')), std::to_string(r)) << "robot " << r << " got: " << line;
+      ++own;
+    }
+    EXPECT_GE(own, 1) << "robot " << r << " received no correction";
+  }
+  // Trajectories in TUM format, one per robot.
+  for (int r = 0; r < 3; ++r) {
+    const std::string tum = read_file(dir_ + "/server/robot_" + std::to_string(r) + ".tum");
+    EXPECT_EQ(std::count(tum.begin(), tum.end(), '\n'), kKeyframes) << "robot " << r;
+  }
+}
+
+// 2. The server is killed with SIGKILL midway and restarted: the new server ends with every
+// keyframe of every robot, handed over by the robots' transient-local history.
+TEST_F(Mission, ServerRestartRecoversEveryKeyframe) {
+  auto first = start_server("first");
+  std::vector<std::unique_ptr<Process>> robots;
+  for (int r = 0; r < 3; ++r) robots.push_back(start_robot(r));
+  ASSERT_TRUE(wait_until([&] { return read_journal(journal("first")).lines >= 60; }, 60s)) << log("first");
+  first->signal(SIGKILL);
+  ASSERT_TRUE(first->wait(10s));
+  const std::size_t before = read_journal(journal("first")).lines;
+  EXPECT_LT(before, 3u * kKeyframes) << "the kill came too late to test anything";
+
+  auto second = start_server("second");
+  ASSERT_TRUE(wait_until([&] { return read_journal(journal("second")).lines >= 3 * kKeyframes; }, 90s))
+      << read_journal(journal("second")).lines << " keyframes\n" << log("second");
+  std::this_thread::sleep_for(1s);
+  stop_server(*second, "second");
+  const Journal j = read_journal(journal("second"));
+  EXPECT_EQ(j.lines, 3u * kKeyframes);
+  expect_every_keyframe_once_in_order(j, 3, kKeyframes);
+}
+
+// 3. A robot is killed: the server reports it gone within its liveliness lease; restarted, it is
+// accepted again (as a new session of the same robot).
+TEST_F(Mission, RobotLeavesAndComesBack) {
+  auto server = start_server("server");
+  std::vector<std::unique_ptr<Process>> robots;
+  for (int r = 0; r < 3; ++r) robots.push_back(start_robot(r, 30));
+  ASSERT_TRUE(wait_until([&] { return read_journal(journal("server")).indices[1].size() >= 10; }, 60s)) << log("server");
+  const auto killed = std::chrono::steady_clock::now();
+  robots[1]->signal(SIGKILL);
+  ASSERT_TRUE(robots[1]->wait(10s));
+  ASSERT_TRUE(wait_until([&] { return log("server").find("robot 1 left") != std::string::npos; }, 15s)) << log("server");
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - killed).count();
+  // Lease 2 s (qos/colrio_profiles.xml), plus the lease-check granularity and this test's polling.
+  EXPECT_LT(seconds, 2.0 + 2.0) << "robot loss noticed after " << seconds << " s";
+  EXPECT_EQ(log("server").find("robot 0 left"), std::string::npos);
+
+  robots[1] = start_robot(1, 30, 20.0, "_again");
+  ASSERT_TRUE(wait_until([&] { return log("server").find("robot 1 is back") != std::string::npos; }, 30s)) << log("server");
+  ASSERT_TRUE(wait_until([&] {
+    const auto j = read_journal(journal("server"));
+    const auto it = j.sessions.find(1);
+    return it != j.sessions.end() && it->second.size() == 2 && j.indices.at(1).size() >= 30 + 10;
+  }, 60s)) << log("server");
+  const auto summary = stop_server(*server, "server");
+  EXPECT_EQ(summary["robots"]["1"]["sessions"].size(), 2u) << summary.dump();
+  EXPECT_TRUE(summary["rejected"].empty()) << summary.dump();
+}
+
+// 4. Malformed keyframes are rejected and counted, and good keyframes sent after them arrive.
+TEST_F(Mission, MalformedKeyframesRejectedGoodOnesKept) {
+  auto server = start_server("server");
+  Process bad({BAD_PUBLISHER, "--domain", std::to_string(domain_)}, dir_ + "/bad.log");
+  int code = -1;
+  ASSERT_TRUE(bad.wait(60s, &code)) << log("bad");
+  ASSERT_EQ(code, 0) << log("bad");
+  ASSERT_TRUE(wait_until([&] { return read_journal(journal("server")).indices[7].size() >= 3; }, 20s)) << log("server");
+  std::this_thread::sleep_for(500ms);
+  const auto summary = stop_server(*server, "server");
+  const Journal j = read_journal(journal("server"));
+  EXPECT_EQ(j.indices.at(7), (std::vector<long>{0, 5, 6}));
+  EXPECT_EQ(j.indices.count(200), 0u);
+  const auto& rejected = summary["rejected"];
+  EXPECT_EQ(rejected.value("non_finite", 0), 1) << rejected.dump();
+  EXPECT_EQ(rejected.value("cloud_corrupt", 0), 1) << rejected.dump();  // blob shorter than its header says
+  EXPECT_EQ(rejected.value("unknown_codec", 0), 1) << rejected.dump();
+  EXPECT_EQ(rejected.value("cloud_size", 0), 1) << rejected.dump();     // declared count differs from the blob
+  EXPECT_EQ(rejected.value("robot_id", 0), 1) << rejected.dump();
+  EXPECT_EQ(rejected.value("duplicate", 0), 1) << rejected.dump();
+  EXPECT_EQ(rejected.value("out_of_order", 0), 1) << rejected.dump();
+  // Each rejection is logged with the robot, the index and the reason.
+  const std::string server_log = log("server");
+  for (const char* line : {"robot=7 index=1 reason=non_finite", "robot=7 index=2 reason=cloud_corrupt",
+                           "robot=7 index=3 reason=unknown_codec", "robot=7 index=4 reason=cloud_size",
+                           "robot=200 index=0 reason=robot_id", "robot=7 index=0 reason=duplicate",
+                           "robot=7 index=3 reason=out_of_order"})
+    EXPECT_NE(server_log.find(line), std::string::npos) << line << "\n" << server_log;
+}

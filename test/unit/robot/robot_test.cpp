@@ -1,0 +1,75 @@
+#include <gtest/gtest.h>
+
+#include <fstream>
+
+#include <colrio/codec/cloud_codec.hpp>
+#include <colrio/qos/config.hpp>
+
+#include "keyframe_generator.hpp"
+#include "robot_config.hpp"
+
+using namespace colrio;
+
+namespace {
+std::string write_temp(const std::string& text) {
+  const std::string path = ::testing::TempDir() + "robot_config_test.yaml";
+  std::ofstream(path) << text;
+  return path;
+}
+std::string error_of(const std::string& yaml) {
+  try {
+    robot::load_robot_config(write_temp(yaml));
+  } catch (const qos::ConfigError& e) {
+    return e.what();
+  }
+  return "";
+}
+}  // namespace
+
+TEST(RobotConfig, ReadsEveryKey) {
+  const auto c = robot::load_robot_config(write_temp(
+      "robot_id: 2\ndds: {domain: 9}\nsource: generator\n"
+      "generator: {keyframes: 5, points: 100, rate_hz: 2.5, robots: 4}\nout_dir: o\nstatus_period_s: 2\n"));
+  EXPECT_EQ(c.robot_id, 2);
+  EXPECT_EQ(c.dds.domain_id, 9);
+  EXPECT_EQ(c.generator.keyframes, 5u);
+  EXPECT_EQ(c.generator.points, 100u);
+  EXPECT_DOUBLE_EQ(c.generator.rate_hz, 2.5);
+  EXPECT_EQ(c.generator.robots, 4);
+  EXPECT_EQ(c.out_dir, "o");
+  EXPECT_DOUBLE_EQ(c.status_period_s, 2.0);
+}
+
+TEST(RobotConfig, ErrorsNameTheKey) {
+  EXPECT_NE(error_of("robot_id: -1\n").find("key 'robot_id'"), std::string::npos) << error_of("robot_id: -1\n");
+  EXPECT_NE(error_of("robot_id: 65535\n").find("reserved for the server"), std::string::npos);
+  EXPECT_NE(error_of("source: lidar\n").find("key 'source'"), std::string::npos);
+  EXPECT_NE(error_of("generator: {rate_hz: 0}\n").find("generator.rate_hz"), std::string::npos);
+  EXPECT_NE(error_of("generator: {points: 0}\n").find("generator.points"), std::string::npos);
+  EXPECT_NE(error_of("robot_id: 3\ngenerator: {robots: 3}\n").find("generator.robots"), std::string::npos);
+  EXPECT_NE(error_of("generator: {pionts: 3}\n").find("generator.pionts': unknown key"), std::string::npos);
+  const std::string e = error_of("robot_id: abc\n");
+  EXPECT_NE(e.find("robot_config_test.yaml"), std::string::npos) << e;
+  EXPECT_EQ(error_of("robot_id: 1\n"), "");
+}
+
+TEST(KeyframeGenerator, FullSizeCloudsAndConsistentPoses) {
+  robot::GeneratorConfig config;
+  const robot::KeyframeGenerator generator(1, config);
+  const auto first = generator.make(0);
+  EXPECT_TRUE(first.odom_T_body.isApprox(Eigen::Isometry3d::Identity(), 1e-12));
+  codec::EncodeOptions raw;
+  raw.codec = codec::Codec::kRawFloat32;
+  EXPECT_GE(codec::encode_cloud(first.cloud, raw).size(), 250000u);
+  ASSERT_EQ(first.ranges.size(), 2u);  // to robots 0 and 2
+
+  Eigen::Isometry3d chained = Eigen::Isometry3d::Identity();
+  for (std::uint32_t i = 1; i < 20; ++i) {
+    const auto kf = generator.make(i);
+    chained = chained * kf.prev_T_body;
+    EXPECT_TRUE(chained.isApprox(kf.odom_T_body, 1e-9)) << i;
+    EXPECT_NEAR(kf.prev_T_body.translation().norm(), 1.0, 0.01);  // one keyframe per metre
+  }
+  // Deterministic: the same index gives the same cloud.
+  EXPECT_EQ(generator.make(7).cloud.xyz[123], generator.make(7).cloud.xyz[123]);
+}

@@ -1,0 +1,52 @@
+#include <gtest/gtest.h>
+
+#include <fstream>
+
+#include <colrio/qos/config.hpp>
+
+#include "server_config.hpp"
+
+namespace {
+std::string write_temp(const std::string& text) {
+  const std::string path = ::testing::TempDir() + "server_config_test.yaml";
+  std::ofstream(path) << text;
+  return path;
+}
+std::string error_of(const std::string& yaml) {
+  try {
+    colrio::server::load_server_config(write_temp(yaml));
+  } catch (const colrio::qos::ConfigError& e) {
+    return e.what();
+  }
+  return "";
+}
+}  // namespace
+
+TEST(ServerConfig, ReadsEveryKey) {
+  const auto c = colrio::server::load_server_config(write_temp(
+      "dds: {domain: 4, transport: discovery_client, discovery_server: '10.0.0.2:11811'}\n"
+      "out_dir: /tmp/x\nstatus_period_s: 0.5\nqueue_capacity: 8\n"
+      "limits: {max_robots: 10, max_cloud_points: 1000, max_cloud_bytes: 2000, max_descriptor_bytes: 30,"
+      " max_ranges_per_batch: 40}\n"));
+  EXPECT_EQ(c.dds.domain_id, 4);
+  EXPECT_EQ(c.dds.transport, "discovery_client");
+  EXPECT_EQ(c.dds.discovery_server, "10.0.0.2:11811");
+  EXPECT_EQ(c.out_dir, "/tmp/x");
+  EXPECT_DOUBLE_EQ(c.status_period_s, 0.5);
+  EXPECT_EQ(c.queue_capacity, 8u);
+  EXPECT_EQ(c.limits.max_robots, 10);
+  EXPECT_EQ(c.limits.max_cloud_points, 1000u);
+  EXPECT_EQ(c.limits.max_cloud_bytes, 2000u);
+  EXPECT_EQ(c.limits.max_descriptor_bytes, 30u);
+  EXPECT_EQ(c.limits.max_ranges_per_batch, 40u);
+}
+
+TEST(ServerConfig, ErrorsNameTheKey) {
+  EXPECT_NE(error_of("limits: {max_robots: 0}\n").find("limits.max_robots"), std::string::npos);
+  EXPECT_NE(error_of("limits: {max_robots: 70000}\n").find("limits.max_robots"), std::string::npos);
+  EXPECT_NE(error_of("limits: {max_robot: 3}\n").find("unknown key"), std::string::npos);
+  EXPECT_NE(error_of("status_period_s: 0\n").find("status_period_s"), std::string::npos);
+  EXPECT_NE(error_of("queue_capacity: -1\n").find("queue_capacity"), std::string::npos);
+  EXPECT_NE(error_of("out_dir: [a]\n").find("out_dir"), std::string::npos);
+  EXPECT_EQ(error_of("out_dir: here\n"), "");
+}

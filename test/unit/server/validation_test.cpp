@@ -1,0 +1,203 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+
+#include <colrio/codec/cloud_codec.hpp>
+#include <colrio/msgs/NodeStatus.h>
+#include <colrio/msgs/convert.hpp>
+
+#include "keyframe_store.hpp"
+#include "server_config.hpp"
+#include "validation.hpp"
+
+using namespace colrio;
+using server::Rejection;
+
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+msgs::Keyframe good(std::uint16_t robot = 1, std::uint32_t index = 0,
+                    codec::Codec kind = codec::Codec::kQuantized) {
+  geometry::PointCloud cloud;
+  for (int i = 0; i < 500; ++i) {
+    cloud.xyz.emplace_back(0.1f * i, std::sin(0.1f * i), 1.0f);
+    cloud.intensity.push_back(static_cast<float>(i % 200));
+  }
+  codec::EncodeOptions options;
+  options.codec = kind;
+  msgs::Keyframe kf;
+  kf.schema_version(msgs::KEYFRAME_SCHEMA_VERSION);
+  kf.robot_id(robot);
+  kf.session_id(5);
+  kf.index(index);
+  kf.stamp(10.0 + index);
+  kf.odom_T_body(msgs::to_msg(Eigen::Isometry3d::Identity()));
+  kf.prev_T_body(msgs::to_msg(Eigen::Isometry3d::Identity()));
+  kf.relative_covariance(msgs::to_msg(Eigen::Matrix<double, 6, 6>::Identity().eval()));
+  kf.gravity_body({0.0, 0.0, -1.0});
+  kf.cloud(codec::encode_cloud(cloud, options));
+  kf.cloud_codec(static_cast<std::uint8_t>(kind));
+  kf.cloud_step_m(kind == codec::Codec::kQuantized ? options.step_m : 0.0f);
+  kf.cloud_point_count(static_cast<std::uint32_t>(cloud.size()));
+  kf.descriptor_rows(2);
+  kf.descriptor_cols(3);
+  kf.descriptor_scale(0.5f);
+  kf.descriptor({1, 2, 3, 4, 5, 6});
+  return kf;
+}
+
+Rejection reason(const msgs::Keyframe& kf) {
+  const auto problem = server::validate(kf, server::ValidationLimits{});
+  EXPECT_TRUE(problem.has_value());
+  return problem ? problem->reason : Rejection::kCount;
+}
+
+}  // namespace
+
+TEST(Validation, GoodKeyframesPassForEveryCodec) {
+  for (auto kind : {codec::Codec::kRawFloat32, codec::Codec::kLossless, codec::Codec::kQuantized}) {
+    const auto problem = server::validate(good(1, 0, kind), server::ValidationLimits{});
+    EXPECT_FALSE(problem) << problem->detail;
+  }
+}
+
+TEST(Validation, EveryRejectionReason) {
+  auto kf = good();
+  kf.schema_version(99);
+  EXPECT_EQ(reason(kf), Rejection::kSchemaVersion);
+
+  EXPECT_EQ(reason(good(64)), Rejection::kRobotId);        // default limit: ids 0..63
+  EXPECT_EQ(reason(good(msgs::SERVER_NODE_ID)), Rejection::kRobotId);
+
+  kf = good();
+  kf.stamp(kNaN);
+  EXPECT_EQ(reason(kf), Rejection::kNonFinite);
+  kf = good();
+  kf.odom_T_body().position()[2] = kNaN;
+  EXPECT_EQ(reason(kf), Rejection::kNonFinite);
+  kf = good();
+  kf.prev_T_body().orientation()[0] = std::numeric_limits<double>::infinity();
+  EXPECT_EQ(reason(kf), Rejection::kNonFinite);
+  kf = good();
+  kf.relative_covariance()[7] = kNaN;
+  EXPECT_EQ(reason(kf), Rejection::kNonFinite);
+  kf = good();
+  kf.gravity_body()[0] = kNaN;
+  EXPECT_EQ(reason(kf), Rejection::kNonFinite);
+  kf = good();
+  kf.descriptor_scale(std::nanf(""));
+  EXPECT_EQ(reason(kf), Rejection::kNonFinite);
+
+  kf = good();
+  kf.odom_T_body().orientation() = {0.0, 0.0, 0.0, 2.0};
+  EXPECT_EQ(reason(kf), Rejection::kBadPose);
+
+  kf = good();
+  kf.relative_covariance()[0] = 0.0;
+  EXPECT_EQ(reason(kf), Rejection::kBadCovariance);
+  kf = good();
+  kf.relative_covariance()[1] = 0.5;  // (0,1) without (1,0)
+  EXPECT_EQ(reason(kf), Rejection::kBadCovariance);
+
+  kf = good();
+  kf.gravity_body({0.0, 0.0, -9.8});
+  EXPECT_EQ(reason(kf), Rejection::kBadGravity);
+
+  kf = good();
+  kf.cloud_codec(9);
+  EXPECT_EQ(reason(kf), Rejection::kUnknownCodec);
+
+  kf = good();
+  kf.cloud_point_count(kf.cloud_point_count() + 1);
+  EXPECT_EQ(reason(kf), Rejection::kCloudSize);
+  kf = good();
+  kf.cloud_codec(static_cast<std::uint8_t>(codec::Codec::kLossless));  // blob says quantized
+  EXPECT_EQ(reason(kf), Rejection::kCloudSize);
+
+  kf = good();
+  kf.cloud().resize(kf.cloud().size() - 10);
+  EXPECT_EQ(reason(kf), Rejection::kCloudCorrupt);
+  kf = good();
+  kf.cloud()[kf.cloud().size() - 3] ^= 0x5a;
+  EXPECT_EQ(reason(kf), Rejection::kCloudCorrupt);
+
+  server::ValidationLimits small;
+  small.max_cloud_points = 100;
+  const auto problem = server::validate(good(), small);
+  ASSERT_TRUE(problem);
+  EXPECT_EQ(problem->reason, Rejection::kCloudTooLarge);
+
+  kf = good();
+  kf.descriptor().pop_back();
+  EXPECT_EQ(reason(kf), Rejection::kDescriptorSize);
+}
+
+TEST(Validation, KeyframeWithoutDescriptorIsAccepted) {
+  auto kf = good();
+  kf.descriptor_rows(0);
+  kf.descriptor_cols(0);
+  kf.descriptor().clear();
+  EXPECT_FALSE(server::validate(kf, server::ValidationLimits{}));
+}
+
+TEST(Validation, RangeBatches) {
+  msgs::RangeBatch batch;
+  batch.schema_version(msgs::RANGE_BATCH_SCHEMA_VERSION);
+  batch.robot_id(2);
+  msgs::Range r;
+  r.stamp(1.0);
+  r.from_node(2);
+  r.to_node(3);
+  r.distance_m(12.5f);
+  r.quality(0.9f);
+  r.keyframe_T_body(msgs::to_msg(Eigen::Isometry3d::Identity()));
+  batch.ranges().push_back(r);
+  const server::ValidationLimits limits;
+  EXPECT_FALSE(server::validate(batch, limits));
+
+  auto bad = batch;
+  bad.ranges()[0].to_node(2);
+  EXPECT_EQ(server::validate(bad, limits)->reason, Rejection::kUnknownPeer);
+  bad = batch;
+  bad.ranges()[0].to_node(64);
+  EXPECT_EQ(server::validate(bad, limits)->reason, Rejection::kUnknownPeer);
+  bad = batch;
+  bad.ranges()[0].from_node(5);
+  EXPECT_EQ(server::validate(bad, limits)->reason, Rejection::kRobotId);
+  bad = batch;
+  bad.ranges()[0].distance_m(std::nanf(""));
+  EXPECT_EQ(server::validate(bad, limits)->reason, Rejection::kNonFinite);
+  bad = batch;
+  bad.ranges()[0].distance_m(-1.0f);
+  EXPECT_EQ(server::validate(bad, limits)->reason, Rejection::kBadRange);
+  bad = batch;
+  bad.ranges()[0].keyframe_T_body().orientation() = {0.0, 0.0, 0.0, 0.5};
+  EXPECT_EQ(server::validate(bad, limits)->reason, Rejection::kBadPose);
+  bad = batch;
+  bad.schema_version(0);
+  EXPECT_EQ(server::validate(bad, limits)->reason, Rejection::kSchemaVersion);
+}
+
+TEST(Validation, EveryReasonHasAName) {
+  for (int i = 0; i < static_cast<int>(Rejection::kCount); ++i)
+    EXPECT_STRNE(server::to_string(static_cast<Rejection>(i)), "unknown") << i;
+}
+
+TEST(KeyframeStore, OrderAndDuplicatesPerSession) {
+  server::KeyframeStore store;
+  EXPECT_FALSE(store.insert(good(1, 0)));
+  EXPECT_FALSE(store.insert(good(1, 1)));
+  EXPECT_EQ(store.insert(good(1, 1))->reason, Rejection::kDuplicate);
+  EXPECT_FALSE(store.insert(good(1, 3)));
+  EXPECT_EQ(store.insert(good(1, 2))->reason, Rejection::kOutOfOrder);
+  EXPECT_FALSE(store.insert(good(2, 0)));  // another robot has its own order
+  auto restarted = good(1, 0);
+  restarted.session_id(6);  // a restarted robot starts a new session at index 0
+  EXPECT_FALSE(store.insert(restarted));
+  EXPECT_EQ(store.keyframe_count(1), 4u);
+  EXPECT_EQ(store.sessions(1).size(), 2u);
+  EXPECT_EQ(store.total_keyframes(), 5u);
+  EXPECT_TRUE(store.sessions(9).empty());
+}
