@@ -23,8 +23,10 @@
       </transport_descriptor>
     </transport_descriptors>
 
-    <!-- (a) Same host or LAN: shared memory where both ends are local, UDPv4 otherwise. -->
-    <participant profile_name="colrio.participant.shm_udp" is_default_profile="true">
+    <!-- (a) Shared memory where both ends are on one host, UDPv4 otherwise. Not the default: after a
+         process on the host is killed with SIGKILL, a restarted one sometimes received nothing over
+         its stale shared-memory port (seen here in 1 of 5 restart tests). -->
+    <participant profile_name="colrio.participant.shm_udp">
       <rtps>
         <useBuiltinTransports>false</useBuiltinTransports>
         <userTransports>
@@ -40,8 +42,9 @@
       </rtps>
     </participant>
 
-    <!-- (b) UDPv4 only: what a radio link carries, and what the link-impairment experiments use. -->
-    <participant profile_name="colrio.participant.udp">
+    <!-- (b) UDPv4 only, the default: what a radio link carries, and what the link-impairment
+         experiments use. -->
+    <participant profile_name="colrio.participant.udp" is_default_profile="true">
       <rtps>
         <useBuiltinTransports>false</useBuiltinTransports>
         <userTransports>

@@ -20,9 +20,13 @@ CentralServer::CentralServer(ServerConfig config) : config_(std::move(config)) {
   std::filesystem::create_directories(config_.out_dir);
   journal_.open(config_.out_dir + "/keyframes.csv");
   status_csv_.open(config_.out_dir + "/status.csv");
-  if (!journal_ || !status_csv_) throw std::runtime_error("cannot write to output directory '" + config_.out_dir + "'");
+  nodes_csv_.open(config_.out_dir + "/nodes.csv");
+  if (!journal_ || !status_csv_ || !nodes_csv_)
+    throw std::runtime_error("cannot write to output directory '" + config_.out_dir + "'");
   journal_ << "robot_id,session_id,index,stamp,cloud_bytes,points\n";
   status_csv_ << "uptime_s,topic,bytes_sent,samples_sent,bytes_received,samples_received\n";
+  nodes_csv_ << "server_uptime_s,node_id,session_id,node_uptime_s,cpu_percent,rss_bytes,topic,bytes_sent,"
+                "samples_sent,bytes_received,samples_received\n";
 
   participant_ = qos::create_participant(config_.dds);
   publisher_ = participant_->create_publisher(dds::PUBLISHER_QOS_DEFAULT);
@@ -31,6 +35,8 @@ CentralServer::CentralServer(ServerConfig config) : config_(std::move(config)) {
 
   status_ = std::make_unique<qos::Writer<msgs::NodeStatus, msgs::NodeStatusPubSubType>>(
       participant_, publisher_, qos::topic::kStatus, qos::profile::kStatusWriter, traffic_);
+  node_status_ = std::make_unique<qos::Reader<msgs::NodeStatus, msgs::NodeStatusPubSubType>>(
+      participant_, subscriber_, qos::topic::kStatus, qos::profile::kStatusReader, traffic_, 256);
   ranges_ = std::make_unique<qos::Reader<msgs::RangeBatch, msgs::RangeBatchPubSubType>>(
       participant_, subscriber_, qos::topic::kRange, qos::profile::kRangeReader, traffic_, config_.queue_capacity);
   keyframes_ = std::make_unique<qos::Reader<msgs::Keyframe, msgs::KeyframePubSubType>>(
@@ -53,6 +59,7 @@ CentralServer::~CentralServer() {
   if (range_thread_.joinable()) range_thread_.join();
   keyframes_.reset();
   ranges_.reset();
+  node_status_.reset();
   status_.reset();
   corrections_.clear();
   qos::destroy_participant(participant_);
@@ -207,11 +214,28 @@ void CentralServer::publish_status() {
   status_->write(s);
 }
 
+// Every node's own traffic counters over time (robots count what they send and receive), so
+// reports can plot uplink and downlink per robot. Best effort: a lost status only thins the curve.
+void CentralServer::record_node_statuses() {
+  qos::Received<msgs::NodeStatus> item;
+  while (node_status_->pop(item, std::chrono::milliseconds(0))) {
+    const auto& s = item.msg;
+    if (s.schema_version() != msgs::NODE_STATUS_SCHEMA_VERSION || s.node_id() == msgs::SERVER_NODE_ID) continue;
+    for (const auto& t : s.traffic())
+      nodes_csv_ << std::fixed << std::setprecision(3) << process_.uptime_s() << ',' << s.node_id() << ','
+                 << s.session_id() << ',' << s.uptime_s() << ',' << s.cpu_percent() << ',' << s.rss_bytes() << ','
+                 << t.topic() << ',' << t.bytes_sent() << ',' << t.samples_sent() << ',' << t.bytes_received() << ','
+                 << t.samples_received() << '\n';
+  }
+  nodes_csv_.flush();
+}
+
 void CentralServer::run(const std::atomic<bool>& stop) {
   auto next_status = std::chrono::steady_clock::now();
   while (!stop) {
     handle_liveliness_events();
     publish_corrections();
+    record_node_statuses();
     if (std::chrono::steady_clock::now() >= next_status) {
       publish_status();
       next_status += std::chrono::duration_cast<std::chrono::steady_clock::duration>(

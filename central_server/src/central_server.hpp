@@ -52,6 +52,7 @@ class CentralServer {
   void handle_liveliness_events();
   void publish_corrections();
   void publish_status();
+  void record_node_statuses();
   void reject(const char* what, std::uint16_t robot, std::uint32_t index, const Problem& problem);
   void write_outputs();
 
@@ -64,6 +65,7 @@ class CentralServer {
   std::unique_ptr<qos::Reader<msgs::Keyframe, msgs::KeyframePubSubType>> keyframes_;
   std::unique_ptr<qos::Reader<msgs::RangeBatch, msgs::RangeBatchPubSubType>> ranges_;
   std::unique_ptr<qos::Writer<msgs::NodeStatus, msgs::NodeStatusPubSubType>> status_;
+  std::unique_ptr<qos::Reader<msgs::NodeStatus, msgs::NodeStatusPubSubType>> node_status_;
   std::map<std::uint16_t, std::unique_ptr<qos::Writer<msgs::Correction, msgs::CorrectionPubSubType>>> corrections_;
 
   std::atomic<bool> workers_stop_{false};
@@ -75,7 +77,7 @@ class CentralServer {
   std::map<eprosima::fastdds::dds::InstanceHandle_t, std::uint16_t> writer_robot_;
   std::array<std::uint64_t, static_cast<std::size_t>(Rejection::kCount)> rejections_{};
   std::uint64_t range_batches_ = 0, range_count_ = 0;
-  std::ofstream journal_, status_csv_;
+  std::ofstream journal_, status_csv_, nodes_csv_;
 
   std::mutex events_mutex_;
   std::deque<LivelinessEvent> events_;  // bounded: a handful of writers change state at a time

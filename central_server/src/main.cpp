@@ -5,6 +5,7 @@
 #include <cstdio>
 
 #include <CLI/CLI.hpp>
+#include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
 
 #include <colrio/qos/config.hpp>
@@ -29,7 +30,7 @@ int main(int argc, char** argv) {
   app.add_option("-d,--domain", domain, "DDS domain id, 0..232 (overrides dds.domain; default 0)")
       ->check(CLI::Range(0, 232));
   app.add_option("-o,--out", out_dir, "output directory (overrides out_dir; default ./server_out)");
-  app.add_option("--transport", transport, "shm_udp | udp | discovery_client (overrides dds.transport)")
+  app.add_option("--transport", transport, "udp | shm_udp | discovery_client (overrides dds.transport; default udp)")
       ->check(CLI::IsMember({"shm_udp", "udp", "discovery_client"}));
   app.add_option("--discovery-server", discovery_server, "host:port of a Fast DDS discovery server");
   app.add_option("--profiles", profiles, "Fast DDS XML QoS profiles (default: qos/colrio_profiles.xml)")
@@ -38,6 +39,7 @@ int main(int argc, char** argv) {
   app.add_option("--log-level", log_level, "trace | debug | info | warn | error")
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error"}));
   CLI11_PARSE(app, argc, argv);
+  spdlog::set_default_logger(spdlog::stderr_color_mt("colrio"));  // logs on stderr, stdout stays free
   spdlog::set_level(spdlog::level::from_str(log_level));
   spdlog::set_pattern("[%H:%M:%S.%e] [central_server] [%l] %v");
 

@@ -2,7 +2,7 @@
 robot_id: 0
 dds:
   domain: 0
-  transport: shm_udp                # shm_udp | udp | discovery_client
+  transport: udp                    # udp | shm_udp | discovery_client
   discovery_server: 127.0.0.1:11811
   keyframe_rate_kBps: 0             # flow-controller budget for keyframes; 0 = unlimited
 source: generator                   # synthetic keyframes (the dataset source comes with the simulator)

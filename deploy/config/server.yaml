@@ -1,7 +1,7 @@
 # central_server configuration. Every key is optional; flags given on the command line win.
 dds:
   domain: 0                         # DDS domain id, 0..232
-  transport: shm_udp                # shm_udp | udp | discovery_client
+  transport: udp                    # udp | shm_udp | discovery_client
   discovery_server: 127.0.0.1:11811 # for discovery_client: `fastdds discovery -i 0 -l 127.0.0.1 -p 11811`
   # profiles: /path/to/colrio_profiles.xml   (default: the qos/ file of this build)
 out_dir: server_out                 # robot_<id>.tum, keyframes.csv, status.csv, summary.json

@@ -4,6 +4,7 @@
 #include <csignal>
 
 #include <CLI/CLI.hpp>
+#include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
 
 #include <colrio/qos/config.hpp>
@@ -34,7 +35,7 @@ int main(int argc, char** argv) {
   app.add_option("--rate", rate, "generator: keyframes per second (default 10)")->check(CLI::Range(0.001, 1000.0));
   app.add_option("--robots", robots, "generator: number of robots in the swarm, for ranges (default 3)")
       ->check(CLI::Range(1, 65534));
-  app.add_option("--transport", transport, "shm_udp | udp | discovery_client (overrides dds.transport)")
+  app.add_option("--transport", transport, "udp | shm_udp | discovery_client (overrides dds.transport; default udp)")
       ->check(CLI::IsMember({"shm_udp", "udp", "discovery_client"}));
   app.add_option("--discovery-server", discovery_server, "host:port of a Fast DDS discovery server");
   app.add_option("--profiles", profiles, "Fast DDS XML QoS profiles (default: qos/colrio_profiles.xml)")
@@ -45,6 +46,7 @@ int main(int argc, char** argv) {
   app.add_option("--log-level", log_level, "trace | debug | info | warn | error")
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error"}));
   CLI11_PARSE(app, argc, argv);
+  spdlog::set_default_logger(spdlog::stderr_color_mt("colrio"));  // logs on stderr, stdout stays free
   spdlog::set_level(spdlog::level::from_str(log_level));
 
   try {

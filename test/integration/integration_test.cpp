@@ -4,6 +4,7 @@
 
 #include <csignal>
 #include <thread>
+#include <algorithm>
 #include <map>
 #include <memory>
 #include <regex>
@@ -110,7 +111,25 @@ TEST_F(Mission, EveryKeyframeArrivesOnceInOrder) {
   for (int r = 0; r < 3; ++r) robots.push_back(start_robot(r));
   ASSERT_TRUE(wait_until([&] { return read_journal(journal("server")).lines >= 3 * kKeyframes; }, 60s))
       << read_journal(journal("server")).lines << " keyframes\n" << log("server");
-  std::this_thread::sleep_for(1s);  // a duplicate would show up here
+  // Robots report their own traffic in NodeStatus; the server records it per robot in nodes.csv.
+  auto keyframe_bytes_reported = [&](int robot) {
+    std::istringstream in(read_file(dir_ + "/server/nodes.csv"));
+    std::string line;
+    long long best = 0;
+    while (std::getline(in, line)) {
+      std::vector<std::string> f;
+      std::istringstream fields(line);
+      for (std::string x; std::getline(fields, x, ',');) f.push_back(x);
+      if (f.size() == 11 && f[1] == std::to_string(robot) && f[6] == "colrio/keyframe")
+        best = std::max(best, std::stoll(f[7]));
+    }
+    return best;
+  };
+  EXPECT_TRUE(wait_until([&] {
+    for (int r = 0; r < 3; ++r)
+      if (keyframe_bytes_reported(r) < 250000LL * kKeyframes) return false;
+    return true;
+  }, 15s)) << read_file(dir_ + "/server/nodes.csv");
   const auto summary = stop_server(*server, "server");
   const Journal j = read_journal(journal("server"));
   EXPECT_EQ(j.lines, 3u * kKeyframes);

@@ -43,7 +43,7 @@ struct ParticipantConfig {
   std::string name = "colrio";                  ///< participant name, shown by DDS tools
   int domain_id = 0;                            ///< 0..232
   std::string profiles_file;                    ///< empty: the default (see default_profiles_file)
-  std::string transport = "shm_udp";            ///< shm_udp | udp | discovery_client
+  std::string transport = "udp";                ///< udp | shm_udp | discovery_client
   std::string discovery_server = "127.0.0.1:11811";  ///< host:port, for discovery_client
   double keyframe_rate_kBps = 0.0;              ///< flow-controller budget, 0 = unlimited
 };
