@@ -1,0 +1,148 @@
+#include "colrio/backend/gnc.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "colrio/backend/chi_square.hpp"
+#include "colrio/backend/chordal_initialization.hpp"
+
+namespace colrio::backend {
+namespace {
+
+int factor_dimension(const Factor& f) { return std::holds_alternative<RangeFactor>(f) ? 1 : 6; }
+
+}  // namespace
+
+double tls_weight(double r2, double c2, double mu) {
+  if (r2 >= (mu + 1.0) / mu * c2) return 0.0;
+  if (r2 <= mu / (mu + 1.0) * c2) return 1.0;
+  return std::clamp(std::sqrt(c2 / r2) * std::sqrt(mu * (mu + 1.0)) - mu, 0.0, 1.0);
+}
+
+GncSummary gnc_tls(PoseGraph& graph, const GncOptions& options) {
+  GncSummary summary;
+  struct Graduated {
+    FactorId id;
+    double c2;
+  };
+  std::vector<Graduated> graduated;
+  const double c2_pose = chi_square_quantile(options.inlier_probability, 6);
+  const double c2_range = chi_square_quantile(options.inlier_probability, 1);
+  for (const auto& [id, entry] : graph.factors()) {
+    if (entry.known_inlier) {
+      graph.set_weight(id, 1.0);
+      continue;
+    }
+    graduated.push_back({id, factor_dimension(entry.factor) == 1 ? c2_range : c2_pose});
+    if (!options.warm_start) graph.set_weight(id, 1.0);
+  }
+
+  LevenbergMarquardt lm(graph, options.lm);
+  // The convex start: least squares over everything (or over the warm start's weights).
+  summary.lm_iterations += lm.optimize().iterations;
+
+  if (!graduated.empty()) {
+    // mu0 so that the largest residual sits just inside the non-convex region (paper, eq. 14).
+    double max_ratio = 0.0;
+    for (const Graduated& g : graduated)
+      if (graph.weight(g.id) > 0.0) max_ratio = std::max(max_ratio, graph.squared_mahalanobis(g.id) / g.c2);
+    double mu = 1.0 / (2.0 * max_ratio - 1.0);
+    if (max_ratio > 1.0) {
+      LevenbergMarquardtOptions inner = options.lm;
+      inner.max_iterations = options.inner_iterations;
+      lm.options() = inner;
+      for (int outer = 0; outer < options.max_outer_iterations; ++outer) {
+        ++summary.outer_iterations;
+        double change = 0.0;
+        bool binary = true;
+        for (const Graduated& g : graduated) {
+          const double w = tls_weight(graph.squared_mahalanobis(g.id), g.c2, mu);
+          change += std::abs(w - graph.weight(g.id));
+          binary = binary && (w == 0.0 || w == 1.0);
+          graph.set_weight(g.id, w);
+        }
+        if (binary && change == 0.0 && outer > 0) break;
+        summary.lm_iterations += lm.optimize().iterations;
+        mu *= options.mu_step;
+      }
+    }
+    // GNC ends at TLS (mu -> infinity), whose weights are binary: w = [r2 < c2]. Continue that
+    // alternation to a fixed point, with full solves, so that factors rejected while the estimate
+    // was still poor are re-admitted once the accepted ones have pulled it into place.
+    lm.options() = options.lm;
+    for (int round = 0; round <= options.max_tls_rounds; ++round) {
+      bool changed = false;
+      for (const Graduated& g : graduated) {
+        const double w = graph.squared_mahalanobis(g.id) < g.c2 ? 1.0 : 0.0;
+        changed = changed || w != graph.weight(g.id);
+        graph.set_weight(g.id, w);
+      }
+      if (!changed && round > 0) break;  // a fixed point, after at least one full solve
+      if (changed) ++summary.tls_rounds;
+      summary.lm_iterations += lm.optimize().iterations;
+    }
+    for (const Graduated& g : graduated)
+      if (graph.weight(g.id) == 0.0) summary.outliers.push_back(g.id);
+  }
+  if (graduated.empty()) summary.lm_iterations += lm.optimize().iterations;
+  summary.final_cost = graph.weighted_chi2();
+  return summary;
+}
+
+std::size_t gnc_tls_rotations(PoseGraph& graph, const GncOptions& options) {
+  const double c2 = chi_square_quantile(options.inlier_probability, 3);
+  std::vector<std::pair<FactorId, const BetweenFactor*>> graduated;
+  for (const auto& [id, entry] : graph.factors()) {
+    graph.set_weight(id, 1.0);
+    if (const auto* b = std::get_if<BetweenFactor>(&entry.factor); b && !entry.known_inlier) graduated.push_back({id, b});
+  }
+  if (graduated.empty()) return 0;
+  std::vector<double> r2(graduated.size());
+  ChordalRotations rotations(graph);
+  auto residuals = [&]() {
+    const std::map<Key, Eigen::Matrix3d> R = rotations.solve(graph);
+    double max_r2 = 0.0;
+    for (std::size_t k = 0; k < graduated.size(); ++k) {
+      const BetweenFactor& f = *graduated[k].second;
+      const Eigen::Vector3d e = geometry::so3_log(
+          Eigen::Matrix3d(f.measured.linear().transpose() * R.at(f.from).transpose() * R.at(f.to)));
+      r2[k] = e.dot(f.information.topLeftCorner<3, 3>() * e);
+      max_r2 = std::max(max_r2, r2[k]);
+    }
+    return max_r2;
+  };
+  const double max_r2 = residuals();
+  if (max_r2 > c2) {
+    double mu = c2 / (2.0 * max_r2 - c2);
+    for (int outer = 0; outer < options.max_outer_iterations; ++outer) {
+      bool binary = true;
+      double change = 0.0;
+      for (std::size_t k = 0; k < graduated.size(); ++k) {
+        const double w = tls_weight(r2[k], c2, mu);
+        binary = binary && (w == 0.0 || w == 1.0);
+        change += std::abs(w - graph.weight(graduated[k].first));
+        graph.set_weight(graduated[k].first, w);
+      }
+      if (binary && change == 0.0 && outer > 0) break;
+      residuals();
+      mu *= options.mu_step;
+    }
+  }
+  std::size_t rejected = 0;
+  for (std::size_t k = 0; k < graduated.size(); ++k) {
+    const bool inlier = r2[k] < c2;
+    graph.set_weight(graduated[k].first, inlier ? 1.0 : 0.0);
+    rejected += inlier ? 0 : 1;
+  }
+  return rejected;
+}
+
+GncSummary robust_optimize(PoseGraph& graph, const GncOptions& options) {
+  gnc_tls_rotations(graph, options);
+  chordal_initialization(graph);
+  GncOptions warm = options;
+  warm.warm_start = true;
+  return gnc_tls(graph, warm);
+}
+
+}  // namespace colrio::backend

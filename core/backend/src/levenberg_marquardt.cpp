@@ -1,0 +1,269 @@
+#include "colrio/backend/levenberg_marquardt.hpp"
+
+#include <array>
+#include <cmath>
+#include <cstdio>
+#include <functional>
+#include <unordered_map>
+
+#include <ceres/ceres.h>
+
+#include <Eigen/Cholesky>
+
+namespace colrio::backend {
+namespace {
+
+// A pose parameter block: [tx ty tz qx qy qz qw].
+using PoseBlock = std::array<double, 7>;
+
+PoseBlock to_block(const Eigen::Isometry3d& X) {
+  const Eigen::Quaterniond q(X.linear());
+  return {X.translation().x(), X.translation().y(), X.translation().z(), q.x(), q.y(), q.z(), q.w()};
+}
+
+Eigen::Isometry3d from_block(const double* b) {
+  return geometry::make_pose(Eigen::Quaterniond(b[6], b[3], b[4], b[5]), Eigen::Vector3d(b[0], b[1], b[2]));
+}
+
+// The pose manifold X (+) d = (R Exp(d_rot), t + d_trans) of factors.hpp. The factors give their
+// Jacobians directly in the 6-dim tangent; the cost functions below write them into the first six
+// columns of Ceres' 7-wide ambient block and PlusJacobian is [I6; 0], so the product Ceres forms
+// (ambient Jacobian times PlusJacobian) is exactly the tangent Jacobian, without the quaternion
+// chain rule there and back.
+class PoseManifold final : public ceres::Manifold {
+ public:
+  int AmbientSize() const override { return 7; }
+  int TangentSize() const override { return 6; }
+  bool Plus(const double* x, const double* delta, double* x_plus_delta) const override {
+    const Eigen::Map<const Eigen::Quaterniond> q(x + 3);
+    const Eigen::Map<const Eigen::Vector3d> d_rot(delta), d_trans(delta + 3);
+    Eigen::Map<Eigen::Quaterniond> q_out(x_plus_delta + 3);
+    q_out = (q * geometry::so3_exp(d_rot)).normalized();
+    Eigen::Map<Eigen::Vector3d> t_out(x_plus_delta);
+    t_out = Eigen::Map<const Eigen::Vector3d>(x) + d_trans;
+    return true;
+  }
+  bool PlusJacobian(const double*, double* jacobian) const override {
+    Eigen::Map<Eigen::Matrix<double, 7, 6, Eigen::RowMajor>> J(jacobian);
+    J.setZero();
+    J.topRows<6>().setIdentity();
+    return true;
+  }
+  bool Minus(const double* y, const double* x, double* y_minus_x) const override {
+    const Eigen::Map<const Eigen::Quaterniond> qx(x + 3), qy(y + 3);
+    Eigen::Map<Eigen::Vector3d> d_rot(y_minus_x), d_trans(y_minus_x + 3);
+    d_rot = geometry::so3_log(qx.conjugate() * qy);
+    d_trans = Eigen::Map<const Eigen::Vector3d>(y) - Eigen::Map<const Eigen::Vector3d>(x);
+    return true;
+  }
+  bool MinusJacobian(const double*, double* jacobian) const override {
+    Eigen::Map<Eigen::Matrix<double, 6, 7, Eigen::RowMajor>> J(jacobian);
+    J.setZero();
+    J.leftCols<6>().setIdentity();
+    return true;
+  }
+};
+
+template <int N>
+Eigen::Matrix<double, N, N> sqrt_information(const Eigen::Matrix<double, N, N>& information) {
+  // Upper factor U with U' U = Omega, so ||U e||^2 = e' Omega e.
+  return Eigen::LLT<Eigen::Matrix<double, N, N>>(information).matrixU();
+}
+
+// Writes a (rows x 6) tangent Jacobian into a row-major (rows x 7) ambient block.
+template <int Rows, typename Derived>
+void write_lifted(const Eigen::MatrixBase<Derived>& J, double* out) {
+  Eigen::Map<Eigen::Matrix<double, Rows, 7, Eigen::RowMajor>> block(out);
+  block.template leftCols<6>() = J;
+  block.col(6).setZero();
+}
+
+class BetweenCost final : public ceres::SizedCostFunction<6, 7, 7> {
+ public:
+  explicit BetweenCost(const BetweenFactor& f) : factor_(f), sqrt_info_(sqrt_information<6>(f.information)) {}
+  void set_weight(double w) { sqrt_weight_ = std::sqrt(w); }
+  bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override {
+    Matrix6d J_i, J_j;
+    const bool want = jacobians != nullptr;
+    const Vector6d e = factor_.error(from_block(parameters[0]), from_block(parameters[1]),
+                                     want && jacobians[0] ? &J_i : nullptr, want && jacobians[1] ? &J_j : nullptr);
+    const Matrix6d S = sqrt_weight_ * sqrt_info_;
+    Eigen::Map<Vector6d> r(residuals);
+    r = S * e;
+    if (want && jacobians[0]) write_lifted<6>(S * J_i, jacobians[0]);
+    if (want && jacobians[1]) write_lifted<6>(S * J_j, jacobians[1]);
+    return true;
+  }
+
+ private:
+  BetweenFactor factor_;
+  Matrix6d sqrt_info_;
+  double sqrt_weight_ = 1.0;
+};
+
+class PriorCost final : public ceres::SizedCostFunction<6, 7> {
+ public:
+  explicit PriorCost(const PriorFactor& f) : factor_(f), sqrt_info_(sqrt_information<6>(f.information)) {}
+  void set_weight(double w) { sqrt_weight_ = std::sqrt(w); }
+  bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override {
+    Matrix6d J;
+    const bool want = jacobians != nullptr && jacobians[0] != nullptr;
+    const Vector6d e = factor_.error(from_block(parameters[0]), want ? &J : nullptr);
+    const Matrix6d S = sqrt_weight_ * sqrt_info_;
+    Eigen::Map<Vector6d> r(residuals);
+    r = S * e;
+    if (want) write_lifted<6>(S * J, jacobians[0]);
+    return true;
+  }
+
+ private:
+  PriorFactor factor_;
+  Matrix6d sqrt_info_;
+  double sqrt_weight_ = 1.0;
+};
+
+class RangeCost final : public ceres::SizedCostFunction<1, 7, 7> {
+ public:
+  explicit RangeCost(const RangeFactor& f) : factor_(f), inv_sigma_(1.0 / std::sqrt(f.variance)) {}
+  void set_weight(double w) { sqrt_weight_ = std::sqrt(w); }
+  bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override {
+    Eigen::Matrix<double, 1, 6> J_i, J_j;
+    const bool want = jacobians != nullptr;
+    const double e = factor_.error(from_block(parameters[0]), from_block(parameters[1]),
+                                   want && jacobians[0] ? &J_i : nullptr, want && jacobians[1] ? &J_j : nullptr);
+    const double s = sqrt_weight_ * inv_sigma_;
+    residuals[0] = s * e;
+    if (want && jacobians[0]) write_lifted<1>(s * J_i, jacobians[0]);
+    if (want && jacobians[1]) write_lifted<1>(s * J_j, jacobians[1]);
+    return true;
+  }
+
+ private:
+  RangeFactor factor_;
+  double inv_sigma_;
+  double sqrt_weight_ = 1.0;
+};
+
+// Per-iteration progress on stderr (Ceres' own progress goes to stdout, which benchmarks reserve).
+class StderrProgress final : public ceres::IterationCallback {
+ public:
+  ceres::CallbackReturnType operator()(const ceres::IterationSummary& s) override {
+    std::fprintf(stderr, "lm %3d cost %.9e step %s radius %.2e time %.3f s\n", s.iteration, s.cost,
+                 s.step_is_successful ? "ok " : "rej", s.trust_region_radius, s.iteration_time_in_seconds);
+    return ceres::SOLVER_CONTINUE;
+  }
+};
+
+}  // namespace
+
+struct LevenbergMarquardt::Problem {
+  PoseManifold manifold;  // declared first: outlives the ceres::Problem that refers to it
+  ceres::Problem problem;
+  std::unordered_map<Key, PoseBlock> blocks;
+  // Weight setters per factor id, so reweighting needs no rebuild.
+  std::unordered_map<FactorId, std::function<void(double)>> set_weight;
+
+  Problem() : problem(options()) {}
+  static ceres::Problem::Options options() {
+    ceres::Problem::Options o;
+    o.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+    return o;
+  }
+
+  double* block(Key key, const PoseGraph& graph) {
+    auto [it, inserted] = blocks.try_emplace(key);
+    if (inserted) {
+      it->second = to_block(graph.pose(key));
+      problem.AddParameterBlock(it->second.data(), 7, &manifold);
+    }
+    return it->second.data();
+  }
+
+  // Built from the same poses and the same factors of positive weight? Factors of weight zero are
+  // left out of the problem, so rejected outliers add no fill-in to the sparse factorisation.
+  bool matches(const PoseGraph& graph) const {
+    std::size_t active = 0;
+    for (const auto& [id, entry] : graph.factors()) {
+      if (entry.weight <= 0.0) continue;
+      ++active;
+      if (!set_weight.count(id)) return false;
+    }
+    if (active != set_weight.size() || graph.poses().size() != blocks.size()) return false;
+    for (const auto& [key, pose] : graph.poses())
+      if (!blocks.count(key)) return false;
+    return true;
+  }
+};
+
+LevenbergMarquardt::LevenbergMarquardt(PoseGraph& graph, LevenbergMarquardtOptions options)
+    : graph_(graph), options_(options) {}
+
+LevenbergMarquardt::~LevenbergMarquardt() = default;
+
+OptimizationSummary LevenbergMarquardt::optimize() {
+  if (!problem_ || !problem_->matches(graph_)) {
+    problem_ = std::make_unique<Problem>();
+    Problem& p = *problem_;
+    bool has_prior = false;
+    for (const auto& [id, entry] : graph_.factors()) {
+      if (entry.weight <= 0.0) continue;
+      if (const auto* b = std::get_if<BetweenFactor>(&entry.factor)) {
+        auto* cost = new BetweenCost(*b);
+        p.problem.AddResidualBlock(cost, nullptr, p.block(b->from, graph_), p.block(b->to, graph_));
+        p.set_weight[id] = [cost](double w) { cost->set_weight(w); };
+      } else if (const auto* prior = std::get_if<PriorFactor>(&entry.factor)) {
+        auto* cost = new PriorCost(*prior);
+        p.problem.AddResidualBlock(cost, nullptr, p.block(prior->key, graph_));
+        p.set_weight[id] = [cost](double w) { cost->set_weight(w); };
+        has_prior = true;
+      } else {
+        const auto& r = std::get<RangeFactor>(entry.factor);
+        auto* cost = new RangeCost(r);
+        p.problem.AddResidualBlock(cost, nullptr, p.block(r.from, graph_), p.block(r.to, graph_));
+        p.set_weight[id] = [cost](double w) { cost->set_weight(w); };
+      }
+    }
+    for (const auto& [key, pose] : graph_.poses()) p.block(key, graph_);  // unconstrained poses stay put
+    for (const Key k : graph_.fixed()) p.problem.SetParameterBlockConstant(p.blocks.at(k).data());
+    if (graph_.fixed().empty() && !has_prior && !graph_.poses().empty())
+      p.problem.SetParameterBlockConstant(p.blocks.at(graph_.poses().begin()->first).data());
+  }
+  Problem& p = *problem_;
+  for (auto& [key, block] : p.blocks) block = to_block(graph_.pose(key));
+  for (const auto& [id, entry] : graph_.factors())
+    if (entry.weight > 0.0) p.set_weight.at(id)(entry.weight);
+
+  ceres::Solver::Options o;
+  o.minimizer_type = ceres::TRUST_REGION;
+  o.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
+  o.linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;
+  o.sparse_linear_algebra_library_type = ceres::SUITE_SPARSE;
+  o.max_num_iterations = options_.max_iterations;
+  o.initial_trust_region_radius = options_.initial_trust_region_radius;
+  o.function_tolerance = options_.function_tolerance;
+  o.gradient_tolerance = options_.gradient_tolerance;
+  o.parameter_tolerance = options_.parameter_tolerance;
+  o.num_threads = options_.num_threads;
+  o.minimizer_progress_to_stdout = false;
+  o.logging_type = options_.verbose ? ceres::PER_MINIMIZER_ITERATION : ceres::SILENT;
+  StderrProgress progress;
+  if (options_.verbose) o.callbacks.push_back(&progress);
+  ceres::Solver::Summary s;
+  ceres::Solve(o, &p.problem, &s);
+
+  for (const auto& [key, block] : p.blocks) graph_.set_pose(key, from_block(block.data()));
+  OptimizationSummary out;
+  out.iterations = s.num_successful_steps + s.num_unsuccessful_steps;
+  out.initial_cost = s.initial_cost;
+  out.final_cost = s.final_cost;
+  out.converged = s.termination_type == ceres::CONVERGENCE;
+  out.message = options_.verbose ? s.FullReport() : s.BriefReport();
+  return out;
+}
+
+OptimizationSummary optimize(PoseGraph& graph, const LevenbergMarquardtOptions& options) {
+  LevenbergMarquardt lm(graph, options);
+  return lm.optimize();
+}
+
+}  // namespace colrio::backend

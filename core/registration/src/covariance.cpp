@@ -1,0 +1,68 @@
+#include "colrio/registration/covariance.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+#include <string>
+
+#include <Eigen/Eigenvalues>
+
+namespace colrio::registration {
+
+Eigen::Matrix3d plane_regularised(const Eigen::Matrix3d& sample_covariance) {
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> solver;
+  solver.computeDirect(sample_covariance);  // eigenvalues ascending
+  const Eigen::Matrix3d& U = solver.eigenvectors();
+  const Eigen::Vector3d values(kPlaneEpsilon, 1.0, 1.0);
+  return U * values.asDiagonal() * U.transpose();
+}
+
+void estimate_covariances(const std::vector<Eigen::Vector3f>& points, const KdTree& tree, int k,
+                          ThreadPool& pool, std::vector<Eigen::Matrix3d>& covariances) {
+  if (k < 3 || k > KdTree::kMaxK)
+    throw std::invalid_argument("estimate_covariances: k must be in 3.." + std::to_string(KdTree::kMaxK));
+  if (tree.size() != points.size())
+    throw std::invalid_argument("estimate_covariances: tree was built on a different cloud");
+  covariances.resize(points.size());
+  // Queries in the tree's leaf order, so each is a spatial neighbour of the previous one, whose
+  // k-th neighbour distance r then bounds this search: all k lie within r + |q - q_prev|.
+  const std::vector<std::int32_t>& order = tree.leaf_order();
+  const std::size_t n = points.size();
+  const int chunks = static_cast<int>((n + kChunkSize - 1) / kChunkSize);
+  pool.run(chunks, [&](int chunk) {
+    int idx[KdTree::kMaxK];
+    float d2[KdTree::kMaxK];
+    float previous_radius = -1.f;
+    Eigen::Vector3f previous_query = Eigen::Vector3f::Zero();
+    const std::size_t end = std::min(n, (static_cast<std::size_t>(chunk) + 1) * kChunkSize);
+    for (std::size_t o = static_cast<std::size_t>(chunk) * kChunkSize; o < end; ++o) {
+      const auto i = static_cast<std::size_t>(order[o]);
+      const Eigen::Vector3f& q = points[i];
+      float bound = std::numeric_limits<float>::infinity();
+      if (previous_radius >= 0.f) {
+        const float r = previous_radius + (q - previous_query).norm();
+        bound = r * r * (1.f + 1e-5f) + 1e-12f;  // margin for rounding: the bound must hold
+      }
+      const int found = tree.knn(q, k, idx, d2, bound);
+      previous_radius = found == k ? std::sqrt(d2[k - 1]) : -1.f;
+      previous_query = q;
+      if (found < 5) {
+        covariances[i].setIdentity();
+        continue;
+      }
+      // Moments about the query point keep the sums small (no cancellation far from the origin).
+      Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+      Eigen::Matrix3d outer = Eigen::Matrix3d::Zero();
+      for (int j = 0; j < found; ++j) {
+        const Eigen::Vector3d d = (points[static_cast<std::size_t>(idx[j])] - q).cast<double>();
+        sum += d;
+        outer.noalias() += d * d.transpose();
+      }
+      const Eigen::Vector3d mean = sum / found;
+      covariances[i] = plane_regularised(outer / found - mean * mean.transpose());
+    }
+  });
+}
+
+}  // namespace colrio::registration
