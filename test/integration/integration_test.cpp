@@ -67,13 +67,13 @@ class Mission : public ::testing::Test {
   }
 
   std::unique_ptr<Process> start_robot(int id, int keyframes = kKeyframes, double rate = 20.0,
-                                       const std::string& tag = "") {
+                                       const std::string& tag = "", std::vector<std::string> extra = {}) {
     const std::string name = "robot" + std::to_string(id) + tag;
-    return std::make_unique<Process>(
-        std::vector<std::string>{ROBOT_NODE, "--robot-id", std::to_string(id), "--domain", std::to_string(domain_),
-                                 "--keyframes", std::to_string(keyframes), "--rate", std::to_string(rate),
-                                 "--robots", "3", "--out", dir_ + "/" + name},
-        dir_ + "/" + name + ".log");
+    std::vector<std::string> argv = {ROBOT_NODE, "--robot-id", std::to_string(id), "--domain", std::to_string(domain_),
+                                     "--keyframes", std::to_string(keyframes), "--rate", std::to_string(rate),
+                                     "--robots", "3", "--out", dir_ + "/" + name};
+    argv.insert(argv.end(), extra.begin(), extra.end());
+    return std::make_unique<Process>(argv, dir_ + "/" + name + ".log");
   }
 
   std::string journal(const std::string& server) const { return dir_ + "/" + server + "/keyframes.csv"; }
@@ -249,4 +249,21 @@ TEST_F(Mission, MalformedKeyframesRejectedGoodOnesKept) {
                            "robot=200 index=0 reason=robot_id", "robot=7 index=0 reason=duplicate",
                            "robot=7 index=3 reason=out_of_order"})
     EXPECT_NE(server_log.find(line), std::string::npos) << line << "\n" << server_log;
+}
+
+// The discovery-server participant profile: robots and server find each other only through a
+// Fast DDS discovery server (fastdds-tools) at a configured address, and everything arrives.
+TEST_F(Mission, DiscoveryServerProfile) {
+  const std::string port = std::to_string(20000 + colrio::test::random_domain() * 97 % 20000);
+  const std::string address = "127.0.0.1:" + port;
+  Process discovery({FAST_DISCOVERY_SERVER, "-i", "0", "-l", "127.0.0.1", "-p", port}, dir_ + "/discovery.log");
+  ASSERT_TRUE(wait_until([&] { return log("discovery").find("Server is running") != std::string::npos; }, 10s))
+      << log("discovery");
+  const std::vector<std::string> client = {"--transport", "discovery_client", "--discovery-server", address};
+  auto server = start_server("server", client);
+  std::vector<std::unique_ptr<Process>> robots;
+  for (int r = 0; r < 2; ++r) robots.push_back(start_robot(r, 20, 20.0, "", client));
+  ASSERT_TRUE(wait_until([&] { return read_journal(journal("server")).lines >= 2 * 20; }, 60s)) << log("server");
+  stop_server(*server, "server");
+  expect_every_keyframe_once_in_order(read_journal(journal("server")), 2, 20);
 }
