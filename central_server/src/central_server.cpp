@@ -10,6 +10,7 @@
 
 #include <colrio/io/trajectory.hpp>
 #include <colrio/msgs/convert.hpp>
+#include <colrio/qos/node_status.hpp>
 
 namespace colrio::server {
 
@@ -174,30 +175,12 @@ void CentralServer::publish_corrections() {
 }
 
 void CentralServer::publish_status() {
-  msgs::NodeStatus s;
-  s.schema_version(msgs::NODE_STATUS_SCHEMA_VERSION);
-  s.node_id(msgs::SERVER_NODE_ID);
-  s.uptime_s(process_.uptime_s());
-  s.cpu_percent(process_.cpu_percent());
-  s.rss_bytes(qos::ProcessStats::rss_bytes());
-  for (const auto& t : traffic_.snapshot()) {
-    msgs::TopicTraffic tt;
-    tt.topic(t.topic.substr(0, 64));
-    tt.bytes_sent(t.bytes_sent);
-    tt.samples_sent(t.samples_sent);
-    tt.bytes_received(t.bytes_received);
-    tt.samples_received(t.samples_received);
-    if (s.traffic().size() < 16) s.traffic().push_back(tt);
+  msgs::NodeStatus s = qos::make_node_status(msgs::SERVER_NODE_ID, 0, process_, traffic_);
+  for (const auto& t : traffic_.snapshot())
     status_csv_ << std::fixed << std::setprecision(3) << s.uptime_s() << ',' << t.topic << ',' << t.bytes_sent
                 << ',' << t.samples_sent << ',' << t.bytes_received << ',' << t.samples_received << '\n';
-  }
   status_csv_.flush();
-  auto add = [&s](const std::string& name, std::uint64_t value) {
-    msgs::Counter c;
-    c.name(name);
-    c.value(value);
-    if (s.counters().size() < 64) s.counters().push_back(c);
-  };
+  auto add = [&s](const std::string& name, std::uint64_t value) { qos::add_counter(s, name, value); };
   {
     std::lock_guard<std::mutex> lock(state_mutex_);
     add("keyframes", store_.total_keyframes());

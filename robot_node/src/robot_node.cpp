@@ -9,6 +9,7 @@
 
 #include <colrio/codec/cloud_codec.hpp>
 #include <colrio/msgs/convert.hpp>
+#include <colrio/qos/node_status.hpp>
 
 #include "keyframe_generator.hpp"
 
@@ -101,28 +102,8 @@ void RobotNode::correction_worker() {
 }
 
 void RobotNode::publish_status() {
-  msgs::NodeStatus s;
-  s.schema_version(msgs::NODE_STATUS_SCHEMA_VERSION);
-  s.node_id(config_.robot_id);
-  s.session_id(session_id_);
-  s.uptime_s(process_.uptime_s());
-  s.cpu_percent(process_.cpu_percent());
-  s.rss_bytes(qos::ProcessStats::rss_bytes());
-  for (const auto& t : traffic_.snapshot()) {
-    msgs::TopicTraffic tt;
-    tt.topic(t.topic.substr(0, 64));
-    tt.bytes_sent(t.bytes_sent);
-    tt.samples_sent(t.samples_sent);
-    tt.bytes_received(t.bytes_received);
-    tt.samples_received(t.samples_received);
-    if (s.traffic().size() < 16) s.traffic().push_back(tt);
-  }
-  auto add = [&s](const char* name, std::uint64_t value) {
-    msgs::Counter c;
-    c.name(name);
-    c.value(value);
-    s.counters().push_back(c);
-  };
+  msgs::NodeStatus s = qos::make_node_status(config_.robot_id, session_id_, process_, traffic_);
+  auto add = [&s](const char* name, std::uint64_t value) { qos::add_counter(s, name, value); };
   add("keyframes_sent", keyframes_sent_);
   add("write_failures", write_failures_);
   add("corrections_received", corrections_received_);

@@ -6,7 +6,9 @@
 
 #include <colrio/msgs/KeyframePubSubTypes.h>
 #include <colrio/qos/config.hpp>
+#include <colrio/msgs/NodeStatusPubSubTypes.h>
 #include <colrio/qos/endpoint.hpp>
+#include <colrio/qos/node_status.hpp>
 #include <colrio/qos/participant.hpp>
 
 namespace fdds = eprosima::fastdds::dds;
@@ -131,4 +133,25 @@ TEST(Traffic, SerializedSizeMatchesTheWire) {
   eprosima::fastrtps::rtps::SerializedPayload_t payload(size);
   ASSERT_TRUE(type.serialize(&kf, &payload));
   EXPECT_EQ(payload.length, size);
+}
+
+TEST(NodeStatus, CarriesTrafficAndCountersWithinTheIdlBounds) {
+  Traffic traffic;
+  for (int i = 0; i < 20; ++i) traffic.topic("topic" + std::to_string(100 + i)).sent(10 + i);
+  ProcessStats process;
+  auto status = make_node_status(3, 77, process, traffic);
+  EXPECT_EQ(status.node_id(), 3);
+  EXPECT_EQ(status.session_id(), 77u);
+  EXPECT_EQ(status.schema_version(), colrio::msgs::NODE_STATUS_SCHEMA_VERSION);
+  ASSERT_EQ(status.traffic().size(), 16u);
+  EXPECT_EQ(status.traffic()[0].topic(), "topic100");
+  EXPECT_EQ(status.traffic()[0].bytes_sent(), 10u);
+  EXPECT_GT(status.rss_bytes(), 0u);
+  for (int i = 0; i < 70; ++i) add_counter(status, "c" + std::to_string(i), i);
+  ASSERT_EQ(status.counters().size(), 64u);
+  EXPECT_EQ(status.counters()[5].value(), 5u);
+  // It serialises: the bounded sequences are respected.
+  colrio::msgs::NodeStatusPubSubType type;
+  eprosima::fastrtps::rtps::SerializedPayload_t payload(serialized_size<colrio::msgs::NodeStatusPubSubType>(status));
+  EXPECT_TRUE(type.serialize(&status, &payload));
 }

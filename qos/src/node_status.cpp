@@ -1,0 +1,40 @@
+#include "colrio/qos/node_status.hpp"
+
+namespace colrio::qos {
+
+namespace {
+constexpr std::size_t kMaxTopics = 16;    // NodeStatus.traffic bound
+constexpr std::size_t kMaxCounters = 64;  // NodeStatus.counters bound
+}  // namespace
+
+msgs::NodeStatus make_node_status(std::uint16_t node_id, std::uint32_t session_id, ProcessStats& process,
+                                  const Traffic& traffic) {
+  msgs::NodeStatus s;
+  s.schema_version(msgs::NODE_STATUS_SCHEMA_VERSION);
+  s.node_id(node_id);
+  s.session_id(session_id);
+  s.uptime_s(process.uptime_s());
+  s.cpu_percent(process.cpu_percent());
+  s.rss_bytes(ProcessStats::rss_bytes());
+  for (const auto& t : traffic.snapshot()) {
+    if (s.traffic().size() >= kMaxTopics) break;
+    msgs::TopicTraffic tt;
+    tt.topic(t.topic.substr(0, 64));
+    tt.bytes_sent(t.bytes_sent);
+    tt.samples_sent(t.samples_sent);
+    tt.bytes_received(t.bytes_received);
+    tt.samples_received(t.samples_received);
+    s.traffic().push_back(tt);
+  }
+  return s;
+}
+
+void add_counter(msgs::NodeStatus& status, const std::string& name, std::uint64_t value) {
+  if (status.counters().size() >= kMaxCounters) return;
+  msgs::Counter c;
+  c.name(name.substr(0, 48));
+  c.value(value);
+  status.counters().push_back(c);
+}
+
+}  // namespace colrio::qos
