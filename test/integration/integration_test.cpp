@@ -31,9 +31,13 @@ struct Journal {
   std::size_t lines = 0;
 };
 
+// Reads the server's journal while it is being written: a last line without its newline is not
+// complete yet and is left for the next read.
 Journal read_journal(const std::string& path) {
   Journal j;
-  std::istringstream in(read_file(path));
+  std::string text = read_file(path);
+  text.erase(text.find_last_of('\n') == std::string::npos ? 0 : text.find_last_of('\n') + 1);
+  std::istringstream in(text);
   std::string line;
   std::getline(in, line);  // header
   while (std::getline(in, line)) {
