@@ -1,5 +1,6 @@
 #include "robot_node.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <filesystem>
 #include <iomanip>
@@ -170,7 +171,9 @@ void RobotNode::publish_generated(const std::atomic<bool>& stop) {
           std::chrono::duration<double>(config_.status_period_s));
     }
     next += period;
-    std::this_thread::sleep_until(next);
+    // Sleep in short steps so a signal stops even a slow generator promptly.
+    for (auto now = std::chrono::steady_clock::now(); !stop && now < next; now = std::chrono::steady_clock::now())
+      std::this_thread::sleep_for(std::min<std::chrono::steady_clock::duration>(50ms, next - now));
   }
   spdlog::info("robot {}: published {} keyframes", config_.robot_id, keyframes_sent_.load());
 }
