@@ -20,7 +20,8 @@ void on_signal(int) { g_stop = true; }
 int main(int argc, char** argv) {
   CLI::App app{"CoLRIO-DDS central server: stores every robot's keyframes and ranges, validates each\n"
                "sample, publishes one correction topic per robot, and on shutdown (SIGINT/SIGTERM)\n"
-               "writes robot_<id>.tum trajectories, keyframes.csv, status.csv and summary.json."};
+               "writes robot_<id>.tum trajectories and summary.json; keyframes.csv, status.csv and nodes.csv\n"
+               "(every robot's reported traffic) are written as it runs."};
   std::string config_path;
   int domain = -1;
   std::string out_dir, transport, discovery_server, profiles, log_level = "info";
