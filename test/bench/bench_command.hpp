@@ -1,10 +1,14 @@
 #pragma once
 // colrio_bench sub-commands register themselves here. Each one parses its own arguments, prints
 // exactly one JSON object on stdout (progress and logs go to stderr) and returns an exit code.
+#include <exception>
 #include <functional>
+#include <iostream>
 #include <map>
 #include <string>
 #include <vector>
+
+#include <nlohmann/json.hpp>
 
 namespace colrio::bench {
 
@@ -16,6 +20,20 @@ struct CommandInfo {
 };
 
 std::map<std::string, CommandInfo>& commands();
+
+/// The end of every sub-command, after its flags are parsed: runs `measure` and prints the JSON
+/// object it returns as one line on stdout (exit code 0), or, if it throws, "colrio_bench NAME:
+/// what" on stderr and nothing on stdout (exit code 1).
+inline int run_and_print(const std::string& name, const std::function<nlohmann::json()>& measure) {
+  try {
+    const nlohmann::json out = measure();
+    std::cout << out.dump() << std::endl;
+    return 0;
+  } catch (const std::exception& e) {
+    std::cerr << "colrio_bench " << name << ": " << e.what() << std::endl;
+    return 1;
+  }
+}
 
 struct Registrar {
   Registrar(const std::string& name, const std::string& summary, Command run) {

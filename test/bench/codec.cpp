@@ -1,18 +1,20 @@
-// colrio_bench codec: keyframe-cloud codec size, error and speed on PCD scans, optionally
-// voxel-downsampled first (the kind of cloud a keyframe carries).
+// colrio_bench codec: keyframe-cloud codec size, error and speed on PCD scans or on the LiDAR
+// sweeps of a dataset directory, voxel-downsampled first (the kind of cloud a keyframe carries).
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdint>
 #include <iostream>
 #include <nlohmann/json.hpp>
 #include <string>
-#include <unordered_map>
 #include <vector>
 
 #include "bench_command.hpp"
 #include "colrio/codec/cloud_codec.hpp"
+#include "colrio/io/dataset.hpp"
 #include "colrio/io/pcd.hpp"
+#include "colrio/lidar/voxel_grid.hpp"
 
 namespace {
 
@@ -26,38 +28,36 @@ double median(std::vector<double> v) {
   return v.size() % 2 ? v[m] : (v[m - 1] + v[m]) / 2;
 }
 
-// Centroid voxel filter (as PCL's VoxelGrid): one point per occupied voxel, the mean of its points
-// and of their intensities. Only for shaping the benchmark input.
-geometry::PointCloud voxel_downsample(const geometry::PointCloud& in, double voxel) {
-  struct Cell {
-    Eigen::Vector3d sum = Eigen::Vector3d::Zero();
-    double intensity = 0;
-    int count = 0;
-  };
-  const auto key = [voxel](const Eigen::Vector3f& p) {
-    const auto c = [voxel](float v) {
-      return static_cast<std::uint64_t>(std::floor(v / voxel) + (1 << 20)) & 0x1FFFFF;
-    };
-    return c(p.x()) | c(p.y()) << 21 | c(p.z()) << 42;
-  };
-  std::unordered_map<std::uint64_t, Cell> cells;
-  std::vector<std::uint64_t> first_seen;
-  for (std::size_t i = 0; i < in.size(); ++i) {
-    const std::uint64_t k = key(in.xyz[i]);
-    auto [it, inserted] = cells.try_emplace(k);
-    if (inserted) first_seen.push_back(k);
-    it->second.sum += in.xyz[i].cast<double>();
-    if (in.has_intensity()) it->second.intensity += in.intensity[i];
-    ++it->second.count;
+struct Keyframe {
+  std::string label;  // for the progress log
+  geometry::PointCloud cloud;
+};
+
+// The cloud a keyframe carries: voxel centroids when voxel > 0, else the cloud as read.
+geometry::PointCloud shape(geometry::PointCloud cloud, double voxel) {
+  if (voxel > 0) return lidar::voxel_downsample(cloud, voxel);
+  return cloud;
+}
+
+// Every `stride`-th LiDAR sweep of one robot (the first one included), at most `count` of them,
+// in the LiDAR frame as recorded, shaped on the way (a long dataset never sits in memory).
+std::vector<Keyframe> read_dataset_keyframes(const std::string& dir, std::uint32_t robot,
+                                             int stride, int count, double voxel) {
+  const io::DatasetReader dataset(dir);
+  dataset.metadata().robot(robot);  // throws naming the ids present
+  io::LidarReader lidar = dataset.lidar(robot);
+  std::vector<Keyframe> keyframes;
+  io::LidarFrame frame;
+  for (std::uint64_t index = 0;
+       static_cast<int>(keyframes.size()) < count && lidar.next(frame); ++index) {
+    if (index % static_cast<std::uint64_t>(stride) != 0) continue;
+    keyframes.push_back({dir + " robot " + std::to_string(robot) + " frame " +
+                             std::to_string(index) + " t=" + std::to_string(frame.stamp),
+                         shape(frame.cloud, voxel)});
   }
-  geometry::PointCloud out;
-  for (std::uint64_t k : first_seen) {
-    const Cell& cell = cells[k];
-    out.xyz.push_back((cell.sum / cell.count).cast<float>());
-    if (in.has_intensity())
-      out.intensity.push_back(static_cast<float>(cell.intensity / cell.count));
-  }
-  return out;
+  if (keyframes.empty())
+    throw std::runtime_error(dir + ": robot " + std::to_string(robot) + " has no LiDAR frames");
+  return keyframes;
 }
 
 struct Errors {
@@ -78,20 +78,38 @@ void accumulate_errors(const geometry::PointCloud& input, const geometry::PointC
 
 int run_codec(int argc, char** argv) {
   CLI::App app{
-      "Keyframe cloud codec: bytes, error and speed per keyframe (one keyframe per PCD file)"};
+      "Keyframe cloud codec: bytes, error and speed per keyframe (one keyframe per PCD file, or "
+      "every --stride-th LiDAR sweep of one robot of a dataset directory)"};
   app.option_defaults()->always_capture_default();
   app.footer(
-      "Prints one JSON object: bytes_per_keyframe_median, ratio_vs_float32 (against 16 bytes per "
-      "point), max_error_m (largest per-axis error), rms_error_m (RMS of the 3D point error), "
-      "encode_ms_median, decode_ms_median, points_per_keyframe_median.");
+      "Give --pcd or --dataset. Prints one JSON object: bytes_per_keyframe_median, "
+      "ratio_vs_float32 (against 16 bytes per point), max_error_m (largest per-axis error), "
+      "rms_error_m (RMS of the 3D point error), encode_ms_median, decode_ms_median, "
+      "points_per_keyframe_median. Dataset sweeps are used in the LiDAR frame, not deskewed.");
   std::vector<std::string> pcds;
+  std::string dataset_dir;
+  std::uint32_t robot = 0;
+  int stride = 10, max_keyframes = 100;
   codec::EncodeOptions options;
   std::string codec_name = "quantized";
-  double voxel = 0;
+  double voxel = 0.2;
   int repeat = 20;
-  app.add_option("--pcd", pcds, "PCD files, each encoded as one keyframe cloud")
-      ->required()
-      ->check(CLI::ExistingFile);
+  auto* pcd_option = app.add_option("--pcd", pcds, "PCD files, each encoded as one keyframe cloud")
+                         ->check(CLI::ExistingFile);
+  auto* dataset_option =
+      app.add_option("--dataset", dataset_dir,
+                     "dataset directory (docs/DATASET.md), e.g. written by colrio_sim")
+          ->check(CLI::ExistingDirectory)
+          ->excludes(pcd_option);
+  app.add_option("--robot", robot, "robot id in the dataset")->needs(dataset_option);
+  app.add_option("--stride", stride,
+                 "take every N-th LiDAR sweep of the dataset (10 at 10 Hz and 1-2 m/s: one "
+                 "keyframe per 1-2 m)")
+      ->check(CLI::Range(1, 1000000))
+      ->needs(dataset_option);
+  app.add_option("--keyframes", max_keyframes, "at most this many dataset keyframes")
+      ->check(CLI::Range(1, 1000000))
+      ->needs(dataset_option);
   app.add_option("--step", options.step_m, "quantisation step in metres (quantized codec)")
       ->check(CLI::PositiveNumber);
   app.add_option("--voxel", voxel,
@@ -100,23 +118,33 @@ int run_codec(int argc, char** argv) {
   app.add_option("--codec", codec_name, "quantized, lossless or raw")
       ->check(CLI::IsMember({"quantized", "lossless", "raw"}));
   app.add_flag("--keep-time", options.keep_time,
-               "also code the time channel (when the files have one)");
+               "also code the time channel (when the clouds have one and --voxel is 0)");
   app.add_flag("--keep-ring", options.keep_ring,
-               "also code the ring channel (when the files have one)");
+               "also code the ring channel (when the clouds have one and --voxel is 0)");
   app.add_option("--repeat", repeat, "timed encodes and decodes per keyframe")
       ->check(CLI::Range(1, 10000));
   CLI11_PARSE(app, argc, argv);
+  if (pcds.empty() && dataset_dir.empty()) {
+    std::cerr << "colrio_bench codec: give --pcd FILE... or --dataset DIR (see --help)\n";
+    return 2;
+  }
   options.codec = codec_name == "raw"        ? codec::Codec::kRawFloat32
                   : codec_name == "lossless" ? codec::Codec::kLossless
                                              : codec::Codec::kQuantized;
 
-  std::vector<double> bytes, points, encode_ms, decode_ms;
-  double total_bytes = 0, total_points = 0;
-  Errors errors;
-  try {
-    for (const std::string& path : pcds) {
-      geometry::PointCloud cloud = io::read_pcd(path);
-      if (voxel > 0) cloud = voxel_downsample(cloud, voxel);
+  return bench::run_and_print("codec", [&] {
+    std::vector<double> bytes, points, encode_ms, decode_ms;
+    double total_bytes = 0, total_points = 0;
+    Errors errors;
+    std::vector<Keyframe> keyframes;
+    if (!dataset_dir.empty()) {
+      keyframes = read_dataset_keyframes(dataset_dir, robot, stride, max_keyframes, voxel);
+    } else {
+      for (const std::string& path : pcds)
+        keyframes.push_back({path, shape(io::read_pcd(path), voxel)});
+    }
+    for (const Keyframe& keyframe : keyframes) {
+      const geometry::PointCloud& cloud = keyframe.cloud;
       std::vector<std::uint32_t> order;
       std::vector<std::uint8_t> blob;
       geometry::PointCloud decoded;
@@ -134,38 +162,40 @@ int run_codec(int argc, char** argv) {
       points.push_back(static_cast<double>(cloud.size()));
       total_bytes += static_cast<double>(blob.size());
       total_points += static_cast<double>(cloud.size());
-      std::cerr << "codec: " << path << ": " << cloud.size() << " points -> " << blob.size()
-                << " bytes ("
+      std::cerr << "codec: " << keyframe.label << ": " << cloud.size() << " points -> "
+                << blob.size() << " bytes ("
                 << static_cast<double>(blob.size()) /
                        static_cast<double>(std::max<std::size_t>(cloud.size(), 1))
                 << " B/point)\n";
     }
-  } catch (const std::exception& e) {
-    std::cerr << "colrio_bench codec: " << e.what() << '\n';
-    return 1;
-  }
 
-  nlohmann::json out;
-  out["codec"] = codec_name;
-  out["step_m"] = options.codec == codec::Codec::kQuantized ? options.step_m : 0.f;
-  out["voxel_m"] = voxel;
-  out["keyframes"] = pcds.size();
-  out["points_per_keyframe_median"] = median(points);
-  out["bytes_per_keyframe_median"] = median(bytes);
-  out["bytes_per_point"] = total_points > 0 ? total_bytes / total_points : 0.0;
-  out["ratio_vs_float32"] = total_bytes > 0 ? 16 * total_points / total_bytes : 0.0;
-  out["max_error_m"] = errors.max_axis;  // largest per-axis error
-  out["rms_error_m"] =
-      errors.points ? std::sqrt(errors.sum_sq / static_cast<double>(errors.points)) : 0.0;  // 3D
-  out["encode_ms_median"] = median(encode_ms);
-  out["decode_ms_median"] = median(decode_ms);
-  out["repeat"] = repeat;
-  std::cout << out.dump() << std::endl;
-  return 0;
+    nlohmann::json out;
+    if (!dataset_dir.empty()) {
+      out["dataset"] = dataset_dir;
+      out["robot"] = robot;
+      out["stride"] = stride;
+    }
+    out["codec"] = codec_name;
+    out["step_m"] = options.codec == codec::Codec::kQuantized ? options.step_m : 0.f;
+    out["voxel_m"] = voxel;
+    out["keyframes"] = keyframes.size();
+    out["points_per_keyframe_median"] = median(points);
+    out["bytes_per_keyframe_median"] = median(bytes);
+    out["bytes_per_point"] = total_points > 0 ? total_bytes / total_points : 0.0;
+    out["ratio_vs_float32"] = total_bytes > 0 ? 16 * total_points / total_bytes : 0.0;
+    out["max_error_m"] = errors.max_axis;  // largest per-axis error
+    out["rms_error_m"] =
+        errors.points ? std::sqrt(errors.sum_sq / static_cast<double>(errors.points)) : 0.0;  // 3D
+    out["encode_ms_median"] = median(encode_ms);
+    out["decode_ms_median"] = median(decode_ms);
+    out["repeat"] = repeat;
+    return out;
+  });
 }
 
 }  // namespace
 
-COLRIO_BENCH_COMMAND(
-    "codec", "keyframe cloud codec: bytes, error, speed (--pcd FILE... [--step M --voxel M])",
-    run_codec);
+COLRIO_BENCH_COMMAND("codec",
+                     "keyframe cloud codec: bytes, error, speed (--pcd FILE... | --dataset DIR; "
+                     "--step M --voxel M)",
+                     run_codec);

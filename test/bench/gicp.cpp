@@ -95,7 +95,7 @@ int run_gicp(int argc, char** argv) {
   }
   settings.use_intensity = !no_intensity;
 
-  try {
+  return colrio::bench::run_and_print("gicp", [&] {
     const colrio::geometry::PointCloud target_raw = colrio::io::read_pcd(target_path);
     const colrio::geometry::PointCloud source_raw = colrio::io::read_pcd(source_path);
     const bool have_reference = !reference_path.empty();
@@ -153,12 +153,8 @@ int run_gicp(int argc, char** argv) {
     out["runs"] = runs;
     Eigen::Matrix4d pose = result.pose.matrix();
     out["pose"] = std::vector<double>(pose.data(), pose.data() + 16);  // column-major
-    std::cout << out.dump() << std::endl;
-    return 0;
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "gicp: %s\n", e.what());
-    return 1;
-  }
+    return out;
+  });
 }
 
 }  // namespace

@@ -94,7 +94,7 @@ int run_imu(int argc, char** argv) {
   app.add_option("--keyframes", keyframes, "keyframes fed to the smoother")->check(CLI::Range(3, 100000));
   app.add_option("--window", window, "smoother window")->check(CLI::Range(2, 1000));
   CLI11_PARSE(app, argc, argv);
-  try {
+  return colrio::bench::run_and_print("imu", [&] {
     nlohmann::json out;
     out["preintegration_ns_per_sample_median"] = preintegration_ns(samples, repeat);
     std::size_t points = 0;
@@ -128,12 +128,8 @@ int run_imu(int argc, char** argv) {
     out["smoother_update_ms_p95"] = quantile(update_ms, 0.95);
     out["smoother_iterations_mean"] = update_ms.empty() ? 0.0 : static_cast<double>(iterations) / update_ms.size();
     out["smoother_final_position_error_m"] = (last.p - w.truth.back().p).norm();
-    std::printf("%s\n", out.dump().c_str());
-    return 0;
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "colrio_bench imu: %s\n", e.what());
-    return 1;
-  }
+    return out;
+  });
 }
 
 }  // namespace

@@ -81,36 +81,30 @@ int run_pgo(int argc, char** argv) {
   app.add_flag("--verbose", verbose, "Ceres' full report on stderr");
   CLI11_PARSE(app, argc, argv);
 
-  io::G2oGraph g2o;
-  try {
-    g2o = io::read_g2o(path);
-  } catch (const std::exception& e) {
-    std::cerr << "colrio_bench pgo: " << e.what() << '\n';
-    return 1;
-  }
-  std::vector<backend::FactorId> original;
-  backend::PoseGraph graph = backend::to_pose_graph(g2o, true, &original);
-  std::size_t loops = 0;
-  for (const backend::FactorId id : original) loops += graph.entry(id).known_inlier ? 0 : 1;
-  std::mt19937_64 rng(seed);
-  const std::vector<backend::FactorId> outliers = add_random_loop_closures(
-      graph, static_cast<std::size_t>(std::llround(outlier_fraction * loops)), g2o.planar, rng);
-  const bool robust = !outliers.empty();
-  std::cerr << "pgo: " << graph.poses().size() << " poses, " << graph.num_factors() << " edges, chi2 of the file "
-            << graph.chi2() << '\n';
+  return bench::run_and_print("pgo", [&] {
+    const io::G2oGraph g2o = io::read_g2o(path);
+    std::vector<backend::FactorId> original;
+    backend::PoseGraph graph = backend::to_pose_graph(g2o, true, &original);
+    std::size_t loops = 0;
+    for (const backend::FactorId id : original) loops += graph.entry(id).known_inlier ? 0 : 1;
+    std::mt19937_64 rng(seed);
+    const std::vector<backend::FactorId> outliers = add_random_loop_closures(
+        graph, static_cast<std::size_t>(std::llround(outlier_fraction * loops)), g2o.planar, rng);
+    const bool robust = !outliers.empty();
+    std::cerr << "pgo: " << graph.poses().size() << " poses, " << graph.num_factors() << " edges, chi2 of the file "
+              << graph.chi2() << '\n';
 
-  const std::clock_t cpu_start = std::clock();
-  const auto start = std::chrono::steady_clock::now();
-  // Without outliers: chordal initialisation, then LM. With outliers: robust_optimize (GNC-TLS on
-  // the chordal rotation relaxation, chordal initialisation over what it kept, GNC-TLS over LM).
-  backend::LevenbergMarquardtOptions options;
-  options.num_threads = threads;
-  options.verbose = verbose;
-  int iterations = 0;
-  int outer_iterations = 0;
-  double init_s = 0.0, init_chi2 = 0.0;
-  std::string message;
-  try {
+    const std::clock_t cpu_start = std::clock();
+    const auto start = std::chrono::steady_clock::now();
+    // Without outliers: chordal initialisation, then LM. With outliers: robust_optimize (GNC-TLS on
+    // the chordal rotation relaxation, chordal initialisation over what it kept, GNC-TLS over LM).
+    backend::LevenbergMarquardtOptions options;
+    options.num_threads = threads;
+    options.verbose = verbose;
+    int iterations = 0;
+    int outer_iterations = 0;
+    double init_s = 0.0, init_chi2 = 0.0;
+    std::string message;
     if (robust) {
       backend::GncOptions gnc;
       gnc.lm = options;
@@ -128,44 +122,40 @@ int run_pgo(int argc, char** argv) {
       iterations = s.iterations;
       message = "chordal " + std::to_string(init_s) + " s (chi2 " + std::to_string(init_chi2) + "); " + s.message;
     }
-  } catch (const std::exception& e) {
-    std::cerr << "colrio_bench pgo: " << e.what() << '\n';
-    return 1;
-  }
-  const double time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  const double cpu_s = double(std::clock() - cpu_start) / CLOCKS_PER_SEC;
-  std::cerr << "pgo: " << message << '\n';
+    const double time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    const double cpu_s = double(std::clock() - cpu_start) / CLOCKS_PER_SEC;
+    std::cerr << "pgo: " << message << '\n';
 
-  nlohmann::json out;
-  out["graph"] = path;
-  out["poses"] = graph.poses().size();
-  out["edges"] = graph.num_factors();
-  out["chi2"] = graph.chi2();  // with outliers: replaced below by the chi2 over accepted factors
-  out["se_sync_objective"] = backend::se_sync_objective(graph, g2o.planar);
-  out["time_s"] = time_s;
-  out["cpu_time_s"] = cpu_s;  // process CPU time of the same span: steadier than wall time on a shared machine
-  out["iterations"] = iterations;
-  if (!robust) {
-    out["init_time_s"] = init_s;
-    out["init_chi2"] = init_chi2;
-  } else {
-    std::size_t true_accepted = 0, false_accepted = 0;
-    for (const backend::FactorId id : original)
-      if (!graph.entry(id).known_inlier && graph.weight(id) > 0.5) ++true_accepted;
-    for (const backend::FactorId id : outliers)
-      if (graph.weight(id) > 0.5) ++false_accepted;
-    const std::size_t accepted = true_accepted + false_accepted;
-    out["outliers_added"] = outliers.size();
-    out["loop_closures"] = loops;
-    out["accepted"] = accepted;
-    out["precision"] = accepted ? double(true_accepted) / accepted : 1.0;
-    out["recall"] = loops ? double(true_accepted) / loops : 1.0;
-    out["inlier_chi2"] = graph.chi2(original);
-    out["chi2"] = graph.weighted_chi2();
-    out["gnc_outer_iterations"] = outer_iterations;
-  }
-  std::cout << out.dump() << std::endl;
-  return 0;
+    nlohmann::json out;
+    out["graph"] = path;
+    out["poses"] = graph.poses().size();
+    out["edges"] = graph.num_factors();
+    out["chi2"] = graph.chi2();  // with outliers: replaced below by the chi2 over accepted factors
+    out["se_sync_objective"] = backend::se_sync_objective(graph, g2o.planar);
+    out["time_s"] = time_s;
+    out["cpu_time_s"] = cpu_s;  // process CPU time of the same span: steadier than wall time on a shared machine
+    out["iterations"] = iterations;
+    if (!robust) {
+      out["init_time_s"] = init_s;
+      out["init_chi2"] = init_chi2;
+    } else {
+      std::size_t true_accepted = 0, false_accepted = 0;
+      for (const backend::FactorId id : original)
+        if (!graph.entry(id).known_inlier && graph.weight(id) > 0.5) ++true_accepted;
+      for (const backend::FactorId id : outliers)
+        if (graph.weight(id) > 0.5) ++false_accepted;
+      const std::size_t accepted = true_accepted + false_accepted;
+      out["outliers_added"] = outliers.size();
+      out["loop_closures"] = loops;
+      out["accepted"] = accepted;
+      out["precision"] = accepted ? double(true_accepted) / accepted : 1.0;
+      out["recall"] = loops ? double(true_accepted) / loops : 1.0;
+      out["inlier_chi2"] = graph.chi2(original);
+      out["chi2"] = graph.weighted_chi2();
+      out["gnc_outer_iterations"] = outer_iterations;
+    }
+    return out;
+  });
 }
 
 }  // namespace

@@ -82,7 +82,7 @@ void read_dataset(const std::string& dir, double spacing, const place::ScanConte
                   const std::vector<float>& offsets, std::vector<Record>& out, Costs& costs) {
   io::DatasetReader reader(dir);
   for (const io::RobotInfo& robot : reader.metadata().robots) {
-    const std::vector<io::TruthPose> truth = reader.ground_truth(robot.id);
+    const io::Trajectory truth = reader.ground_truth(robot.id);
     if (truth.empty()) throw std::runtime_error(dir + ": robot " + std::to_string(robot.id) + " has no ground truth");
     io::LidarReader lidar = reader.lidar(robot.id);
     io::LidarFrame frame;
@@ -91,15 +91,15 @@ void read_dataset(const std::string& dir, double spacing, const place::ScanConte
     Eigen::Vector3d last = Eigen::Vector3d::Constant(1e300);
     while (lidar.next(frame)) {
       const double mid = frame.stamp + 0.5 * frame.duration;
-      while (t + 1 < truth.size() && std::abs(truth[t + 1].t - mid) <= std::abs(truth[t].t - mid)) ++t;
-      if ((truth[t].position - last).norm() < spacing) continue;
-      last = truth[t].position;
+      while (t + 1 < truth.size() && std::abs(truth.stamps[t + 1] - mid) <= std::abs(truth.stamps[t] - mid)) ++t;
+      const Eigen::Isometry3d& world_T_body = truth.poses[t];
+      if ((world_T_body.translation() - last).norm() < spacing) continue;
+      last = world_T_body.translation();
       place::testing::SimKeyframe kf;
       kf.robot = robot.id;
       kf.index = index++;
       kf.stamp = frame.end_time();
-      kf.world_T_body.linear() = truth[t].orientation.toRotationMatrix();
-      kf.world_T_body.translation() = truth[t].position;
+      kf.world_T_body = world_T_body;
       kf.cloud = place::testing::to_body_frame(frame.cloud, robot.body_T_lidar);
       out.push_back(describe(std::move(kf), params, offsets, costs));
     }
@@ -141,7 +141,7 @@ int run_place(int argc, char** argv) {
   }
   options.max_candidates = top_k;
 
-  try {
+  return bench::run_and_print("place", [&] {
     const place::ScanContextParams params;
     const std::vector<float> offsets = no_augmentation ? std::vector<float>{} : place::default_lateral_offsets();
     std::vector<Record> records;
@@ -313,12 +313,8 @@ int run_place(int argc, char** argv) {
                       {"query_ms_median_last_tenth", median(last_tenth)},
                       {"brute_force_ring_key_knn_ms_median_last_tenth", median(brute_last_tenth)}};
     }
-    std::printf("%s\n", out.dump().c_str());
-    return 0;
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "colrio_bench place: %s\n", e.what());
-    return 1;
-  }
+    return out;
+  });
 }
 
 }  // namespace

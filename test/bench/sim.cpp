@@ -45,7 +45,7 @@ int run_sim(int argc, char** argv) {
   app.add_flag("--no-dataset", skip_dataset, "time frames only");
   CLI11_PARSE(app, argc, argv);
 
-  try {
+  return colrio::bench::run_and_print("sim", [&] {
     colrio::sim::Simulation sim(colrio::sim::load_scenario(scenario_path));
     const double total = duration > 0.0 ? duration : sim.default_duration();
     // Frames spread evenly over every robot's mission, rendered on this thread.
@@ -96,12 +96,8 @@ int run_sim(int argc, char** argv) {
       out["uwb_ranges"] = summary.uwb_ranges;
       out["uwb_nlos"] = summary.nlos_ranges;
     }
-    std::printf("%s\n", out.dump().c_str());
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "colrio_bench sim: %s\n", e.what());
-    return 1;
-  }
-  return 0;
+    return out;
+  });
 }
 
 }  // namespace

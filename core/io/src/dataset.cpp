@@ -1,5 +1,5 @@
-// Dataset metadata (dataset.yaml), ground truth (TUM), the merged per-robot event stream and the
-// DatasetReader entry point. The binary streams are in dataset_streams.cpp.
+// Dataset metadata (dataset.yaml), the merged per-robot event stream and the DatasetReader entry
+// point. Ground truth is read with io/trajectory.hpp; the binary streams are in dataset_streams.cpp.
 #include <cinttypes>
 #include <cmath>
 #include <cstdarg>
@@ -242,47 +242,6 @@ DatasetMetadata read_metadata(const std::filesystem::path& dir) {
 }
 
 // ---------------------------------------------------------------------------------------------
-TumWriter::TumWriter(const std::filesystem::path& path) : file_(path, true) {}
-
-void TumWriter::write(const TruthPose& pose) {
-  const Eigen::Quaterniond q = pose.orientation.normalized();
-  const std::string line = format("%.6f %.6f %.6f %.6f %.9f %.9f %.9f %.9f\n", pose.t, pose.position.x(),
-                                  pose.position.y(), pose.position.z(), q.x(), q.y(), q.z(), q.w());
-  file_.write(line.data(), line.size());
-}
-
-void TumWriter::close() { file_.close(); }
-
-TumWriter::~TumWriter() {
-  try {
-    close();
-  } catch (...) {
-  }
-}
-
-std::vector<TruthPose> read_tum(const std::filesystem::path& path) {
-  std::ifstream in(path);
-  if (!in) throw std::runtime_error(path.string() + ": cannot open for reading");
-  std::vector<TruthPose> poses;
-  std::string line;
-  for (int number = 1; std::getline(in, line); ++number) {
-    if (line.empty() || line[0] == '#') continue;
-    std::istringstream s(line);
-    TruthPose p;
-    double qx, qy, qz, qw;
-    if (!(s >> p.t >> p.position.x() >> p.position.y() >> p.position.z() >> qx >> qy >> qz >> qw))
-      throw std::runtime_error(path.string() + ":" + std::to_string(number) +
-                               ": expected 8 numbers 't x y z qx qy qz qw'");
-    p.orientation = Eigen::Quaterniond(qw, qx, qy, qz);
-    if (!std::isfinite(p.t) || !p.position.allFinite() || !(std::fabs(p.orientation.norm() - 1.0) < 1e-3))
-      throw std::runtime_error(path.string() + ":" + std::to_string(number) + ": non-finite value or non-unit quaternion");
-    p.orientation.normalize();
-    poses.push_back(p);
-  }
-  return poses;
-}
-
-// ---------------------------------------------------------------------------------------------
 RobotEventStream::RobotEventStream(const std::filesystem::path& dir, const RobotInfo& robot)
     : imu_reader_(dir / robot.imu_file), lidar_reader_(dir / robot.lidar_file), uwb_reader_(dir / robot.uwb_file) {
   if (imu_reader_.robot_id() != robot.id || lidar_reader_.robot_id() != robot.id || uwb_reader_.robot_id() != robot.id)
@@ -322,8 +281,8 @@ ImuReader DatasetReader::imu(std::uint32_t id) const { return ImuReader(dir_ / m
 LidarReader DatasetReader::lidar(std::uint32_t id) const { return LidarReader(dir_ / meta_.robot(id).lidar_file); }
 UwbReader DatasetReader::uwb(std::uint32_t id) const { return UwbReader(dir_ / meta_.robot(id).uwb_file); }
 RobotEventStream DatasetReader::events(std::uint32_t id) const { return RobotEventStream(dir_, meta_.robot(id)); }
-std::vector<TruthPose> DatasetReader::ground_truth(std::uint32_t id) const {
-  return read_tum(dir_ / meta_.robot(id).ground_truth_file);
+Trajectory DatasetReader::ground_truth(std::uint32_t id) const {
+  return read_tum((dir_ / meta_.robot(id).ground_truth_file).string());
 }
 
 }  // namespace colrio::io

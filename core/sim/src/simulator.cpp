@@ -9,6 +9,8 @@
 #include <mutex>
 #include <thread>
 
+#include "colrio/geometry/so3.hpp"
+#include "colrio/io/trajectory.hpp"
 #include "colrio/sim/imu.hpp"
 #include "colrio/sim/random.hpp"
 #include "colrio/sim/uwb.hpp"
@@ -148,20 +150,23 @@ DatasetSummary Simulation::write_dataset(const std::filesystem::path& dir, const
     for (std::size_t i = 0; i < n; ++i) {
       const auto& r = scenario_.robots[i];
       io::ImuWriter imu(dir / meta.robots[i].imu_file, r.id, r.imu.rate_hz);
-      io::TumWriter truth(dir / meta.robots[i].ground_truth_file);
+      io::Trajectory truth;  // world_T_body at every IMU stamp
       ImuSimulator model(r.imu, scenario_.gravity, Rng(seed, kImuStream, r.id));
       const std::uint64_t count = samples_within(duration, r.imu.rate_hz);
+      truth.stamps.reserve(count);
+      truth.poses.reserve(count);
       double length = 0.0;
       Eigen::Vector3d previous = trajectories_[i].state(0.0).position;
       for (std::uint64_t k = 0; k < count; ++k) {
         const MotionState s = trajectories_[i].state(static_cast<double>(k) / r.imu.rate_hz);
         imu.write(model.measure(s));
-        truth.write({s.t, s.position, s.orientation});
+        truth.stamps.push_back(s.t);
+        truth.poses.push_back(geometry::make_pose(s.orientation, s.position));
         length += (s.position - previous).norm();
         previous = s.position;
       }
       imu.close();
-      truth.close();
+      io::write_tum((dir / meta.robots[i].ground_truth_file).string(), truth);
       summary.imu_samples += count;
       summary.path_length.push_back(length);
     }

@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <fstream>
 
+#include "colrio/geometry/so3.hpp"
 #include "colrio/io/dataset.hpp"
 
 using namespace colrio::io;
@@ -62,9 +63,12 @@ void write_robot(const fs::path& dir, const RobotInfo& r) {
   UwbWriter uwb(dir / r.uwb_file, r.id);
   for (int k = 0; k < 20; ++k) uwb.write({0.05 * k, 3, 10.0 + 0.01 * k, 0.8f, k % 3 != 0});
   uwb.close();
-  TumWriter tum(dir / r.ground_truth_file);
-  tum.write({0.0, Eigen::Vector3d(1, 2, 3), Eigen::Quaterniond(Eigen::AngleAxisd(0.5, Eigen::Vector3d::UnitZ()))});
-  tum.close();
+  Trajectory truth;
+  truth.stamps = {0.0, 0.005};
+  truth.poses.push_back(colrio::geometry::make_pose(
+      Eigen::Quaterniond(Eigen::AngleAxisd(0.5, Eigen::Vector3d::UnitZ())), Eigen::Vector3d(1, 2, 3)));
+  truth.poses.push_back(colrio::geometry::make_pose(Eigen::Quaterniond::Identity(), Eigen::Vector3d(1.01, 2, 3)));
+  write_tum((dir / r.ground_truth_file).string(), truth);
 }
 
 template <typename F>
@@ -143,8 +147,12 @@ TEST(Dataset, RoundTrip) {
   EXPECT_FALSE(uwb.next(u));
 
   const auto truth = reader.ground_truth(7);
-  ASSERT_EQ(truth.size(), 1u);
-  EXPECT_NEAR(truth[0].orientation.angularDistance(Eigen::Quaterniond(Eigen::AngleAxisd(0.5, Eigen::Vector3d::UnitZ()))),
+  ASSERT_EQ(truth.size(), 2u);
+  EXPECT_EQ(truth.stamps, (std::vector<double>{0.0, 0.005}));
+  EXPECT_EQ(truth.poses[0].translation(), Eigen::Vector3d(1, 2, 3));
+  EXPECT_EQ(truth.poses[1].translation(), Eigen::Vector3d(1.01, 2, 3));
+  EXPECT_NEAR(Eigen::Quaterniond(truth.poses[0].linear())
+                  .angularDistance(Eigen::Quaterniond(Eigen::AngleAxisd(0.5, Eigen::Vector3d::UnitZ()))),
               0.0, 1e-8);
 
   // Merged stream: time order, frames at their end time, every record exactly once.

@@ -2,7 +2,8 @@
 // The dataset directory: what the simulator writes and robot_node reads (docs/DATASET.md is the
 // byte-exact specification). Per robot there are three binary streams (IMU, LiDAR, UWB), read
 // sequentially so that a multi-gigabyte dataset never has to fit in memory, one metadata YAML for
-// the whole dataset, and ground truth in TUM text files kept apart for evaluation.
+// the whole dataset, and ground truth in TUM text files (io/trajectory.hpp) kept apart for
+// evaluation.
 //
 // Frames: IMU samples are in the body frame (the body frame IS the IMU frame); LiDAR points are in
 // the LiDAR frame at their own firing time; UWB ranges are antenna to antenna. Nothing a robot
@@ -19,6 +20,7 @@
 #include <Eigen/Geometry>
 
 #include "colrio/geometry/point_cloud.hpp"
+#include "colrio/io/trajectory.hpp"
 
 namespace colrio::io {
 
@@ -251,28 +253,6 @@ class UwbReader : public RecordReader {
   bool next(UwbRange& range);
 };
 
-/// Ground truth body pose in the world frame (evaluation only).
-struct TruthPose {
-  double t = 0.0;
-  Eigen::Vector3d position = Eigen::Vector3d::Zero();
-  Eigen::Quaterniond orientation = Eigen::Quaterniond::Identity();  ///< world_R_body
-};
-
-/// TUM text ("t x y z qx qy qz qw"), fixed formatting so that output is byte-reproducible.
-class TumWriter {
- public:
-  explicit TumWriter(const std::filesystem::path& path);
-  void write(const TruthPose& pose);
-  void close();
-  ~TumWriter();
-
- private:
-  BinaryFile file_;
-};
-
-/// Reads a whole TUM file (ground truth is small: 200 Hz * 56 bytes per line).
-std::vector<TruthPose> read_tum(const std::filesystem::path& path);
-
 /// One robot's data merged into a single time-ordered stream. LiDAR frames are ordered by their
 /// end time (the moment the whole sweep is available), IMU samples and ranges by their stamp; on
 /// equal times IMU comes first, then LiDAR, then UWB.
@@ -311,7 +291,9 @@ class DatasetReader {
   LidarReader lidar(std::uint32_t robot_id) const;
   UwbReader uwb(std::uint32_t robot_id) const;
   RobotEventStream events(std::uint32_t robot_id) const;
-  std::vector<TruthPose> ground_truth(std::uint32_t robot_id) const;
+  /// The robot's ground truth, world_T_body with stamps, read whole with io::read_tum (it is
+  /// small: one pose per IMU sample). Throws TrajectoryError naming the file and line.
+  Trajectory ground_truth(std::uint32_t robot_id) const;
 
  private:
   std::filesystem::path dir_;
