@@ -2,6 +2,8 @@
 // colrio_bench sub-commands register themselves here. Each one parses its own arguments, prints
 // exactly one JSON object on stdout (progress and logs go to stderr) and returns an exit code.
 #include <exception>
+#include <algorithm>
+#include <chrono>
 #include <functional>
 #include <iostream>
 #include <map>
@@ -11,6 +13,29 @@
 #include <nlohmann/json.hpp>
 
 namespace colrio::bench {
+
+using Clock = std::chrono::steady_clock;
+
+/// Milliseconds of wall time since t0.
+inline double ms_since(Clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+}
+
+/// Nearest-rank quantile (q in [0, 1]); 0 for no samples.
+inline double quantile(std::vector<double> v, double q) {
+  if (v.empty()) return 0.0;
+  std::sort(v.begin(), v.end());
+  return v[std::min(v.size() - 1, static_cast<std::size_t>(q * static_cast<double>(v.size())))];
+}
+
+/// Median, the mean of the two middle samples for an even count; 0 for no samples.
+inline double median(std::vector<double> v) {
+  if (v.empty()) return 0.0;
+  std::sort(v.begin(), v.end());
+  const std::size_t m = v.size() / 2;
+  return v.size() % 2 ? v[m] : 0.5 * (v[m - 1] + v[m]);
+}
+
 
 using Command = std::function<int(int argc, char** argv)>;
 

@@ -19,14 +19,11 @@
 namespace {
 
 using namespace colrio;
-using Clock = std::chrono::steady_clock;
+using colrio::bench::Clock;
+using colrio::bench::median;
+using colrio::bench::ms_since;
+using colrio::bench::quantile;
 
-double median(std::vector<double> v) {
-  if (v.empty()) return 0;
-  std::sort(v.begin(), v.end());
-  const std::size_t m = v.size() / 2;
-  return v.size() % 2 ? v[m] : (v[m - 1] + v[m]) / 2;
-}
 
 struct Keyframe {
   std::string label;  // for the progress log

@@ -23,12 +23,12 @@
 
 namespace {
 
-using Clock = std::chrono::steady_clock;
+using colrio::bench::Clock;
+using colrio::bench::median;
+using colrio::bench::ms_since;
+using colrio::bench::quantile;
 namespace reg = colrio::registration;
 
-double ms_since(Clock::time_point t0) {
-  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
-}
 
 // CPU time of the whole process (all threads): on a machine shared with other jobs it is far
 // less inflated than wall time, and for one thread it is what the wall time would be when idle.
@@ -38,11 +38,6 @@ double process_cpu_ms() {
   return 1e3 * static_cast<double>(ts.tv_sec) + 1e-6 * static_cast<double>(ts.tv_nsec);
 }
 
-double median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  const std::size_t n = v.size();
-  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-}
 
 Eigen::Isometry3d read_matrix4(const std::string& path) {
   std::ifstream in(path);

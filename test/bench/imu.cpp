@@ -16,14 +16,11 @@
 
 namespace {
 
-using Clock = std::chrono::steady_clock;
-double ms_since(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
+using colrio::bench::Clock;
+using colrio::bench::median;
+using colrio::bench::ms_since;
+using colrio::bench::quantile;
 
-double quantile(std::vector<double> v, double q) {
-  if (v.empty()) return 0.0;
-  std::sort(v.begin(), v.end());
-  return v[std::min(v.size() - 1, static_cast<std::size_t>(q * static_cast<double>(v.size())))];
-}
 
 // Preintegration: ns per sample over `samples` samples of the simulated aerial path, median of runs.
 double preintegration_ns(int samples, int repeat) {

@@ -27,16 +27,12 @@
 namespace {
 
 using namespace colrio;
-using Clock = std::chrono::steady_clock;
+using colrio::bench::Clock;
+using colrio::bench::median;
+using colrio::bench::ms_since;
+using colrio::bench::quantile;
 
-double ms_since(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
 
-double quantile(std::vector<double> v, double q) {
-  if (v.empty()) return 0.0;
-  std::sort(v.begin(), v.end());
-  return v[std::min(v.size() - 1, static_cast<std::size_t>(q * static_cast<double>(v.size())))];
-}
-double median(const std::vector<double>& v) { return quantile(v, 0.5); }
 // Statistics of possibly empty samples: null rather than a made-up 0.
 nlohmann::json quantile_or_null(const std::vector<double>& v, double q) {
   return v.empty() ? nlohmann::json(nullptr) : nlohmann::json(quantile(v, q));

@@ -17,16 +17,13 @@
 
 namespace {
 
+using colrio::bench::median;
+
 // CPU time of this thread: on a shared machine wall time also counts the time other processes ran.
 double thread_cpu_ms() {
   timespec ts;
   clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
   return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
-}
-
-double median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  return v.empty() ? 0.0 : v[v.size() / 2];
 }
 
 int run_sim(int argc, char** argv) {
