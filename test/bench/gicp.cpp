@@ -23,10 +23,7 @@
 
 namespace {
 
-using colrio::bench::Clock;
-using colrio::bench::median;
-using colrio::bench::ms_since;
-using colrio::bench::quantile;
+using namespace colrio::bench;  // Clock, ms_since, quantile, median
 namespace reg = colrio::registration;
 
 

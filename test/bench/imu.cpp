@@ -16,10 +16,7 @@
 
 namespace {
 
-using colrio::bench::Clock;
-using colrio::bench::median;
-using colrio::bench::ms_since;
-using colrio::bench::quantile;
+using namespace colrio::bench;  // Clock, ms_since, quantile, median
 
 
 // Preintegration: ns per sample over `samples` samples of the simulated aerial path, median of runs.

@@ -27,10 +27,7 @@
 namespace {
 
 using namespace colrio;
-using colrio::bench::Clock;
-using colrio::bench::median;
-using colrio::bench::ms_since;
-using colrio::bench::quantile;
+using namespace colrio::bench;  // Clock, ms_since, quantile, median
 
 
 // Statistics of possibly empty samples: null rather than a made-up 0.

@@ -8,40 +8,12 @@
 #include "colrio/sim/imu.hpp"
 #include "colrio/sim/trajectory.hpp"
 
+#include "test_paths.hpp"
+
 using namespace colrio::sim;
+using colrio::test::hilly_terrain;
 
 namespace {
-
-TerrainSpec hilly_terrain() {
-  TerrainSpec t;
-  t.min = {-100, -100};
-  t.max = {100, 100};
-  t.slope = {0.01, -0.02};
-  t.bumps = {{{10, 5}, 0.8, 8.0}, {{-5, 12}, -0.5, 6.0}};
-  t.waves = {{0.1, 17.0, 0.4, 0.3}};
-  return t;
-}
-
-TrajectorySpec ground_spec() {
-  TrajectorySpec s;
-  s.kind = VehicleKind::Ground;
-  s.waypoints = {{0, 0, 0}, {8, 2, 0}, {14, 9, 0}, {10, 16, 0}, {2, 14, 0}, {-4, 6, 0}};
-  s.speed = 1.6;
-  s.rest_before = 1.0;
-  s.ramp = 2.0;
-  return s;
-}
-
-TrajectorySpec aerial_spec() {
-  TrajectorySpec s;
-  s.kind = VehicleKind::Aerial;
-  s.waypoints = {{0, 0, 2}, {10, 3, 4}, {16, 12, 3}, {8, 20, 6}, {-2, 14, 3}};
-  s.speed = 2.5;
-  s.rest_before = 1.0;
-  s.ramp = 2.0;
-  s.gravity = 9.80;
-  return s;
-}
 
 // Trapezoidal integration of body rates and specific force in the world frame: second order, no
 // knowledge of the trajectory beyond the initial state.
@@ -86,7 +58,7 @@ void compare_numeric_derivatives(const Trajectory& traj) {
 
 TEST(Trajectory, GroundVehicleFollowsTerrain) {
   const Terrain terrain(hilly_terrain());
-  const TrajectorySpec spec = ground_spec();
+  const TrajectorySpec spec = colrio::test::ground_path();
   const Trajectory traj(spec, &terrain);
   for (double t = 0.0; t < traj.end_time(); t += 0.5) {
     const MotionState s = traj.state(t);
@@ -107,18 +79,18 @@ TEST(Trajectory, GroundVehicleFollowsTerrain) {
 
 TEST(Trajectory, DerivativesAreExact) {
   const Terrain terrain(hilly_terrain());
-  compare_numeric_derivatives(Trajectory(ground_spec(), &terrain));
-  compare_numeric_derivatives(Trajectory(aerial_spec(), nullptr));
+  compare_numeric_derivatives(Trajectory(colrio::test::ground_path(), &terrain));
+  compare_numeric_derivatives(Trajectory(colrio::test::aerial_path(), nullptr));
 }
 
 TEST(Trajectory, NoiseFreeImuIntegratesToTruthGround) {
   const Terrain terrain(hilly_terrain());
-  const Trajectory traj(ground_spec(), &terrain);
+  const Trajectory traj(colrio::test::ground_path(), &terrain);
   integrate_and_compare(traj, 0.5, 10.0);  // through the start ramp and two turns
 }
 
 TEST(Trajectory, NoiseFreeImuIntegratesToTruthAerial) {
-  const Trajectory traj(aerial_spec(), nullptr);
+  const Trajectory traj(colrio::test::aerial_path(), nullptr);
   integrate_and_compare(traj, 0.5, 10.0);
   // A multirotor tilts with its acceleration: body z along a + g.
   const MotionState s = traj.state(4.0);
