@@ -1,5 +1,7 @@
 #include "colrio/qos/config.hpp"
 
+#include "colrio/qos/impaired_transport.hpp"
+
 #include <cmath>
 #include <cstdint>
 #include <fstream>
@@ -94,7 +96,16 @@ void read_participant_config(ConfigReader dds, ParticipantConfig& config) {
   dds.read("discovery_server", config.discovery_server);
   dds.read("profiles", config.profiles_file);
   dds.read("keyframe_rate_kBps", config.keyframe_rate_kBps);
+  std::string link;
+  dds.read("link", link);
   dds.reject_unknown_keys();
+  if (!link.empty()) {
+    try {
+      config.impairment = parse_link_impairment(link);
+    } catch (const std::exception& e) {
+      throw ConfigError("config '" + dds.file() + "': key 'dds.link': " + e.what());
+    }
+  }
   if (config.domain_id < 0 || config.domain_id > 232)
     throw ConfigError("config '" + dds.file() + "': key 'dds.domain': " + std::to_string(config.domain_id) +
                       " is outside 0..232");

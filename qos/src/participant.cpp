@@ -2,11 +2,13 @@
 
 #include <cmath>
 #include <fstream>
+#include <map>
 #include <memory>
 #include <mutex>
 
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
 #include <fastdds/rtps/flowcontrol/FlowControllerDescriptor.hpp>
+#include <fastdds/rtps/transport/UDPv4TransportDescriptor.h>
 #include <fastrtps/utils/IPLocator.h>
 
 namespace colrio::qos {
@@ -71,6 +73,43 @@ void apply_discovery_server(dds::DomainParticipantQos& qos, const std::string& a
   servers.front().metatrafficUnicastLocatorList.push_back(locator);
 }
 
+// Links of the participants create_participant impaired, until destroy_participant.
+std::mutex links_mutex;
+std::map<const dds::DomainParticipant*, std::shared_ptr<ImpairedLink>> links;
+
+// Wraps the profile's UDPv4 user transports in the impairment layer. Builtin transports would
+// bypass it, and shared memory carries same-host traffic around it: both are errors.
+std::shared_ptr<ImpairedLink> apply_impairment(dds::DomainParticipantQos& qos, const LinkImpairment& impairment,
+                                               const std::string& profile) {
+  std::shared_ptr<ImpairedLink> link;
+  try {
+    link = std::make_shared<ImpairedLink>(impairment);
+  } catch (const LinkImpairmentError& e) {
+    throw QosError(e.what());
+  }
+  auto& transports = qos.transport();
+  if (transports.use_builtin_transports)
+    throw QosError("participant profile '" + profile + "' uses the builtin transports; link impairment needs "
+                   "UDPv4 user transports only");
+  int wrapped = 0;
+  for (auto& descriptor : transports.user_transports) {
+    if (const auto udp = std::dynamic_pointer_cast<eprosima::fastdds::rtps::UDPv4TransportDescriptor>(descriptor)) {
+      // The layer tells UDPv4's sending sockets apart by their bound address, which holds only
+      // without an interface whitelist (with one, unicast datagrams could pass unimpaired).
+      if (!udp->interfaceWhiteList.empty())
+        throw QosError("participant profile '" + profile + "' whitelists interfaces, which link impairment "
+                       "does not support");
+      descriptor = impaired_transport(descriptor, link);
+      ++wrapped;
+    } else {
+      throw QosError("participant profile '" + profile + "' has a transport other than UDPv4, which link "
+                     "impairment would not cover (use transport udp or discovery_client)");
+    }
+  }
+  if (wrapped == 0) throw QosError("participant profile '" + profile + "' has no UDPv4 transport to impair");
+  return link;
+}
+
 }  // namespace
 
 dds::DomainParticipant* create_participant(const ParticipantConfig& config) {
@@ -99,17 +138,34 @@ dds::DomainParticipant* create_participant(const ParticipantConfig& config) {
     qos.flow_controllers().push_back(flow);
   }
 
+  std::shared_ptr<ImpairedLink> link;
+  if (config.impairment) link = apply_impairment(qos, *config.impairment, profile);
+
   dds::DomainParticipant* participant = factory->create_participant(config.domain_id, qos);
   if (!participant)
     throw QosError("cannot create DDS participant '" + config.name + "' in domain " +
                    std::to_string(config.domain_id) + " with profile '" + profile + "'");
+  if (link) {
+    std::lock_guard<std::mutex> lock(links_mutex);
+    links[participant] = std::move(link);
+  }
   return participant;
 }
 
 void destroy_participant(dds::DomainParticipant* participant) {
   if (!participant) return;
   participant->delete_contained_entities();
+  // Deleting the participant shuts its transports down (the impaired link's worker stops there,
+  // before the send resources it uses are destroyed).
   dds::DomainParticipantFactory::get_instance()->delete_participant(participant);
+  std::lock_guard<std::mutex> lock(links_mutex);
+  links.erase(participant);
+}
+
+std::shared_ptr<ImpairedLink> participant_link(const dds::DomainParticipant* participant) {
+  std::lock_guard<std::mutex> lock(links_mutex);
+  const auto it = links.find(participant);
+  return it == links.end() ? nullptr : it->second;
 }
 
 dds::DataWriterQos writer_qos(dds::Publisher* publisher, const std::string& profile_name) {

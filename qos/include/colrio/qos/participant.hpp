@@ -2,6 +2,8 @@
 // colrio_qos: the one place that turns configuration into DDS entities. QoS comes from the XML
 // profiles in qos/colrio_profiles.xml, loaded by name; nothing else in the code spells QoS out.
 #include <cstdint>
+#include <memory>
+#include <optional>
 #include <stdexcept>
 #include <string>
 
@@ -10,6 +12,8 @@
 #include <fastdds/dds/publisher/Publisher.hpp>
 #include <fastdds/dds/subscriber/DataReader.hpp>
 #include <fastdds/dds/subscriber/Subscriber.hpp>
+
+#include "colrio/qos/impaired_transport.hpp"
 
 namespace colrio::qos {
 
@@ -46,6 +50,9 @@ struct ParticipantConfig {
   std::string transport = "udp";                ///< udp | shm_udp | discovery_client
   std::string discovery_server = "127.0.0.1:11811";  ///< host:port, for discovery_client
   double keyframe_rate_kBps = 0.0;              ///< flow-controller budget, 0 = unlimited
+  /// When set, every datagram this participant sends over UDPv4 is impaired (even an impairment
+  /// of nothing goes through the layer and is counted); unset, the transports are untouched.
+  std::optional<LinkImpairment> impairment;
 };
 
 /// The XML file built into this binary's build or install tree.
@@ -63,6 +70,10 @@ eprosima::fastdds::dds::DomainParticipant* create_participant(const ParticipantC
 
 /// Deletes the participant and everything it created.
 void destroy_participant(eprosima::fastdds::dds::DomainParticipant* participant);
+
+/// The impaired link (and its counters) of a participant that create_participant made with an
+/// impairment, or null. A pointer taken stays valid after the participant is destroyed.
+std::shared_ptr<ImpairedLink> participant_link(const eprosima::fastdds::dds::DomainParticipant* participant);
 
 /// Writer and reader QoS from a named profile; throws QosError for an unknown name.
 eprosima::fastdds::dds::DataWriterQos writer_qos(eprosima::fastdds::dds::Publisher* publisher,
