@@ -35,3 +35,27 @@ Eigen::MatrixXd sqrt_information_from_covariance(const Eigen::MatrixXd& covarian
 }
 
 }  // namespace colrio::odometry
+
+namespace colrio::odometry {
+
+DegeneracySplit split_degenerate_directions(const Eigen::Matrix<double, 6, 6>& information, double min_eigenvalue) {
+  check_symmetric(information, "registration information");
+  if (!(min_eigenvalue >= 0.0)) throw std::invalid_argument("registration information: negative degeneracy threshold");
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 6, 6>> eig(0.5 * (information + information.transpose()));
+  Eigen::Matrix<double, 6, 1> kept = eig.eigenvalues().cwiseMax(0.0);
+  Eigen::Matrix<double, 6, 1> selected = Eigen::Matrix<double, 6, 1>::Ones();
+  DegeneracySplit split;
+  for (int i = 0; i < 6; ++i) {
+    if (kept[i] < min_eigenvalue) {
+      kept[i] = 0.0;
+      selected[i] = 0.0;
+      ++split.degenerate_directions;
+    }
+  }
+  const auto& V = eig.eigenvectors();
+  split.information = V * kept.asDiagonal() * V.transpose();
+  split.projection = V * selected.asDiagonal() * V.transpose();
+  return split;
+}
+
+}  // namespace colrio::odometry

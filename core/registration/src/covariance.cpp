@@ -18,17 +18,19 @@ Eigen::Matrix3d plane_regularised(const Eigen::Matrix3d& sample_covariance) {
   return U * values.asDiagonal() * U.transpose();
 }
 
-void estimate_covariances(const std::vector<Eigen::Vector3f>& points, const KdTree& tree, int k,
-                          ThreadPool& pool, std::vector<Eigen::Matrix3d>& covariances) {
+namespace {
+// Covariances of queries[order[o]] from their k nearest among `support`. Any order is correct; in
+// a spatially coherent one each query is a neighbour of the previous one, whose k-th neighbour
+// distance r then bounds this search: all k lie within r + |q - q_prev|.
+void covariances_in_order(const std::vector<Eigen::Vector3f>& queries, const std::vector<Eigen::Vector3f>& support,
+                          const KdTree& tree, int k, ThreadPool& pool, const std::int32_t* order,
+                          std::vector<Eigen::Matrix3d>& covariances) {
   if (k < 3 || k > KdTree::kMaxK)
     throw std::invalid_argument("estimate_covariances: k must be in 3.." + std::to_string(KdTree::kMaxK));
-  if (tree.size() != points.size())
+  if (tree.size() != support.size())
     throw std::invalid_argument("estimate_covariances: tree was built on a different cloud");
-  covariances.resize(points.size());
-  // Queries in the tree's leaf order, so each is a spatial neighbour of the previous one, whose
-  // k-th neighbour distance r then bounds this search: all k lie within r + |q - q_prev|.
-  const std::vector<std::int32_t>& order = tree.leaf_order();
-  const std::size_t n = points.size();
+  covariances.resize(queries.size());
+  const std::size_t n = queries.size();
   const int chunks = static_cast<int>((n + kChunkSize - 1) / kChunkSize);
   pool.run(chunks, [&](int chunk) {
     int idx[KdTree::kMaxK];
@@ -37,8 +39,8 @@ void estimate_covariances(const std::vector<Eigen::Vector3f>& points, const KdTr
     Eigen::Vector3f previous_query = Eigen::Vector3f::Zero();
     const std::size_t end = std::min(n, (static_cast<std::size_t>(chunk) + 1) * kChunkSize);
     for (std::size_t o = static_cast<std::size_t>(chunk) * kChunkSize; o < end; ++o) {
-      const auto i = static_cast<std::size_t>(order[o]);
-      const Eigen::Vector3f& q = points[i];
+      const auto i = order ? static_cast<std::size_t>(order[o]) : o;
+      const Eigen::Vector3f& q = queries[i];
       float bound = std::numeric_limits<float>::infinity();
       if (previous_radius >= 0.f) {
         const float r = previous_radius + (q - previous_query).norm();
@@ -55,7 +57,7 @@ void estimate_covariances(const std::vector<Eigen::Vector3f>& points, const KdTr
       Eigen::Vector3d sum = Eigen::Vector3d::Zero();
       Eigen::Matrix3d outer = Eigen::Matrix3d::Zero();
       for (int j = 0; j < found; ++j) {
-        const Eigen::Vector3d d = (points[static_cast<std::size_t>(idx[j])] - q).cast<double>();
+        const Eigen::Vector3d d = (support[static_cast<std::size_t>(idx[j])] - q).cast<double>();
         sum += d;
         outer.noalias() += d * d.transpose();
       }
@@ -63,6 +65,19 @@ void estimate_covariances(const std::vector<Eigen::Vector3f>& points, const KdTr
       covariances[i] = plane_regularised(outer / found - mean * mean.transpose());
     }
   });
+}
+}  // namespace
+
+void estimate_covariances(const std::vector<Eigen::Vector3f>& points, const KdTree& tree, int k,
+                          ThreadPool& pool, std::vector<Eigen::Matrix3d>& covariances) {
+  if (tree.size() != points.size())
+    throw std::invalid_argument("estimate_covariances: tree was built on a different cloud");
+  covariances_in_order(points, points, tree, k, pool, tree.leaf_order().data(), covariances);
+}
+
+void estimate_covariances(const std::vector<Eigen::Vector3f>& queries, const std::vector<Eigen::Vector3f>& support,
+                          const KdTree& tree, int k, ThreadPool& pool, std::vector<Eigen::Matrix3d>& covariances) {
+  covariances_in_order(queries, support, tree, k, pool, nullptr, covariances);
 }
 
 }  // namespace colrio::registration

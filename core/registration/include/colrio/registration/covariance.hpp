@@ -23,4 +23,10 @@ Eigen::Matrix3d plane_regularised(const Eigen::Matrix3d& sample_covariance);
 void estimate_covariances(const std::vector<Eigen::Vector3f>& points, const KdTree& tree, int k,
                           ThreadPool& pool, std::vector<Eigen::Matrix3d>& covariances);
 
+/// Covariance of each of `queries` from its k nearest neighbours among `support` (which `tree`
+/// was built on): new points getting their planes from a denser cloud they join, e.g. a
+/// keyframe's points from the map around them.
+void estimate_covariances(const std::vector<Eigen::Vector3f>& queries, const std::vector<Eigen::Vector3f>& support,
+                          const KdTree& tree, int k, ThreadPool& pool, std::vector<Eigen::Matrix3d>& covariances);
+
 }  // namespace colrio::registration

@@ -89,6 +89,8 @@ class Gicp {
   explicit Gicp(const GicpSettings& settings = {});
 
   const GicpSettings& settings() const { return settings_; }
+  /// The worker threads, for callers that parallelise their own preprocessing (e.g. a local map).
+  ThreadPool& thread_pool() { return pool_; }
 
   /// Range crop, voxel downsampling, covariances and normalised intensity of a raw scan.
   /// `out`'s storage is reused. Throws std::invalid_argument on inconsistent channels.

@@ -1,0 +1,154 @@
+#pragma once
+// LiDAR-inertial odometry of one robot. Feed it the robot's IMU samples and LiDAR sweeps in the
+// order they arrive; it returns one OdometryFrame per processed sweep:
+//   gravity alignment (once, at rest) -> IMU prediction -> deskew -> voxelise -> GICP against the
+//   local map -> per-frame IMU + LiDAR fusion -> keyframe? (1 m / 0.2 rad) -> fixed-lag smoother
+//   -> local map rebuilt with the smoothed poses.
+// The odometry frame is the gravity-aligned body frame at the first pose (yaw 0, origin there).
+// Degenerate registrations (a tunnel's axis) give no information in the poorly constrained
+// directions, so the IMU carries them instead of GICP inventing motion.
+#include <cstddef>
+#include <cstdint>
+#include <deque>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <Eigen/Geometry>
+
+#include "colrio/imu/gravity_alignment.hpp"
+#include "colrio/imu/preintegration.hpp"
+#include "colrio/io/dataset.hpp"
+#include "colrio/odometry/deskew.hpp"
+#include "colrio/odometry/fixed_lag_smoother.hpp"
+#include "colrio/odometry/local_map.hpp"
+#include "colrio/registration/gicp.hpp"
+
+namespace colrio::odometry {
+
+struct OdometryConfig {
+  /// Scan resolution for registration, metres. The keyframe cloud is the scan at this resolution.
+  double scan_voxel = 0.5;
+  double keyframe_distance = 1.0;  ///< metres travelled since the last keyframe
+  double keyframe_angle = 0.2;     ///< radians turned since the last keyframe
+  /// Scale from the GICP Hessian (normalised point covariances: unit in-plane, 1e-3 normal) to an
+  /// information in 1/m^2 and 1/rad^2. The points of a scan are not independent (voxel centroids,
+  /// ring structure, surfaces that are not planes), so the raw Hessian is two orders of magnitude
+  /// too confident: 0.01 gives about 1 cm translation sigma on a well-structured scan.
+  double registration_information_scale = 0.01;
+  /// Directions the registration constrains worse than this sigma (m, or rad) are degenerate and
+  /// left to the IMU: eigenvalues of the scaled information below 1 / sigma^2.
+  double degenerate_sigma = 0.1;
+  DeskewConfig deskew;
+  LocalMapConfig map;
+  FixedLagSmootherConfig smoother;
+  /// Registration settings; voxel_size is replaced by scan_voxel. Ten neighbours per covariance:
+  /// at the scan resolution they span about a metre, enough for a plane, and half the search of 20.
+  registration::GicpSettings gicp = [] {
+    registration::GicpSettings s;
+    s.covariance_neighbours = 10;
+    return s;
+  }();
+  imu::GravityAlignmentConfig gravity;
+  /// Seconds of IMU at rest used for gravity alignment before the first sweep is processed.
+  double alignment_window = 1.0;
+};
+
+/// What the odometry produced for one sweep.
+struct OdometryFrame {
+  double t = 0.0;                                                 ///< sweep end, dataset clock
+  Eigen::Isometry3d world_T_body = Eigen::Isometry3d::Identity();  ///< odometry frame
+  Eigen::Vector3d velocity = Eigen::Vector3d::Zero();             ///< odometry frame, m/s
+  bool keyframe = false;
+  std::uint64_t keyframe_id = 0;  ///< valid if keyframe; ids count from 0
+  /// Keyframes only: the deskewed scan at scan_voxel in the body frame at t (what is sent).
+  geometry::PointCloud cloud;
+  // Registration of this sweep.
+  bool registered = false;  ///< GICP accepted (else the IMU alone carried the pose)
+  int degenerate_directions = 0;
+  double inlier_ratio = 0.0, fitness = 0.0;
+  int iterations = 0;
+  std::size_t scan_points = 0, map_points = 0;
+  double process_ms = 0.0;  ///< wall time spent on this sweep
+  /// Of which: deskew, voxelisation and covariances, GICP; on keyframes smoother and map update.
+  double deskew_ms = 0.0, preprocess_ms = 0.0, register_ms = 0.0, smoother_ms = 0.0, map_ms = 0.0;
+  std::string warning;      ///< non-empty when something was skipped or degraded
+};
+
+/// Counters of everything skipped, so nothing is dropped silently.
+struct OdometryCounters {
+  std::size_t imu_samples = 0, imu_non_finite = 0, imu_out_of_order = 0;
+  std::size_t sweeps = 0, sweeps_before_alignment = 0, sweeps_empty = 0, sweeps_out_of_order = 0;
+  std::size_t sweeps_imu_gap = 0, registrations_failed = 0, degenerate_frames = 0;
+  std::size_t points_non_finite = 0, keyframes = 0;
+  std::size_t corrections_applied = 0, corrections_too_old = 0;
+};
+
+class LidarInertialOdometry {
+ public:
+  /// Throws std::invalid_argument on an unusable configuration (naming the setting).
+  LidarInertialOdometry(const OdometryConfig& config, const io::RobotInfo& robot, double gravity);
+  ~LidarInertialOdometry();
+  LidarInertialOdometry(const LidarInertialOdometry&) = delete;
+  LidarInertialOdometry& operator=(const LidarInertialOdometry&) = delete;
+
+  /// Non-finite and out-of-order samples are skipped and counted. May process a waiting sweep
+  /// (a sweep is processed once the IMU covers its end) and append its result to `out`.
+  void add_imu(const io::ImuSample& sample, std::vector<OdometryFrame>& out);
+  /// Queues a sweep until the IMU covers it. Empty or out-of-order sweeps are counted and skipped.
+  void add_lidar(const io::LidarFrame& frame, std::vector<OdometryFrame>& out);
+
+  /// A pose of keyframe `id` from the server, in this odometry frame (odom_T_body) with its
+  /// information. Applied at the next keyframe if `id` is still in the smoother's window.
+  void add_correction(std::uint64_t id, const Eigen::Isometry3d& odom_T_body, const Eigen::Matrix<double, 6, 6>& information);
+
+  bool initialised() const { return initialised_; }
+  const OdometryCounters& counters() const { return counters_; }
+  const OdometryConfig& config() const { return config_; }
+
+ private:
+  void try_align_gravity();
+  void process(const io::LidarFrame& frame, const io::ImuSample& after, std::vector<OdometryFrame>& out);
+  void add_keyframe(const imu::ImuState& state, const imu::ImuPreintegrator* since_last,
+                    const std::optional<PoseMeasurement>& measurement, const io::ImuSample& after,
+                    OdometryFrame& result);
+  void restart_preintegration(double t, const io::ImuSample& after);
+  std::vector<io::ImuSample> imu_since(double t) const;
+
+  OdometryConfig config_;
+  io::RobotInfo robot_;
+  imu::PreintegrationConfig imu_config_;
+  registration::Gicp gicp_;
+  LocalMap map_;
+  FixedLagSmoother smoother_;
+
+  bool initialised_ = false;
+  imu::ImuState state_;  // the newest sweep's state (odometry frame)
+  std::deque<io::ImuSample> imu_;
+  std::deque<io::LidarFrame> pending_;
+  double last_sweep_end_ = -1e300;
+
+  // Since the last keyframe: its id and pose, and the preintegration from it (nullopt after an
+  // IMU gap broke the chain: the next keyframe then gets a prior instead of an IMU factor).
+  std::uint64_t next_keyframe_id_ = 0;
+  std::uint64_t last_keyframe_id_ = 0;
+  imu::ImuState last_keyframe_state_;
+  std::optional<imu::ImuPreintegrator> since_keyframe_;
+
+  struct Correction {
+    std::uint64_t id;
+    PoseMeasurement measurement;
+  };
+  std::mutex corrections_mutex_;  // add_correction may be called from another thread
+  std::vector<Correction> corrections_;
+
+  OdometryCounters counters_;
+  geometry::PointCloud deskewed_;
+  registration::GicpCloud scan_;
+  lidar::VoxelGrid keyframe_grid_;
+  geometry::PointCloud keyframe_cloud_;
+};
+
+}  // namespace colrio::odometry

@@ -1,0 +1,72 @@
+#pragma once
+// The scan-to-map target of the odometry: the clouds of the most recent keyframes and of older
+// keyframes near the newest one, each placed with its current (smoothed) pose and merged on a
+// voxel grid. Rebuilt when a keyframe is added, so the map follows the smoother's refinements
+// instead of freezing the first estimate of every point. Each keyframe's points get their GICP
+// covariances once, when it is added, from their neighbours in the map they join; a rebuild only
+// rotates them (R C R^T) and keeps the newest keyframe's point in each voxel, so it costs a
+// transform and a hash, not a nearest-neighbour search over the whole map.
+#include <cstddef>
+#include <cstdint>
+#include <map>
+#include <unordered_set>
+
+#include <Eigen/Geometry>
+
+#include "colrio/geometry/point_cloud.hpp"
+#include "colrio/lidar/voxel_grid.hpp"
+#include "colrio/registration/gicp.hpp"
+
+namespace colrio::odometry {
+
+struct LocalMapConfig {
+  /// Map resolution, metres: coarser than the scan, since a map point only has to carry a plane.
+  double voxel_size = 0.4;
+  /// The newest keyframes, always in the map: they overlap the current scan the most.
+  std::size_t recent_keyframes = 10;
+  /// Older keyframes within this distance (metres) of the newest are added too, so revisiting a
+  /// street registers against what was seen there, not only against the last few metres.
+  double radius = 25.0;
+  /// Upper bound on the keyframes merged, nearest first after the recent ones (bounds the cost).
+  std::size_t max_keyframes = 30;
+  /// Neighbours for a new map point's covariance (the map is denser than a scan: 20 span ~1 m).
+  int covariance_neighbours = 20;
+};
+
+class LocalMap {
+ public:
+  explicit LocalMap(const LocalMapConfig& config = {});
+
+  /// A keyframe's cloud in its LiDAR frame and its world_T_lidar. The cloud is downsampled to the
+  /// map resolution and given covariances (with `gicp`'s neighbour count and threads) before it is
+  /// stored. Throws std::invalid_argument if the id exists.
+  void add_keyframe(std::uint64_t id, const geometry::PointCloud& cloud, const Eigen::Isometry3d& world_T_lidar,
+                    registration::Gicp& gicp);
+  /// New pose estimate of a stored keyframe; unknown ids are ignored (false).
+  bool update_pose(std::uint64_t id, const Eigen::Isometry3d& world_T_lidar);
+
+  /// Merges the selected keyframes around keyframe `newest` into the target.
+  void rebuild(std::uint64_t newest);
+
+  const registration::KdTreeTarget& target() const { return target_; }
+  std::size_t keyframes() const { return keyframes_.size(); }
+  /// Keyframes merged by the last rebuild.
+  std::size_t merged() const { return merged_; }
+
+ private:
+  struct Keyframe {
+    registration::GicpCloud cloud;  // LiDAR frame, map resolution, with covariances
+    Eigen::Isometry3d world_T_lidar;
+  };
+  LocalMapConfig config_;
+  lidar::VoxelGrid grid_;
+  std::map<std::uint64_t, Keyframe> keyframes_;
+  geometry::PointCloud downsampled_;
+  std::vector<Eigen::Vector3f> support_;  // map plus new points, for the new points' covariances
+  registration::KdTree support_tree_;
+  registration::KdTreeTarget target_;
+  std::vector<float> scratch_;
+  std::size_t merged_ = 0;
+};
+
+}  // namespace colrio::odometry

@@ -1,0 +1,99 @@
+#include "colrio/odometry/local_map.hpp"
+
+#include "colrio/registration/covariance.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+#include <string>
+#include <utility>
+#include <vector>
+
+namespace colrio::odometry {
+
+LocalMap::LocalMap(const LocalMapConfig& config) : config_(config), grid_(config.voxel_size) {}
+
+void LocalMap::add_keyframe(std::uint64_t id, const geometry::PointCloud& cloud,
+                            const Eigen::Isometry3d& world_T_lidar, registration::Gicp& gicp) {
+  if (keyframes_.count(id) != 0) throw std::invalid_argument("local map: keyframe " + std::to_string(id) + " exists");
+  Keyframe keyframe;
+  grid_.filter(cloud, downsampled_);
+  keyframe.cloud.points = downsampled_.xyz;
+  if (downsampled_.has_intensity())
+    registration::normalise_intensity(downsampled_.intensity, keyframe.cloud.intensity, scratch_);
+  keyframe.world_T_lidar = world_T_lidar;
+
+  // Planes from the map the points join (denser than one sweep, whose rings bias a lone scan's
+  // neighbourhoods), computed in the world and stored in the keyframe's frame.
+  const Eigen::Matrix3f R = world_T_lidar.linear().cast<float>();
+  const Eigen::Vector3f t = world_T_lidar.translation().cast<float>();
+  std::vector<Eigen::Vector3f> world(keyframe.cloud.points.size());
+  for (std::size_t i = 0; i < world.size(); ++i) world[i] = R * keyframe.cloud.points[i] + t;
+  support_ = target_.cloud().points;
+  support_.insert(support_.end(), world.begin(), world.end());
+  support_tree_.build(support_);
+  registration::estimate_covariances(world, support_, support_tree_, config_.covariance_neighbours,
+                                     gicp.thread_pool(), keyframe.cloud.covariances);
+  const Eigen::Matrix3d Rd = world_T_lidar.linear();
+  for (auto& c : keyframe.cloud.covariances) c = Rd.transpose() * c * Rd;
+  keyframes_.emplace(id, std::move(keyframe));
+}
+
+bool LocalMap::update_pose(std::uint64_t id, const Eigen::Isometry3d& world_T_lidar) {
+  const auto it = keyframes_.find(id);
+  if (it == keyframes_.end()) return false;
+  it->second.world_T_lidar = world_T_lidar;
+  return true;
+}
+
+void LocalMap::rebuild(std::uint64_t newest) {
+  const auto newest_it = keyframes_.find(newest);
+  if (newest_it == keyframes_.end())
+    throw std::invalid_argument("local map: rebuild around unknown keyframe " + std::to_string(newest));
+  const Eigen::Vector3d centre = newest_it->second.world_T_lidar.translation();
+
+  // The recent keyframes first (ids increase with time), then the nearest of the older ones.
+  std::vector<const Keyframe*> selected;
+  auto it = std::make_reverse_iterator(std::next(newest_it));
+  for (; it != keyframes_.rend() && selected.size() < config_.recent_keyframes; ++it) selected.push_back(&it->second);
+  std::vector<std::pair<double, const Keyframe*>> near;
+  for (; it != keyframes_.rend(); ++it) {
+    const double d = (it->second.world_T_lidar.translation() - centre).norm();
+    if (d <= config_.radius) near.emplace_back(d, &it->second);
+  }
+  std::sort(near.begin(), near.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+  for (const auto& [d, k] : near) {
+    if (selected.size() >= config_.max_keyframes) break;
+    selected.push_back(k);
+  }
+  merged_ = selected.size();
+
+  // Newest first, so each voxel keeps the point of the keyframe that best matches the next scan.
+  registration::GicpCloud& out = target_.mutable_cloud();
+  out.points.clear();
+  out.covariances.clear();
+  out.intensity.clear();
+  bool with_intensity = true;
+  for (const Keyframe* k : selected) with_intensity = with_intensity && k->cloud.has_intensity();
+  std::unordered_set<std::uint64_t> occupied;
+  occupied.reserve(selected.size() * 4096);
+  const double inv = 1.0 / config_.voxel_size;
+  for (const Keyframe* k : selected) {
+    const Eigen::Matrix3d R = k->world_T_lidar.linear();
+    const Eigen::Matrix3f Rf = R.cast<float>();
+    const Eigen::Vector3f t = k->world_T_lidar.translation().cast<float>();
+    for (std::size_t i = 0; i < k->cloud.size(); ++i) {
+      const Eigen::Vector3f p = Rf * k->cloud.points[i] + t;
+      // 21 bits per axis: +-1 million voxels around the origin, far beyond any mission.
+      const auto cell = [&](float v) { return static_cast<std::uint64_t>(static_cast<std::int64_t>(std::floor(v * inv)) + (1 << 20)) & 0x1fffff; };
+      const std::uint64_t key = cell(p.x()) | cell(p.y()) << 21 | cell(p.z()) << 42;
+      if (!occupied.insert(key).second) continue;
+      out.points.push_back(p);
+      out.covariances.push_back(R * k->cloud.covariances[i] * R.transpose());
+      if (with_intensity) out.intensity.push_back(k->cloud.intensity[i]);
+    }
+  }
+  target_.rebuild_tree();
+}
+
+}  // namespace colrio::odometry

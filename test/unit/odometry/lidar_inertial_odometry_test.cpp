@@ -1,0 +1,172 @@
+// LiDAR-inertial odometry on a simulated ugv3_campus slice: it tracks the truth, and bad input
+// (NaN samples and points, time going backwards, empty sweeps, an IMU gap) is skipped and counted
+// without a crash or a jump.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <limits>
+#include <vector>
+
+#include <unistd.h>
+
+#include "colrio/eval/evaluation.hpp"
+#include "colrio/io/dataset.hpp"
+#include "colrio/odometry/lidar_inertial_odometry.hpp"
+#include "colrio/sim/scenario.hpp"
+#include "colrio/sim/simulator.hpp"
+
+using namespace colrio;
+
+namespace {
+
+constexpr double kSliceSeconds = 16.0;  // 1 s at rest, ramp-up, then about 10 m driven
+
+// One dataset slice for all tests of this file (written once, a few seconds), removed at exit.
+struct Slice {
+  std::filesystem::path dir = std::filesystem::temp_directory_path() / ("colrio_lio_test_" + std::to_string(::getpid()));
+  Slice() {
+    sim::Simulation sim(sim::load_scenario(COLRIO_SOURCE_DIR "/deploy/scenarios/ugv3_campus.yaml"));
+    sim::SimulationOptions options;
+    options.duration = kSliceSeconds;
+    sim.write_dataset(dir, options);
+  }
+  ~Slice() {
+    std::error_code ec;
+    std::filesystem::remove_all(dir, ec);
+  }
+};
+
+const std::filesystem::path& slice_dir() {
+  static const Slice slice;
+  return slice.dir;
+}
+
+struct OdometryRun {
+  std::vector<odometry::OdometryFrame> frames;
+  odometry::OdometryCounters counters;
+  io::Trajectory estimate;
+};
+
+// Feeds robot 0's streams through `mutate` (which may alter or drop events) into the odometry.
+template <class Mutate>
+OdometryRun run_robot0(Mutate mutate, const odometry::OdometryConfig& config = {}) {
+  const io::DatasetReader reader(slice_dir());
+  odometry::LidarInertialOdometry lio(config, reader.metadata().robot(0), reader.metadata().gravity);
+  io::RobotEventStream events = reader.events(0);
+  io::RobotEventStream::Event e;
+  OdometryRun run;
+  std::vector<odometry::OdometryFrame> out;
+  while (events.next(e)) {
+    out.clear();
+    if (e.kind == io::RobotEventStream::Kind::Imu) {
+      io::ImuSample s = events.imu();
+      if (mutate(s)) lio.add_imu(s, out);
+    } else if (e.kind == io::RobotEventStream::Kind::Lidar) {
+      io::LidarFrame f = events.lidar();
+      if (mutate(f)) lio.add_lidar(f, out);
+    }
+    for (auto& f : out) {
+      run.estimate.stamps.push_back(f.t);
+      run.estimate.poses.push_back(f.world_T_body);
+      run.frames.push_back(std::move(f));
+    }
+  }
+  run.counters = lio.counters();
+  return run;
+}
+
+double ate_rmse(const io::Trajectory& estimate) {
+  const io::DatasetReader reader(slice_dir());
+  const eval::Evaluation ev = eval::evaluate({{"robot0", reader.ground_truth(0), estimate}}, {});
+  return ev.robots.front().ape.rmse;
+}
+
+// Largest step between consecutive poses, metres: a jump shows here.
+double largest_step(const io::Trajectory& t) {
+  double m = 0.0;
+  for (std::size_t i = 1; i < t.size(); ++i)
+    m = std::max(m, (t.poses[i].translation() - t.poses[i - 1].translation()).norm());
+  return m;
+}
+
+struct KeepAll {
+  template <class T>
+  bool operator()(T&) const { return true; }
+};
+
+}  // namespace
+
+TEST(LidarInertialOdometry, TracksTheTruthOnACampusSlice) {
+  const OdometryRun run = run_robot0(KeepAll{});
+  ASSERT_GT(run.frames.size(), 100u);
+  std::size_t keyframes = 0, registered = 0;
+  for (const auto& f : run.frames) {
+    keyframes += f.keyframe;
+    registered += f.registered;
+    if (f.keyframe) {
+      EXPECT_FALSE(f.cloud.empty());
+    }
+  }
+  // About 10 m driven at 1 keyframe per metre, plus the first one.
+  EXPECT_GE(keyframes, 6u);
+  EXPECT_GE(registered, run.frames.size() * 9 / 10);
+  const double ate = ate_rmse(run.estimate);
+  std::printf("ATE %.3f m over %zu frames, %zu keyframes\n", ate, run.frames.size(), keyframes);
+  EXPECT_LT(ate, 0.10);
+  EXPECT_EQ(run.counters.imu_non_finite, 0u);
+  EXPECT_EQ(run.counters.sweeps_imu_gap, 0u);
+}
+
+TEST(LidarInertialOdometry, NonFiniteAndOutOfOrderInputIsSkippedAndCounted) {
+  int imu_index = 0, sweep_index = 0;
+  const OdometryRun run = run_robot0([&](auto& event) {
+    using T = std::decay_t<decltype(event)>;
+    if constexpr (std::is_same_v<T, io::ImuSample>) {
+      ++imu_index;
+      if (imu_index % 97 == 0) event.gyro.x() = std::numeric_limits<double>::quiet_NaN();
+      if (imu_index % 131 == 0) event.t -= 0.5;  // time going backwards
+    } else {
+      ++sweep_index;
+      if (sweep_index % 10 == 5) event.cloud.clear();  // an empty sweep
+      // NaN points in every sweep.
+      for (std::size_t i = 0; i < event.cloud.size(); i += 50)
+        event.cloud.xyz[i].x() = std::numeric_limits<float>::quiet_NaN();
+    }
+    return true;
+  });
+  EXPECT_GT(run.counters.imu_non_finite, 0u);
+  EXPECT_GT(run.counters.imu_out_of_order, 0u);
+  EXPECT_GT(run.counters.sweeps_empty, 0u);
+  EXPECT_GT(run.counters.points_non_finite, 0u);
+  for (const auto& f : run.frames) ASSERT_TRUE(f.world_T_body.matrix().allFinite());
+  EXPECT_LT(ate_rmse(run.estimate), 0.15);
+  EXPECT_LT(largest_step(run.estimate), 0.5);  // 10 Hz at 1.5 m/s: 0.15 m per sweep
+}
+
+TEST(LidarInertialOdometry, AnImuGapIsBridgedWithAWarningAndNoJump) {
+  // Half a second of IMU missing in the middle of the drive.
+  const OdometryRun run = run_robot0([](auto& event) {
+    using T = std::decay_t<decltype(event)>;
+    if constexpr (std::is_same_v<T, io::ImuSample>) return !(event.t > 9.0 && event.t < 9.5);
+    else return true;
+  });
+  EXPECT_GT(run.counters.sweeps_imu_gap, 0u);
+  bool warned = false;
+  for (const auto& f : run.frames) warned = warned || f.warning.find("IMU gap") != std::string::npos;
+  EXPECT_TRUE(warned);
+  for (const auto& f : run.frames) ASSERT_TRUE(f.world_T_body.matrix().allFinite());
+  EXPECT_LT(largest_step(run.estimate), 0.6);
+  EXPECT_LT(ate_rmse(run.estimate), 0.3);
+}
+
+TEST(LidarInertialOdometry, RejectsAnUnusableConfiguration) {
+  const io::DatasetReader reader(slice_dir());
+  odometry::OdometryConfig config;
+  config.scan_voxel = 0.0;
+  EXPECT_THROW(odometry::LidarInertialOdometry(config, reader.metadata().robot(0), 9.8), std::invalid_argument);
+  config = {};
+  config.keyframe_distance = -1.0;
+  EXPECT_THROW(odometry::LidarInertialOdometry(config, reader.metadata().robot(0), 9.8), std::invalid_argument);
+  EXPECT_THROW(odometry::LidarInertialOdometry({}, reader.metadata().robot(0), std::nan("")), std::invalid_argument);
+}
