@@ -1,0 +1,161 @@
+#pragma once
+// The server's collaborative back-end, free of any middleware: every robot's keyframes and UWB
+// ranges in, one robust pose graph out.
+//
+//   add_keyframe: odometry factor to the robot's previous keyframe (known inlier), descriptor into
+//                 the place database, the keyframe queued for loop detection.
+//   add_range:    kept until both ends can be placed (the peer's keyframes must bracket it).
+//   update:       for each queued keyframe, Scan Context++ candidates, each verified by GICP
+//                 against a submap around the candidate; intra-robot loops that agree with the
+//                 odometry become known inliers; inter-robot loops between robots not yet in one
+//                 frame wait until a pairwise-consistent set of them (PCM) fixes the joining
+//                 robot's frame; after that every new loop and range goes to GNC-TLS with the
+//                 rest. Ranges are gated (minimum range, signal quality, chi-square against the
+//                 current estimate) and thinned to one per robot pair and keyframe.
+//
+// Keys: trajectory t (a robot session; a robot that restarts gets a new one) and keyframe index i
+// pack into t << 32 | i. The world frame is the first trajectory's odometry frame.
+#include <cstddef>
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <tuple>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <Eigen/Geometry>
+
+#include "colrio/backend/gnc.hpp"
+#include "colrio/backend/loop_verifier.hpp"
+#include "colrio/backend/pose_graph.hpp"
+#include "colrio/geometry/point_cloud.hpp"
+#include "colrio/place/place_database.hpp"
+#include "colrio/place/scan_context.hpp"
+
+namespace colrio::backend {
+
+struct MapperKeyframe {
+  std::uint16_t robot = 0;
+  std::uint32_t session = 0;
+  std::uint32_t index = 0;
+  double stamp = 0.0;
+  Eigen::Isometry3d odom_T_body = Eigen::Isometry3d::Identity();
+  Matrix6d relative_covariance = Matrix6d::Identity() * 1e-4;  ///< of the motion from the previous keyframe
+  geometry::PointCloud cloud;                  ///< body frame, decoded
+  std::optional<place::ScanContext> descriptor;  ///< nullopt: kept aside from place recognition
+};
+
+struct MapperRange {
+  std::uint16_t robot = 0;  ///< measuring robot
+  std::uint32_t session = 0;
+  std::uint16_t peer = 0;
+  double stamp = 0.0;
+  double distance = 0.0;
+  float quality = -1.0f;  ///< [0, 1], negative when unknown
+  std::uint32_t keyframe_index = 0;
+  Eigen::Isometry3d keyframe_T_body = Eigen::Isometry3d::Identity();
+};
+
+struct SwarmMapperConfig {
+  bool loops = true;   ///< place recognition and loop closures
+  bool ranges = true;  ///< UWB range factors
+  place::QueryOptions place;
+  /// Loop verification (loop_verifier.hpp) of the query keyframe against the candidate and this
+  /// many keyframes on each side of it, placed with the candidate trajectory's current estimate.
+  int submap_neighbours = 3;
+  LoopVerifierSettings verification;
+  /// Added to every verified loop's covariance, metres and radians: the verifier treats points
+  /// as independent and is optimistic, and the keyframe poses it joins are estimates too.
+  double loop_sigma_m = 0.1, loop_sigma_rad = 0.01;
+  /// Inter-robot loops in one consistent set needed before a robot's frame is fixed by them.
+  std::size_t min_loops_to_align = 2;
+  /// PCM gate for pairs of inter-robot loops, with odometry drift added per metre travelled.
+  double pcm_probability = 0.99;
+  double drift_per_metre = 0.02;
+  // Ranges.
+  double min_range = 1.0;         ///< metres: closer ranges are dominated by antenna effects
+  float min_quality = 0.5f;       ///< below: likely NLOS, dropped
+  double range_sigma = 0.15;      ///< metres, LOS noise plus bias per pair
+  double range_gate_sigma = 0.5;  ///< metres: estimate uncertainty added for the chi-square gate
+  double range_gate_probability = 0.999;
+  /// UWB antenna in each robot's body frame (robot id -> lever arm); missing ids use zero.
+  std::map<std::uint16_t, Eigen::Vector3d> antennas;
+  GncOptions gnc;
+};
+
+struct MapperCounters {
+  std::size_t keyframes = 0, keyframes_without_descriptor = 0;
+  std::size_t candidates = 0, verified = 0;
+  std::map<std::string, std::size_t> verification_rejections;  ///< by LoopDecision
+  std::size_t intra_accepted = 0, intra_rejected = 0, inter_accepted = 0, inter_rejected = 0;
+  std::size_t inter_waiting = 0;  ///< inter-robot loops kept until their robots share a frame
+  std::size_t gnc_outliers = 0;   ///< loops and ranges GNC weighted zero in the last solve
+  std::size_t ranges_received = 0, ranges_added = 0, ranges_low_quality = 0, ranges_too_short = 0,
+              ranges_gated = 0, ranges_thinned = 0, ranges_unplaceable = 0, ranges_waiting = 0;
+  std::size_t alignments = 0;
+  std::size_t solves = 0;
+};
+
+struct MapperUpdate {
+  bool solved = false;
+  double solve_ms = 0.0, loops_ms = 0.0;
+  std::size_t new_loops = 0, new_ranges = 0;
+  std::vector<std::uint16_t> newly_aligned;  ///< robots whose frame was fixed in this update
+};
+
+struct TrajectoryEstimate {
+  std::uint16_t robot = 0;
+  std::uint32_t session = 0;
+  bool aligned = false;  ///< in the world frame (else poses are in its own odometry frame)
+  Eigen::Isometry3d world_T_odom = Eigen::Isometry3d::Identity();  ///< newest keyframe's correction
+  std::vector<std::uint32_t> indices;
+  std::vector<double> stamps;
+  std::vector<Eigen::Isometry3d> world_T_body;
+};
+
+class SwarmMapper {
+ public:
+  explicit SwarmMapper(SwarmMapperConfig config = {});
+  ~SwarmMapper();
+  SwarmMapper(const SwarmMapper&) = delete;
+  SwarmMapper& operator=(const SwarmMapper&) = delete;
+
+  /// Throws std::invalid_argument for a non-finite pose or an index not after the trajectory's last.
+  void add_keyframe(MapperKeyframe keyframe);
+  void add_range(const MapperRange& range);
+  MapperUpdate update();
+
+  std::vector<TrajectoryEstimate> estimates() const;
+  const MapperCounters& counters() const { return counters_; }
+  const PoseGraph& graph() const { return graph_; }
+  /// The final graph (vertices by key, every factor of positive weight, fixed vertices).
+  void write_g2o(const std::string& path) const;
+  /// Aligned keyframes' clouds in the world frame, merged on a voxel grid of `voxel` metres.
+  geometry::PointCloud merged_map(double voxel) const;
+
+ private:
+  struct Trajectory;
+  struct Loop;
+  Trajectory& trajectory_of(std::uint16_t robot, std::uint32_t session);
+  void detect_loops(Key query, MapperUpdate& update);
+  std::optional<Loop> verify(Key query, Key candidate, double yaw, float lateral);
+  void try_align(Trajectory& joining, MapperUpdate& update);
+  void place_ranges(MapperUpdate& update);
+  Eigen::Isometry3d odom_pose(Key key) const;
+
+  SwarmMapperConfig config_;
+  PoseGraph graph_;
+  place::PlaceDatabase places_;
+  LoopVerifier verifier_;
+  std::vector<std::unique_ptr<Trajectory>> trajectories_;
+  std::map<std::pair<std::uint16_t, std::uint32_t>, std::size_t> trajectory_ids_;
+  std::vector<Key> pending_queries_;
+  std::vector<MapperRange> pending_ranges_;
+  std::vector<std::unique_ptr<Loop>> waiting_loops_;  // inter-robot, robots not yet in one frame
+  std::map<std::tuple<std::size_t, std::size_t, std::uint32_t>, bool> range_slots_;  // thinning
+  bool graph_changed_ = false, new_robust_factors_ = false;
+  MapperCounters counters_;
+};
+
+}  // namespace colrio::backend

@@ -1,0 +1,446 @@
+#include "colrio/backend/swarm_mapper.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <stdexcept>
+#include <string>
+
+#include <Eigen/Eigenvalues>
+
+#include "colrio/backend/chi_square.hpp"
+#include "colrio/backend/levenberg_marquardt.hpp"
+#include "colrio/backend/pcm.hpp"
+#include "colrio/geometry/so3.hpp"
+#include "colrio/io/g2o.hpp"
+#include "colrio/lidar/voxel_grid.hpp"
+
+namespace colrio::backend {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double ms_since(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
+
+Key make_key(std::size_t trajectory, std::uint32_t index) { return (static_cast<Key>(trajectory) << 32) | index; }
+std::size_t trajectory_of_key(Key key) { return static_cast<std::size_t>(key >> 32); }
+std::uint32_t index_of_key(Key key) { return static_cast<std::uint32_t>(key & 0xffffffffu); }
+
+Matrix6d diagonal_information(double sigma_rad, double sigma_m) {
+  Matrix6d info = Matrix6d::Zero();
+  info.diagonal().head<3>().setConstant(1.0 / (sigma_rad * sigma_rad));
+  info.diagonal().tail<3>().setConstant(1.0 / (sigma_m * sigma_m));
+  return info;
+}
+
+Eigen::Isometry3d interpolate(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b, double w) {
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() = Eigen::Quaterniond(a.linear()).slerp(w, Eigen::Quaterniond(b.linear())).toRotationMatrix();
+  T.translation() = (1.0 - w) * a.translation() + w * b.translation();
+  return T;
+}
+
+}  // namespace
+
+struct SwarmMapper::Trajectory {
+  std::size_t id = 0;
+  std::uint16_t robot = 0;
+  std::uint32_t session = 0;
+  bool aligned = false;
+  std::vector<std::uint32_t> indices;
+  std::vector<double> stamps;
+  std::vector<Eigen::Isometry3d> odom;  // odom_T_body as the robot sent it
+  std::vector<double> travelled;        // metres along the odometry up to each keyframe
+  std::vector<geometry::PointCloud> clouds;
+  std::map<std::uint32_t, std::size_t> position;  // index -> position in the vectors above
+
+  Key key_at(std::size_t i) const { return make_key(id, indices[i]); }
+};
+
+struct SwarmMapper::Loop {
+  Key a = 0, b = 0;  // candidate, query
+  Eigen::Isometry3d a_T_b = Eigen::Isometry3d::Identity();
+  Matrix6d information = Matrix6d::Identity();
+};
+
+SwarmMapper::SwarmMapper(SwarmMapperConfig config)
+    : config_(std::move(config)),
+      places_(place::ScanContextParams{}),
+      verifier_(config_.verification) {
+  if (config_.submap_neighbours < 0) throw std::invalid_argument("swarm mapper: submap_neighbours must be >= 0");
+  if (!(config_.loop_sigma_m > 0.0) || !(config_.loop_sigma_rad > 0.0) || !(config_.range_sigma > 0.0))
+    throw std::invalid_argument("swarm mapper: sigmas must be positive");
+  if (config_.min_loops_to_align == 0) throw std::invalid_argument("swarm mapper: min_loops_to_align must be >= 1");
+}
+
+SwarmMapper::~SwarmMapper() = default;
+
+SwarmMapper::Trajectory& SwarmMapper::trajectory_of(std::uint16_t robot, std::uint32_t session) {
+  const auto it = trajectory_ids_.find({robot, session});
+  if (it != trajectory_ids_.end()) return *trajectories_[it->second];
+  auto t = std::make_unique<Trajectory>();
+  t->id = trajectories_.size();
+  t->robot = robot;
+  t->session = session;
+  t->aligned = t->id == 0;  // the first trajectory's odometry frame is the world frame
+  trajectory_ids_[{robot, session}] = t->id;
+  trajectories_.push_back(std::move(t));
+  return *trajectories_.back();
+}
+
+Eigen::Isometry3d SwarmMapper::odom_pose(Key key) const {
+  const Trajectory& t = *trajectories_.at(trajectory_of_key(key));
+  return t.odom.at(t.position.at(index_of_key(key)));
+}
+
+void SwarmMapper::add_keyframe(MapperKeyframe kf) {
+  if (!kf.odom_T_body.matrix().allFinite()) throw std::invalid_argument("swarm mapper: keyframe pose is not finite");
+  Trajectory& t = trajectory_of(kf.robot, kf.session);
+  if (!t.indices.empty() && kf.index <= t.indices.back())
+    throw std::invalid_argument("swarm mapper: robot " + std::to_string(kf.robot) + " keyframe " +
+                                std::to_string(kf.index) + " is not after " + std::to_string(t.indices.back()));
+  const Key key = make_key(t.id, kf.index);
+  if (t.indices.empty()) {
+    graph_.insert(key, kf.odom_T_body);
+    graph_.fix(key);  // the gauge of this trajectory's component until it is aligned
+    t.travelled.push_back(0.0);
+  } else {
+    // The new keyframe continues from its predecessor's current estimate, so corrections carry on.
+    const Key prev = t.key_at(t.indices.size() - 1);
+    const Eigen::Isometry3d prev_T_body = t.odom.back().inverse() * kf.odom_T_body;
+    graph_.insert(key, graph_.pose(prev) * prev_T_body);
+    Matrix6d information = kf.relative_covariance.inverse();
+    information = 0.5 * (information + information.transpose()).eval();
+    if (!information.allFinite()) information = diagonal_information(1e-2, 1e-1);
+    graph_.add(BetweenFactor{prev, key, prev_T_body, information}, /*known_inlier=*/true);
+    t.travelled.push_back(t.travelled.back() + prev_T_body.translation().norm());
+  }
+  t.position[kf.index] = t.indices.size();
+  t.indices.push_back(kf.index);
+  t.stamps.push_back(kf.stamp);
+  t.odom.push_back(kf.odom_T_body);
+
+  if (config_.loops) {
+    place::PlaceKeyframe entry;
+    entry.key = {static_cast<std::uint32_t>(t.id), kf.index};
+    entry.stamp = kf.stamp;
+    if (kf.descriptor) {
+      entry.augmentations = place::augment_laterally(kf.cloud, places_.params(), place::default_lateral_offsets());
+      entry.descriptor = std::move(kf.descriptor);
+      pending_queries_.push_back(key);
+    } else {
+      ++counters_.keyframes_without_descriptor;
+    }
+    places_.insert(std::move(entry));
+  }
+  t.clouds.push_back(std::move(kf.cloud));
+  ++counters_.keyframes;
+  graph_changed_ = true;
+}
+
+void SwarmMapper::add_range(const MapperRange& range) {
+  ++counters_.ranges_received;
+  if (!config_.ranges) return;
+  if (range.quality >= 0.0f && range.quality < config_.min_quality) {
+    ++counters_.ranges_low_quality;
+    return;
+  }
+  if (!(range.distance >= config_.min_range)) {
+    ++counters_.ranges_too_short;
+    return;
+  }
+  pending_ranges_.push_back(range);
+}
+
+std::optional<SwarmMapper::Loop> SwarmMapper::verify(Key query, Key candidate, double yaw, float lateral) {
+  const Trajectory& qt = *trajectories_[trajectory_of_key(query)];
+  const Trajectory& ct = *trajectories_[trajectory_of_key(candidate)];
+  const std::size_t ci = ct.position.at(index_of_key(candidate));
+
+  // The candidate and its neighbours, placed with the current estimate in the candidate's frame.
+  const Eigen::Isometry3d candidate_T_world = graph_.pose(candidate).inverse();
+  std::vector<SubmapCloud> neighbours;
+  const std::size_t n = static_cast<std::size_t>(config_.submap_neighbours);
+  for (std::size_t k = ci >= n ? ci - n : 0; k <= std::min(ct.indices.size() - 1, ci + n); ++k)
+    if (k != ci) neighbours.push_back({&ct.clouds[k], candidate_T_world * graph_.pose(ct.key_at(k))});
+  const LoopSubmap submap = verifier_.build_submap(ct.clouds[ci], neighbours);
+  const LoopVerification v = verifier_.verify(qt.clouds[qt.position.at(index_of_key(query))], submap, yaw, lateral);
+  ++counters_.verified;
+  if (!v.accepted()) {
+    ++counters_.verification_rejections[to_string(v.decision)];
+    return std::nullopt;
+  }
+  Matrix6d covariance = v.covariance;
+  covariance.diagonal().head<3>().array() += config_.loop_sigma_rad * config_.loop_sigma_rad;
+  covariance.diagonal().tail<3>().array() += config_.loop_sigma_m * config_.loop_sigma_m;
+  Matrix6d information = covariance.inverse();
+  information = 0.5 * (information + information.transpose()).eval();
+  return Loop{candidate, query, v.candidate_T_query, information};
+}
+
+void SwarmMapper::detect_loops(Key query, MapperUpdate& update) {
+  const Trajectory& qt = *trajectories_[trajectory_of_key(query)];
+  const auto candidates = places_.query(place::KeyframeKey{static_cast<std::uint32_t>(qt.id), index_of_key(query)},
+                                        config_.place);
+  const double chi2_gate = chi_square_quantile(config_.pcm_probability, 6);
+  for (const place::PlaceCandidate& c : candidates) {
+    ++counters_.candidates;
+    const Key candidate = make_key(c.key.robot, c.key.index);
+    const bool intra = c.key.robot == qt.id;
+    std::optional<Loop> loop = verify(query, candidate, c.yaw, c.lateral_offset);
+    if (!loop) {
+      ++(intra ? counters_.intra_rejected : counters_.inter_rejected);
+      continue;
+    }
+    if (intra) {
+      // Against the odometry between the two ends: the loop's own sigma plus the drift that the
+      // distance travelled in between allows.
+      const std::size_t ia = qt.position.at(index_of_key(candidate)), ib = qt.position.at(index_of_key(query));
+      const double d = std::abs(qt.travelled[ib] - qt.travelled[ia]);
+      const double st = std::hypot(config_.loop_sigma_m, config_.drift_per_metre * d);
+      const double sr = std::hypot(config_.loop_sigma_rad, 0.1 * config_.drift_per_metre * d);
+      const Vector6d e = geometry::se3_log((graph_.pose(candidate).inverse() * graph_.pose(query)).inverse() * loop->a_T_b);
+      const double m2 = e.head<3>().squaredNorm() / (sr * sr) + e.tail<3>().squaredNorm() / (st * st);
+      if (m2 > chi2_gate) {
+        ++counters_.intra_rejected;
+        continue;
+      }
+      graph_.add(BetweenFactor{loop->a, loop->b, loop->a_T_b, loop->information}, /*known_inlier=*/true);
+      ++counters_.intra_accepted;
+      ++update.new_loops;
+      graph_changed_ = true;
+      continue;
+    }
+    const Trajectory& ct = *trajectories_[c.key.robot];
+    if (qt.aligned && ct.aligned) {
+      graph_.add(BetweenFactor{loop->a, loop->b, loop->a_T_b, loop->information});  // GNC decides
+      ++counters_.inter_accepted;
+      ++update.new_loops;
+      graph_changed_ = new_robust_factors_ = true;
+    } else {
+      waiting_loops_.push_back(std::make_unique<Loop>(*loop));
+      ++counters_.inter_waiting;
+    }
+  }
+}
+
+void SwarmMapper::try_align(Trajectory& joining, MapperUpdate& update) {
+  // Loops between `joining` and aligned trajectories, each giving world_T_odom of `joining`.
+  struct Hypothesis {
+    std::size_t loop;
+    Eigen::Isometry3d world_T_odom;
+    double along_joining, along_other;  // metres travelled at the two ends (for the drift)
+    std::size_t other;
+  };
+  std::vector<Hypothesis> hyps;
+  for (std::size_t i = 0; i < waiting_loops_.size(); ++i) {
+    const Loop& l = *waiting_loops_[i];
+    const std::size_t ta = trajectory_of_key(l.a), tb = trajectory_of_key(l.b);
+    if (ta != joining.id && tb != joining.id) continue;
+    const bool joining_is_b = tb == joining.id;
+    const Trajectory& other = *trajectories_[joining_is_b ? ta : tb];
+    if (!other.aligned) continue;
+    // world_T_odom = X_other * other_T_joining * odom_joining^-1.
+    const Key ko = joining_is_b ? l.a : l.b, kj = joining_is_b ? l.b : l.a;
+    const Eigen::Isometry3d other_T_joining = joining_is_b ? l.a_T_b : l.a_T_b.inverse();
+    hyps.push_back({i, graph_.pose(ko) * other_T_joining * odom_pose(kj).inverse(),
+                    joining.travelled[joining.position.at(index_of_key(kj))],
+                    other.travelled[other.position.at(index_of_key(ko))], other.id});
+  }
+  if (hyps.size() < config_.min_loops_to_align) return;
+
+  // Pairwise consistency (PCM): two loops agree when their frame estimates differ by no more than
+  // the loops' noise plus the odometry drift over the distance between them on both trajectories.
+  const double gate = chi_square_quantile(config_.pcm_probability, 6);
+  std::vector<std::vector<std::size_t>> adjacency(hyps.size());
+  for (std::size_t i = 0; i < hyps.size(); ++i) {
+    for (std::size_t j = i + 1; j < hyps.size(); ++j) {
+      const double d = std::abs(hyps[i].along_joining - hyps[j].along_joining) +
+                       (hyps[i].other == hyps[j].other ? std::abs(hyps[i].along_other - hyps[j].along_other) : 0.0);
+      const double st = std::hypot(std::sqrt(2.0) * config_.loop_sigma_m, config_.drift_per_metre * d);
+      const double sr = std::hypot(std::sqrt(2.0) * config_.loop_sigma_rad, 0.1 * config_.drift_per_metre * d);
+      const Vector6d e = geometry::se3_log(hyps[i].world_T_odom.inverse() * hyps[j].world_T_odom);
+      const double m2 = e.head<3>().squaredNorm() / (sr * sr) + e.tail<3>().squaredNorm() / (st * st);
+      if (m2 < gate) {
+        adjacency[i].push_back(j);
+        adjacency[j].push_back(i);
+      }
+    }
+  }
+  const std::vector<std::size_t> clique = maximum_clique(adjacency, hyps.size() <= 64);
+  if (clique.size() < config_.min_loops_to_align) return;
+
+  // The frame: mean of the consistent estimates in the tangent space of the first.
+  const Eigen::Isometry3d T0 = hyps[clique.front()].world_T_odom;
+  Vector6d mean = Vector6d::Zero();
+  for (const std::size_t c : clique) mean += geometry::se3_log(T0.inverse() * hyps[c].world_T_odom);
+  const Eigen::Isometry3d world_T_odom = T0 * geometry::se3_exp(mean / static_cast<double>(clique.size()));
+
+  for (std::size_t i = 0; i < joining.indices.size(); ++i) {
+    const Key k = joining.key_at(i);
+    graph_.set_pose(k, world_T_odom * graph_.pose(k));
+  }
+  graph_.unfix(joining.key_at(0));
+  joining.aligned = true;
+  std::vector<bool> used(waiting_loops_.size(), false);
+  for (const std::size_t c : clique) {
+    const Loop& l = *waiting_loops_[hyps[c].loop];
+    graph_.add(BetweenFactor{l.a, l.b, l.a_T_b, l.information});
+    used[hyps[c].loop] = true;
+    ++counters_.inter_accepted;
+    ++update.new_loops;
+  }
+  // The joining robot's other loops with aligned robots were inconsistent with the set: rejected.
+  std::vector<std::unique_ptr<Loop>> keep;
+  std::vector<bool> involved(waiting_loops_.size(), false);
+  for (const Hypothesis& h : hyps) involved[h.loop] = true;
+  for (std::size_t i = 0; i < waiting_loops_.size(); ++i) {
+    if (used[i]) continue;
+    if (involved[i]) ++counters_.inter_rejected;
+    else keep.push_back(std::move(waiting_loops_[i]));
+  }
+  counters_.inter_waiting = keep.size();
+  waiting_loops_ = std::move(keep);
+  ++counters_.alignments;
+  update.newly_aligned.push_back(joining.robot);
+  graph_changed_ = new_robust_factors_ = true;
+}
+
+void SwarmMapper::place_ranges(MapperUpdate& update) {
+  const double gate = chi_square_quantile(config_.range_gate_probability, 1);
+  std::vector<MapperRange> waiting;
+  for (const MapperRange& r : pending_ranges_) {
+    const auto from_it = trajectory_ids_.find({r.robot, r.session});
+    if (from_it == trajectory_ids_.end()) {
+      waiting.push_back(r);
+      continue;
+    }
+    const Trajectory& from = *trajectories_[from_it->second];
+    // The peer's newest trajectory whose keyframes reach the range's time.
+    const Trajectory* peer = nullptr;
+    for (const auto& t : trajectories_)
+      if (t->robot == r.peer && !t->stamps.empty() && t->stamps.front() <= r.stamp) peer = t.get();
+    const bool from_known = from.position.count(r.keyframe_index) != 0;
+    if (!from_known || !peer || peer->stamps.back() < r.stamp) {
+      // Not placeable yet: the keyframes may still be on their way. Ranges older than a minute
+      // behind their robot's newest keyframe will never be placed.
+      if (!from.stamps.empty() && from.stamps.back() - r.stamp > 60.0) ++counters_.ranges_unplaceable;
+      else waiting.push_back(r);
+      continue;
+    }
+    if (!from.aligned || !peer->aligned) {
+      // Range-only frame alignment is not part of this mapper yet; the range cannot be used.
+      ++counters_.ranges_unplaceable;
+      continue;
+    }
+    const auto slot = std::make_tuple(from.id, peer->id, r.keyframe_index);
+    if (range_slots_.count(slot)) {
+      ++counters_.ranges_thinned;
+      continue;
+    }
+    // Peer body pose at the range time, as an offset from its nearer bracketing keyframe.
+    const std::size_t k1 = static_cast<std::size_t>(
+        std::upper_bound(peer->stamps.begin(), peer->stamps.end(), r.stamp) - peer->stamps.begin());
+    const std::size_t k0 = k1 - 1;
+    const std::size_t kn = std::min(k1, peer->stamps.size() - 1);
+    const double span = peer->stamps[kn] - peer->stamps[k0];
+    const double w = span > 0.0 ? (r.stamp - peer->stamps[k0]) / span : 0.0;
+    const Eigen::Isometry3d peer_body = interpolate(peer->odom[k0], peer->odom[kn], w);
+    const std::size_t kb = w < 0.5 ? k0 : kn;
+    const Eigen::Vector3d arm_from = r.keyframe_T_body * config_.antennas[r.robot];
+    const Eigen::Vector3d arm_to = (peer->odom[kb].inverse() * peer_body) * config_.antennas[r.peer];
+    RangeFactor f{make_key(from.id, r.keyframe_index), peer->key_at(kb), r.distance,
+                  config_.range_sigma * config_.range_sigma, arm_from, arm_to};
+    const double e = f.error(graph_.pose(f.from), graph_.pose(f.to));
+    if (e * e / (f.variance + config_.range_gate_sigma * config_.range_gate_sigma) > gate) {
+      ++counters_.ranges_gated;
+      continue;
+    }
+    graph_.add(f);
+    range_slots_[slot] = true;
+    ++counters_.ranges_added;
+    ++update.new_ranges;
+    graph_changed_ = new_robust_factors_ = true;
+  }
+  pending_ranges_ = std::move(waiting);
+  counters_.ranges_waiting = pending_ranges_.size();
+}
+
+MapperUpdate SwarmMapper::update() {
+  MapperUpdate update;
+  const auto t0 = Clock::now();
+  for (const Key q : pending_queries_) detect_loops(q, update);
+  pending_queries_.clear();
+  for (bool progress = true; progress;) {  // a robot that joins may let another join through it
+    const std::size_t before = update.newly_aligned.size();
+    for (auto& t : trajectories_)
+      if (!t->aligned) try_align(*t, update);
+    progress = update.newly_aligned.size() > before;
+  }
+  place_ranges(update);
+  update.loops_ms = ms_since(t0);
+
+  if (graph_changed_) {
+    const auto t1 = Clock::now();
+    if (new_robust_factors_) {
+      GncOptions options = config_.gnc;
+      options.warm_start = true;
+      const GncSummary s = gnc_tls(graph_, options);
+      counters_.gnc_outliers = s.outliers.size();
+    } else {
+      optimize(graph_, config_.gnc.lm);
+    }
+    update.solved = true;
+    update.solve_ms = ms_since(t1);
+    ++counters_.solves;
+    graph_changed_ = new_robust_factors_ = false;
+  }
+  return update;
+}
+
+std::vector<TrajectoryEstimate> SwarmMapper::estimates() const {
+  std::vector<TrajectoryEstimate> out;
+  for (const auto& t : trajectories_) {
+    TrajectoryEstimate e;
+    e.robot = t->robot;
+    e.session = t->session;
+    e.aligned = t->aligned;
+    e.indices = t->indices;
+    e.stamps = t->stamps;
+    for (std::size_t i = 0; i < t->indices.size(); ++i) e.world_T_body.push_back(graph_.pose(t->key_at(i)));
+    if (!t->indices.empty()) e.world_T_odom = e.world_T_body.back() * t->odom.back().inverse();
+    out.push_back(std::move(e));
+  }
+  return out;
+}
+
+void SwarmMapper::write_g2o(const std::string& path) const {
+  io::G2oGraph g;
+  for (const auto& [key, pose] : graph_.poses()) g.vertices.push_back({key, pose});
+  for (const auto& [id, entry] : graph_.factors()) {
+    if (entry.weight <= 0.0) continue;  // rejected outliers are not part of the result
+    if (const auto* b = std::get_if<BetweenFactor>(&entry.factor))
+      g.edges.push_back({b->from, b->to, b->measured, b->information});
+    // Range factors have no g2o record; they are counted in the server's summary instead.
+  }
+  g.fixed.assign(graph_.fixed().begin(), graph_.fixed().end());
+  io::write_g2o(path, g);
+}
+
+geometry::PointCloud SwarmMapper::merged_map(double voxel) const {
+  geometry::PointCloud all;
+  for (const auto& t : trajectories_) {
+    if (!t->aligned) continue;
+    for (std::size_t i = 0; i < t->indices.size(); ++i) {
+      const Eigen::Isometry3f T = graph_.pose(t->key_at(i)).cast<float>();
+      const geometry::PointCloud& c = t->clouds[i];
+      for (const auto& p : c.xyz) all.xyz.push_back(T * p);
+      if (c.has_intensity()) all.intensity.insert(all.intensity.end(), c.intensity.begin(), c.intensity.end());
+    }
+  }
+  if (all.intensity.size() != all.xyz.size()) all.intensity.clear();
+  return lidar::voxel_downsample(all, voxel);
+}
+
+}  // namespace colrio::backend
