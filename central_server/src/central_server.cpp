@@ -8,8 +8,13 @@
 #include <nlohmann/json.hpp>
 #include <spdlog/spdlog.h>
 
+#include <colrio/backend/swarm_mapper.hpp>
+#include <colrio/codec/cloud_codec.hpp>
+#include <colrio/io/dataset.hpp>
+#include <colrio/io/pcd.hpp>
 #include <colrio/io/trajectory.hpp>
 #include <colrio/msgs/convert.hpp>
+#include <colrio/place/descriptor_message.hpp>
 #include <colrio/qos/node_status.hpp>
 
 namespace colrio::server {
@@ -17,7 +22,24 @@ namespace colrio::server {
 namespace dds = eprosima::fastdds::dds;
 using namespace std::chrono_literals;
 
+namespace {
+// Poses per correction: the newest keyframes only. The robot uses the newest as a prior and
+// world_T_odom for the rest, so a longer list would only grow the downlink with the mission.
+constexpr std::size_t kCorrectionPoses = 16;
+}  // namespace
+
 CentralServer::CentralServer(ServerConfig config) : config_(std::move(config)) {
+  backend::SwarmMapperConfig mapper;
+  mapper.loops = config_.loops;
+  mapper.ranges = config_.ranges;
+  if (!config_.dataset_dir.empty()) {  // calibration only: antenna lever arms and the LiDAR's origin
+    const io::DatasetMetadata meta = io::read_metadata(config_.dataset_dir);
+    for (const auto& robot : meta.robots)
+      config_.antennas[static_cast<std::uint16_t>(robot.id)] = robot.antenna;
+    if (!meta.robots.empty()) mapper.verification.sensor_origin = meta.robots.front().body_T_lidar.translation();
+  }
+  mapper.antennas = config_.antennas;
+  mapper_ = std::make_unique<backend::SwarmMapper>(mapper);
   std::filesystem::create_directories(config_.out_dir);
   journal_.open(config_.out_dir + "/keyframes.csv");
   status_csv_.open(config_.out_dir + "/status.csv");
@@ -50,6 +72,7 @@ CentralServer::CentralServer(ServerConfig config) : config_(std::move(config)) {
 
   keyframe_thread_ = std::thread([this] { keyframe_worker(); });
   range_thread_ = std::thread([this] { range_worker(); });
+  backend_thread_ = std::thread([this] { backend_worker(); });
   spdlog::info("central_server: domain {}, transport {}, output '{}'", config_.dds.domain_id,
                config_.dds.transport, config_.out_dir);
 }
@@ -58,6 +81,7 @@ CentralServer::~CentralServer() {
   workers_stop_ = true;
   if (keyframe_thread_.joinable()) keyframe_thread_.join();
   if (range_thread_.joinable()) range_thread_.join();
+  if (backend_thread_.joinable()) backend_thread_.join();
   keyframes_.reset();
   ranges_.reset();
   node_status_.reset();
@@ -101,6 +125,29 @@ void CentralServer::keyframe_worker() {
     journal_ << kf.robot_id() << ',' << kf.session_id() << ',' << kf.index() << ',' << std::setprecision(17)
              << kf.stamp() << ',' << kf.cloud().size() << ',' << kf.cloud_point_count() << '\n';
     journal_.flush();  // the journal must survive a SIGKILL
+
+    // For the back-end: the cloud (validated above, so it decodes) and the descriptor, which a
+    // keyframe may lack or carry in another shape; then it is kept aside from place recognition.
+    backend::MapperKeyframe m;
+    m.robot = kf.robot_id();
+    m.session = kf.session_id();
+    m.index = kf.index();
+    m.stamp = kf.stamp();
+    m.odom_T_body = msgs::to_eigen(kf.odom_T_body());
+    m.relative_covariance = Eigen::Map<const Eigen::Matrix<double, 6, 6, Eigen::RowMajor>>(kf.relative_covariance().data());
+    m.cloud = codec::decode_cloud(kf.cloud().data(), kf.cloud().size(), config_.limits.max_cloud_points);
+    if (!kf.descriptor().empty()) {
+      codec::QuantizedDescriptor d;
+      d.rows = kf.descriptor_rows();
+      d.cols = kf.descriptor_cols();
+      d.scale = kf.descriptor_scale();
+      d.values = kf.descriptor();
+      std::string error;
+      m.descriptor = place::try_from_message(d, place::ScanContextParams{}, &error);
+      if (!m.descriptor) spdlog::warn("robot {} keyframe {}: descriptor kept aside: {}", m.robot, m.index, error);
+    }
+    std::lock_guard<std::mutex> backend_lock(backend_mutex_);
+    backend_keyframes_.push_back(std::move(m));
   }
 }
 
@@ -117,6 +164,68 @@ void CentralServer::range_worker() {
     ++range_batches_;
     range_count_ += item.msg.ranges().size();
     robots_[item.msg.robot_id()].ranges_accepted += item.msg.ranges().size();
+    std::lock_guard<std::mutex> backend_lock(backend_mutex_);
+    for (const auto& r : item.msg.ranges()) {
+      backend::MapperRange m;
+      m.robot = item.msg.robot_id();
+      m.session = item.msg.session_id();
+      m.peer = r.to_node();
+      m.stamp = r.stamp();
+      m.distance = r.distance_m();
+      m.quality = r.quality();
+      m.keyframe_index = r.keyframe_index();
+      m.keyframe_T_body = msgs::to_eigen(r.keyframe_T_body());
+      backend_ranges_.push_back(m);
+    }
+  }
+}
+
+void CentralServer::feed_mapper(std::deque<backend::MapperKeyframe>& keyframes,
+                                std::deque<backend::MapperRange>& ranges) {
+  for (auto& kf : keyframes) {
+    try {
+      mapper_->add_keyframe(std::move(kf));
+    } catch (const std::exception& e) {
+      spdlog::warn("back-end: keyframe not added: {}", e.what());
+    }
+  }
+  for (const auto& r : ranges) mapper_->add_range(r);
+  keyframes.clear();
+  ranges.clear();
+}
+
+void CentralServer::backend_worker() {
+  auto next = std::chrono::steady_clock::now();
+  std::deque<backend::MapperKeyframe> keyframes;
+  std::deque<backend::MapperRange> ranges;
+  std::size_t logged_loops = 0;
+  while (!workers_stop_) {
+    std::this_thread::sleep_for(20ms);
+    if (std::chrono::steady_clock::now() < next) continue;
+    next += std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+        std::chrono::duration<double>(config_.update_period_s));
+    {
+      std::lock_guard<std::mutex> lock(backend_mutex_);
+      keyframes.swap(backend_keyframes_);
+      ranges.swap(backend_ranges_);
+    }
+    if (keyframes.empty() && ranges.empty()) continue;
+    feed_mapper(keyframes, ranges);
+    const backend::MapperUpdate u = mapper_->update();
+    for (const auto robot : u.newly_aligned) spdlog::info("back-end: robot {} joined the world frame", robot);
+    const auto& c = mapper_->counters();
+    const std::size_t loops = c.intra_accepted + c.inter_accepted;
+    if (loops != logged_loops || u.solve_ms > 500.0) {
+      spdlog::info("back-end: {} keyframes, loops intra {} / inter {} accepted, {} / {} rejected, {} GNC outliers, "
+                   "{} ranges, solve {:.0f} ms, loops {:.0f} ms",
+                   c.keyframes, c.intra_accepted, c.inter_accepted, c.intra_rejected, c.inter_rejected, c.gnc_outliers,
+                   c.ranges_added, u.solve_ms, u.loops_ms);
+      logged_loops = loops;
+    }
+    auto estimates = mapper_->estimates();
+    std::lock_guard<std::mutex> lock(backend_mutex_);
+    estimates_ = std::move(estimates);
+    ++estimates_version_;
   }
 }
 
@@ -147,8 +256,16 @@ void CentralServer::handle_liveliness_events() {
 void CentralServer::publish_corrections() {
   std::vector<msgs::Correction> due;
   {
+    std::lock_guard<std::mutex> lock(backend_mutex_);
+    if (estimates_version_ != published_version_) {
+      published_version_ = estimates_version_;
+      std::lock_guard<std::mutex> state_lock(state_mutex_);
+      for (auto& [id, robot] : robots_) robot.correction_due = robot.correction_due || robot.joined;
+    }
+  }
+  {
     std::lock_guard<std::mutex> lock(state_mutex_);
-    const auto ids = store_.robots();
+    std::lock_guard<std::mutex> backend_lock(backend_mutex_);
     for (auto& [id, robot] : robots_) {
       if (!robot.joined || !robot.correction_due) continue;
       robot.correction_due = false;
@@ -157,11 +274,20 @@ void CentralServer::publish_corrections() {
       c.robot_id(id);
       c.session_id(robot.session_id);
       c.version(++robot.correction_version);
-      // Until the back-end aligns robots, the first robot's odometry frame is the world frame and
-      // every other robot is reported as not yet aligned.
-      const bool world_robot = !ids.empty() && ids.front() == id && store_.sessions(id).size() == 1;
-      c.aligned(world_robot);
+      c.aligned(false);  // until the back-end has placed this session in the world frame
       c.world_T_odom(msgs::to_msg(Eigen::Isometry3d::Identity()));
+      for (const auto& e : estimates_) {
+        if (e.robot != id || e.session != robot.session_id) continue;
+        c.aligned(e.aligned);
+        c.world_T_odom(msgs::to_msg(e.world_T_odom));
+        const std::size_t first = e.indices.size() > kCorrectionPoses ? e.indices.size() - kCorrectionPoses : 0;
+        for (std::size_t i = first; i < e.indices.size(); ++i) {
+          msgs::KeyframePose p;
+          p.index(e.indices[i]);
+          p.world_T_body(msgs::to_msg(e.world_T_body[i]));
+          c.poses().push_back(p);
+        }
+      }
       due.push_back(std::move(c));
     }
   }
@@ -230,6 +356,10 @@ void CentralServer::run(const std::atomic<bool>& stop) {
   workers_stop_ = true;
   keyframe_thread_.join();
   range_thread_.join();
+  backend_thread_.join();
+  // The last keyframes and ranges the workers took in, then one final update.
+  feed_mapper(backend_keyframes_, backend_ranges_);
+  mapper_->update();
   write_outputs();
 }
 
@@ -247,17 +377,42 @@ void CentralServer::write_outputs() {
   for (const auto& t : traffic_.snapshot())
     summary["traffic"].push_back({{"topic", t.topic}, {"bytes_sent", t.bytes_sent}, {"samples_sent", t.samples_sent},
                                   {"bytes_received", t.bytes_received}, {"samples_received", t.samples_received}});
+  const auto estimates = mapper_->estimates();
+  const auto& mc = mapper_->counters();
+  summary["backend"] = {{"loops",
+                         {{"candidates", mc.candidates},
+                          {"verified", mc.verified},
+                          {"intra_accepted", mc.intra_accepted},
+                          {"intra_rejected", mc.intra_rejected},
+                          {"inter_accepted", mc.inter_accepted},
+                          {"inter_rejected", mc.inter_rejected},
+                          {"inter_waiting", mc.inter_waiting},
+                          {"gnc_outliers", mc.gnc_outliers}}},
+                        {"ranges",
+                         {{"received", mc.ranges_received},
+                          {"added", mc.ranges_added},
+                          {"low_quality", mc.ranges_low_quality},
+                          {"too_short", mc.ranges_too_short},
+                          {"gated", mc.ranges_gated},
+                          {"thinned", mc.ranges_thinned},
+                          {"unplaceable", mc.ranges_unplaceable},
+                          {"waiting", mc.ranges_waiting}}},
+                        {"keyframes_without_descriptor", mc.keyframes_without_descriptor},
+                        {"alignments", mc.alignments},
+                        {"solves", mc.solves}};
   summary["robots"] = nlohmann::json::object();
   for (const auto id : store_.robots()) {
-    // One TUM file per robot: its keyframes in the odometry frame of each session, in time order.
+    // One TUM file per robot: the back-end's estimate of every keyframe of every session, in the
+    // world frame for aligned sessions (else in that session's odometry frame), in time order.
     io::Trajectory trajectory;
     nlohmann::json sessions = nlohmann::json::array();
-    for (const auto& session : store_.sessions(id)) {
-      sessions.push_back({{"session_id", session.session_id}, {"keyframes", session.keyframes.size()}});
-      for (const auto& kf : session.keyframes) {
-        trajectory.stamps.push_back(kf.stamp);
-        trajectory.poses.push_back(kf.odom_T_body);
-      }
+    bool aligned = true;
+    for (const auto& e : estimates) {
+      if (e.robot != id) continue;
+      sessions.push_back({{"session_id", e.session}, {"keyframes", e.indices.size()}, {"aligned", e.aligned}});
+      aligned = aligned && e.aligned;
+      trajectory.stamps.insert(trajectory.stamps.end(), e.stamps.begin(), e.stamps.end());
+      trajectory.poses.insert(trajectory.poses.end(), e.world_T_body.begin(), e.world_T_body.end());
     }
     std::vector<std::size_t> order(trajectory.size());
     for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
@@ -277,8 +432,15 @@ void CentralServer::write_outputs() {
     const auto r = robots_.find(id);
     summary["robots"][std::to_string(id)] = {{"keyframes", store_.keyframe_count(id)},
                                              {"sessions", sessions},
+                                             {"aligned", aligned},
                                              {"alive", r != robots_.end() && r->second.alive},
                                              {"ranges", r != robots_.end() ? r->second.ranges_accepted : 0}};
+  }
+  try {
+    mapper_->write_g2o(config_.out_dir + "/graph.g2o");
+    io::write_pcd(config_.out_dir + "/map.pcd", mapper_->merged_map(config_.map_voxel_m));
+  } catch (const std::exception& e) {
+    spdlog::error("cannot write the graph or the map: {}", e.what());
   }
   std::ofstream(config_.out_dir + "/summary.json") << summary.dump(2) << '\n';
   spdlog::info("central_server: wrote {} trajectories and summary.json to '{}'", store_.robots().size(),

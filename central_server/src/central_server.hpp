@@ -22,6 +22,13 @@
 #include "keyframe_store.hpp"
 #include "server_config.hpp"
 
+namespace colrio::backend {
+class SwarmMapper;
+struct MapperKeyframe;
+struct MapperRange;
+struct TrajectoryEstimate;
+}
+
 namespace colrio::server {
 
 class CentralServer {
@@ -49,6 +56,11 @@ class CentralServer {
 
   void keyframe_worker();
   void range_worker();
+  /// Owns the mapper: takes decoded keyframes and ranges from the workers, updates the graph
+  /// every update_period_s, and leaves the estimates for the corrections.
+  void backend_worker();
+  /// Hands keyframes and ranges to the mapper (a bad keyframe is logged and skipped) and empties both.
+  void feed_mapper(std::deque<backend::MapperKeyframe>& keyframes, std::deque<backend::MapperRange>& ranges);
   void handle_liveliness_events();
   void publish_corrections();
   void publish_status();
@@ -69,7 +81,15 @@ class CentralServer {
   std::map<std::uint16_t, std::unique_ptr<qos::Writer<msgs::Correction, msgs::CorrectionPubSubType>>> corrections_;
 
   std::atomic<bool> workers_stop_{false};
-  std::thread keyframe_thread_, range_thread_;
+  std::thread keyframe_thread_, range_thread_, backend_thread_;
+
+  // Back-end input (filled by the workers) and output (read by publish_corrections).
+  std::mutex backend_mutex_;
+  std::deque<backend::MapperKeyframe> backend_keyframes_;
+  std::deque<backend::MapperRange> backend_ranges_;
+  std::vector<backend::TrajectoryEstimate> estimates_;
+  std::uint64_t estimates_version_ = 0, published_version_ = 0;
+  std::unique_ptr<backend::SwarmMapper> mapper_;  // used by backend_worker only, then write_outputs
 
   mutable std::mutex state_mutex_;  // guards everything below
   KeyframeStore store_;

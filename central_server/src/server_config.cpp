@@ -14,6 +14,13 @@ ServerConfig load_server_config(const std::string& path) {
   std::uint32_t capacity = static_cast<std::uint32_t>(config.queue_capacity);
   root.read("queue_capacity", capacity);
   config.queue_capacity = capacity;
+  auto backend = root.section("backend");
+  backend.read("loops", config.loops);
+  backend.read("ranges", config.ranges);
+  backend.read("update_period_s", config.update_period_s);
+  backend.read("dataset", config.dataset_dir);
+  backend.read("map_voxel_m", config.map_voxel_m);
+  backend.reject_unknown_keys();
   auto limits = root.section("limits");
   limits.read("max_robots", config.limits.max_robots);
   limits.read("max_cloud_points", config.limits.max_cloud_points);
@@ -26,6 +33,10 @@ ServerConfig load_server_config(const std::string& path) {
     throw qos::ConfigError("config '" + path + "': key 'limits.max_robots': must be in 1..65534");
   if (!(config.status_period_s > 0.0))
     throw qos::ConfigError("config '" + path + "': key 'status_period_s': must be positive");
+  if (!(config.update_period_s > 0.0))
+    throw qos::ConfigError("config '" + path + "': key 'backend.update_period_s': must be positive");
+  if (!(config.map_voxel_m > 0.0))
+    throw qos::ConfigError("config '" + path + "': key 'backend.map_voxel_m': must be positive");
   if (config.queue_capacity == 0)
     throw qos::ConfigError("config '" + path + "': key 'queue_capacity': must be positive");
   return config;

@@ -1,5 +1,8 @@
 #pragma once
+#include <map>
 #include <string>
+
+#include <Eigen/Core>
 
 #include <colrio/qos/participant.hpp>
 
@@ -13,6 +16,14 @@ struct ServerConfig {
   std::string out_dir = "server_out";   ///< trajectories, journal and summary go here
   double status_period_s = 1.0;         ///< NodeStatus and status.csv cadence
   std::size_t queue_capacity = 64;      ///< keyframes held between the DDS listener and the worker
+  // Back-end (core/backend/swarm_mapper.hpp).
+  bool loops = true;                    ///< place recognition and loop closures
+  bool ranges = true;                   ///< UWB range factors
+  double update_period_s = 1.0;         ///< back-end update (loops, ranges, robust solve) cadence
+  /// Dataset whose dataset.yaml gives the robots' UWB antenna lever arms (calibration only).
+  std::string dataset_dir;
+  std::map<std::uint16_t, Eigen::Vector3d> antennas;  ///< filled from dataset_dir
+  double map_voxel_m = 0.2;             ///< resolution of the merged map written on shutdown
 };
 
 /// Reads a server YAML file (see deploy/config/server.yaml); throws qos::ConfigError.

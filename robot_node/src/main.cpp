@@ -20,16 +20,27 @@ int main(int argc, char** argv) {
   CLI::App app{"CoLRIO-DDS robot node: publishes this robot's keyframes (colrio/keyframe) and UWB range\n"
                "batches (colrio/range), receives its own corrections (colrio/correction/<id>) and\n"
                "publishes NodeStatus at 1 Hz. Stops cleanly on SIGINT/SIGTERM."};
-  std::string config_path, source, transport, discovery_server, profiles, out_dir, log_level = "info";
+  std::string config_path, source, transport, discovery_server, profiles, out_dir, link, log_level = "info";
   int robot_id = -1, domain = -1, keyframes = -1, points = -1, robots = -1;
-  double rate = -1.0, keyframe_rate_kBps = -1.0;
+  double rate = -1.0, keyframe_rate_kBps = -1.0, rate_factor = -1.0, duration = -1.0, cloud_step = -1.0;
+  std::string dataset_dir;
+  bool no_intensity = false;
   app.add_option("-c,--config", config_path, "YAML configuration file (see deploy/config/robot.yaml)")
       ->check(CLI::ExistingFile);
   app.add_option("-r,--robot-id", robot_id, "this robot's id, 0..65534 (overrides robot_id; default 0)")
       ->check(CLI::Range(0, 65534));
   app.add_option("-d,--domain", domain, "DDS domain id, 0..232 (overrides dds.domain; default 0)")
       ->check(CLI::Range(0, 232));
-  app.add_option("-s,--source", source, "data source: generator (synthetic keyframes)");
+  app.add_option("-s,--source", source, "data source: generator (synthetic keyframes) | dataset (default generator; "
+                 "--dataset implies dataset)");
+  app.add_option("--dataset", dataset_dir, "dataset directory (colrio_sim output): run the odometry on this robot's "
+                 "streams")->check(CLI::ExistingDirectory);
+  app.add_option("--rate-factor", rate_factor, "dataset: 0 = as fast as possible, 1 = real time (default 0)")
+      ->check(CLI::Range(0.0, 1000.0));
+  app.add_option("--duration", duration, "dataset: seconds of data to run (default: all)")->check(CLI::NonNegativeNumber);
+  app.add_option("--cloud-step", cloud_step, "dataset: keyframe cloud quantisation step in metres, 0 = lossless "
+                 "(default 0.01)")->check(CLI::Range(0.0, 1.0));
+  app.add_flag("--no-intensity", no_intensity, "dataset: geometric correspondences only in GICP");
   app.add_option("--keyframes", keyframes, "generator: keyframes to publish (default 100)")->check(CLI::Range(0, 100000000));
   app.add_option("--points", points, "generator: points per cloud (default 16384, 262 kB raw)")->check(CLI::Range(1, 1 << 20));
   app.add_option("--rate", rate, "generator: keyframes per second (default 10)")->check(CLI::Range(0.001, 1000.0));
@@ -38,11 +49,13 @@ int main(int argc, char** argv) {
   app.add_option("--transport", transport, "udp | shm_udp | discovery_client (overrides dds.transport; default udp)")
       ->check(CLI::IsMember({"shm_udp", "udp", "discovery_client"}));
   app.add_option("--discovery-server", discovery_server, "host:port of a Fast DDS discovery server");
+  app.add_option("--link", link, colrio::qos::kLinkImpairmentHelp);
   app.add_option("--profiles", profiles, "Fast DDS XML QoS profiles (default: qos/colrio_profiles.xml)")
       ->check(CLI::ExistingFile);
   app.add_option("--keyframe-rate-kBps", keyframe_rate_kBps, "flow-controller budget for keyframes, 0 = unlimited")
       ->check(CLI::Range(0.0, 1e7));
-  app.add_option("-o,--out", out_dir, "directory for corrections.csv (default: none)");
+  app.add_option("-o,--out", out_dir, "directory for corrections.csv and, with a dataset, odometry.csv, "
+                 "odometry.tum and done.json (default: none)");
   app.add_option("--log-level", log_level, "trace | debug | info | warn | error")
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error"}));
   CLI11_PARSE(app, argc, argv);
@@ -54,13 +67,22 @@ int main(int argc, char** argv) {
     if (!config_path.empty()) config = colrio::robot::load_robot_config(config_path);
     if (robot_id >= 0) config.robot_id = static_cast<std::uint16_t>(robot_id);
     if (domain >= 0) config.dds.domain_id = domain;
+    if (!dataset_dir.empty()) {
+      config.dataset.dir = dataset_dir;
+      if (source.empty()) config.source = "dataset";
+    }
     if (!source.empty()) config.source = source;
+    if (rate_factor >= 0.0) config.dataset.rate_factor = rate_factor;
+    if (duration >= 0.0) config.dataset.duration = duration;
+    if (cloud_step >= 0.0) config.dataset.cloud_step_m = cloud_step;
+    if (no_intensity) config.dataset.use_intensity = false;
     if (keyframes >= 0) config.generator.keyframes = static_cast<std::uint32_t>(keyframes);
     if (points > 0) config.generator.points = static_cast<std::uint32_t>(points);
     if (rate > 0.0) config.generator.rate_hz = rate;
     if (robots > 0) config.generator.robots = static_cast<std::uint16_t>(robots);
     if (!transport.empty()) config.dds.transport = transport;
     if (!discovery_server.empty()) config.dds.discovery_server = discovery_server;
+    if (!link.empty()) config.dds.impairment = colrio::qos::parse_link_impairment(link);
     if (!profiles.empty()) config.dds.profiles_file = profiles;
     if (keyframe_rate_kBps >= 0.0) config.dds.keyframe_rate_kBps = keyframe_rate_kBps;
     if (!out_dir.empty()) config.out_dir = out_dir;

@@ -16,6 +16,17 @@ RobotConfig load_robot_config(const std::string& path) {
   gen.read("rate_hz", config.generator.rate_hz);
   gen.read("robots", config.generator.robots);
   gen.reject_unknown_keys();
+  auto ds = root.section("dataset");
+  ds.read("dir", config.dataset.dir);
+  ds.read("rate_factor", config.dataset.rate_factor);
+  ds.read("duration", config.dataset.duration);
+  ds.read("scan_voxel", config.dataset.scan_voxel);
+  ds.read("use_intensity", config.dataset.use_intensity);
+  ds.read("cloud_step_m", config.dataset.cloud_step_m);
+  ds.read("send_descriptor", config.dataset.send_descriptor);
+  ds.read("correction_sigma_m", config.dataset.correction_sigma_m);
+  ds.read("correction_sigma_rad", config.dataset.correction_sigma_rad);
+  ds.reject_unknown_keys();
   root.read("out_dir", config.out_dir);
   root.read("status_period_s", config.status_period_s);
   root.reject_unknown_keys();
@@ -29,7 +40,18 @@ RobotConfig load_robot_config(const std::string& path) {
 
 void check_robot_config(const RobotConfig& c) {
   if (c.robot_id >= 65535) throw qos::ConfigError("key 'robot_id': 65535 is reserved for the server");
-  if (c.source != "generator") throw qos::ConfigError("key 'source': '" + c.source + "' is not a known source (generator)");
+  if (c.source != "generator" && c.source != "dataset")
+    throw qos::ConfigError("key 'source': '" + c.source + "' is not a known source (generator, dataset)");
+  if (c.source == "dataset") {
+    const auto& d = c.dataset;
+    if (d.dir.empty()) throw qos::ConfigError("key 'dataset.dir': required with source 'dataset'");
+    if (!(d.rate_factor >= 0.0) || d.rate_factor > 1000.0) throw qos::ConfigError("key 'dataset.rate_factor': must be in [0, 1000]");
+    if (!(d.duration >= 0.0)) throw qos::ConfigError("key 'dataset.duration': must be non-negative");
+    if (!(d.scan_voxel >= 0.05) || d.scan_voxel > 5.0) throw qos::ConfigError("key 'dataset.scan_voxel': must be in [0.05, 5] m");
+    if (!(d.cloud_step_m >= 0.0) || d.cloud_step_m > 1.0) throw qos::ConfigError("key 'dataset.cloud_step_m': must be in [0, 1] m");
+    if (!(d.correction_sigma_m > 0.0) || !(d.correction_sigma_rad > 0.0))
+      throw qos::ConfigError("key 'dataset.correction_sigma_m/rad': must be positive");
+  }
   if (!(c.generator.rate_hz > 0.0) || c.generator.rate_hz > 1000.0)
     throw qos::ConfigError("key 'generator.rate_hz': must be in (0, 1000]");
   if (c.generator.points == 0 || c.generator.points > (1u << 20))

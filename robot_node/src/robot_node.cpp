@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <filesystem>
 #include <iomanip>
 #include <random>
@@ -9,10 +10,16 @@
 #include <spdlog/spdlog.h>
 
 #include <colrio/codec/cloud_codec.hpp>
+#include <colrio/io/dataset.hpp>
+#include <colrio/io/trajectory.hpp>
 #include <colrio/msgs/convert.hpp>
+#include <colrio/odometry/lidar_inertial_odometry.hpp>
+#include <colrio/place/descriptor_message.hpp>
+#include <colrio/place/scan_context.hpp>
 #include <colrio/qos/node_status.hpp>
 
 #include "keyframe_generator.hpp"
+#include "range_tagger.hpp"
 
 namespace colrio::robot {
 
@@ -34,6 +41,14 @@ RobotNode::RobotNode(RobotConfig config) : config_(std::move(config)), session_i
     corrections_csv_.open(config_.out_dir + "/corrections.csv");
     if (!corrections_csv_) throw std::runtime_error("cannot write to output directory '" + config_.out_dir + "'");
     corrections_csv_ << "robot_id,session_id,version,aligned,poses\n";
+  }
+  if (config_.source == "dataset") {
+    dataset_ = std::make_unique<io::DatasetReader>(config_.dataset.dir);
+    const io::RobotInfo& robot = dataset_->metadata().robot(config_.robot_id);  // names the ids present
+    odometry::OdometryConfig odometry;
+    odometry.scan_voxel = config_.dataset.scan_voxel;
+    odometry.gicp.use_intensity = config_.dataset.use_intensity;
+    odometry_ = std::make_unique<odometry::LidarInertialOdometry>(odometry, robot, dataset_->metadata().gravity);
   }
   config_.dds.name = "robot_node_" + std::to_string(config_.robot_id);
   participant_ = qos::create_participant(config_.dds);
@@ -98,6 +113,20 @@ void RobotNode::correction_worker() {
     std::lock_guard<std::mutex> lock(correction_mutex_);
     aligned_ = c.aligned();
     if (aligned_) world_T_odom_ = msgs::to_eigen(c.world_T_odom());
+    // The newest corrected keyframe becomes a prior in the odometry, in its own frame; once per
+    // keyframe, so repeated corrections do not pile up weight on the same state.
+    if (odometry_ && aligned_ && !c.poses().empty()) {
+      const auto newest = std::max_element(c.poses().begin(), c.poses().end(),
+                                           [](const auto& a, const auto& b) { return a.index() < b.index(); });
+      if (msgs::is_valid(newest->world_T_body()) && newest->index() + 1 > newest_corrected_) {
+        newest_corrected_ = newest->index() + 1;
+        Eigen::Matrix<double, 6, 6> information = Eigen::Matrix<double, 6, 6>::Zero();
+        information.diagonal().head<3>().setConstant(1.0 / std::pow(config_.dataset.correction_sigma_rad, 2));
+        information.diagonal().tail<3>().setConstant(1.0 / std::pow(config_.dataset.correction_sigma_m, 2));
+        odometry_->add_correction(newest->index(), world_T_odom_.inverse() * msgs::to_eigen(newest->world_T_body()),
+                                  information);
+      }
+    }
     spdlog::debug("robot {}: correction {} (aligned {})", config_.robot_id, c.version(), c.aligned());
   }
 }
@@ -110,6 +139,11 @@ void RobotNode::publish_status() {
   add("corrections_received", corrections_received_);
   add("foreign_corrections", foreign_corrections_);
   add("correction_queue", corrections_->queued());
+  add("ranges_sent", ranges_sent_);
+  if (odometry_) {
+    add("odometry_frames", odometry_frames_);
+    add("registrations_failed", registrations_failed_);
+  }
   status_->write(s);
 }
 
@@ -178,8 +212,160 @@ void RobotNode::publish_generated(const std::atomic<bool>& stop) {
   spdlog::info("robot {}: published {} keyframes", config_.robot_id, keyframes_sent_.load());
 }
 
+void RobotNode::publish_keyframe(const odometry::OdometryFrame& frame) {
+  msgs::Keyframe kf;
+  kf.schema_version(msgs::KEYFRAME_SCHEMA_VERSION);
+  kf.robot_id(config_.robot_id);
+  kf.session_id(session_id_);
+  kf.index(static_cast<std::uint32_t>(frame.keyframe_id));
+  kf.stamp(frame.t);
+  kf.odom_T_body(msgs::to_msg(frame.world_T_body));
+  const Eigen::Isometry3d prev_T_body =
+      has_previous_keyframe_ ? previous_keyframe_pose_.inverse() * frame.world_T_body : Eigen::Isometry3d::Identity();
+  kf.prev_T_body(msgs::to_msg(prev_T_body));
+  // Odometry noise model of the relative pose: a floor plus a share of the motion (1% of the
+  // distance, 1 mrad per 0.1 rad turned), the order of the drift the odometry benchmark measures.
+  const double distance = prev_T_body.translation().norm();
+  const double angle = Eigen::AngleAxisd(prev_T_body.linear()).angle();
+  Eigen::Matrix<double, 6, 6> cov = Eigen::Matrix<double, 6, 6>::Zero();
+  cov.diagonal().head<3>().setConstant(std::pow(1e-3 + 1e-2 * angle + 1e-3 * distance, 2));
+  cov.diagonal().tail<3>().setConstant(std::pow(5e-3 + 1e-2 * distance, 2));
+  kf.relative_covariance(msgs::to_msg(cov));
+  const Eigen::Vector3d down = frame.world_T_body.linear().transpose() * Eigen::Vector3d(0.0, 0.0, -1.0);
+  kf.gravity_body({down.x(), down.y(), down.z()});
+
+  codec::EncodeOptions options;
+  options.codec = config_.dataset.cloud_step_m > 0.0 ? codec::Codec::kQuantized : codec::Codec::kLossless;
+  options.step_m = config_.dataset.cloud_step_m > 0.0 ? static_cast<float>(config_.dataset.cloud_step_m) : 0.01f;
+  kf.cloud(codec::encode_cloud(frame.cloud, options));
+  kf.cloud_codec(static_cast<std::uint8_t>(options.codec));
+  kf.cloud_step_m(options.codec == codec::Codec::kQuantized ? options.step_m : 0.0f);
+  kf.cloud_point_count(static_cast<std::uint32_t>(frame.cloud.size()));
+  if (config_.dataset.send_descriptor) {
+    const codec::QuantizedDescriptor d =
+        place::to_message(place::ScanContext::from_cloud(frame.cloud, place::ScanContextParams{}));
+    kf.descriptor_rows(d.rows);
+    kf.descriptor_cols(d.cols);
+    kf.descriptor_scale(d.scale);
+    kf.descriptor(d.values);
+  }
+  if (keyframes_->write(kf)) {
+    ++keyframes_sent_;
+  } else {
+    ++write_failures_;
+    spdlog::error("robot {}: keyframe {} could not be written", config_.robot_id, frame.keyframe_id);
+  }
+  has_previous_keyframe_ = true;
+  previous_keyframe_pose_ = frame.world_T_body;
+  newest_keyframe_ = frame.keyframe_id;
+}
+
+void RobotNode::publish_dataset(const std::atomic<bool>& stop) {
+  const io::DatasetMetadata& meta = dataset_->metadata();
+  io::RobotEventStream events = dataset_->events(config_.robot_id);
+  const double t_first = meta.start_time;
+  const double t_last = config_.dataset.duration > 0.0 ? t_first + config_.dataset.duration : meta.end_time;
+  const auto wall_start = std::chrono::steady_clock::now();
+  auto next_status = wall_start;
+  auto next_progress = wall_start + 10s;
+
+  std::ofstream odometry_csv;
+  io::Trajectory trajectory;
+  if (!config_.out_dir.empty()) {
+    odometry_csv.open(config_.out_dir + "/odometry.csv");
+    odometry_csv << "t,process_ms,keyframe,keyframe_id,registered,degenerate_directions,scan_points,map_points,"
+                    "inlier_ratio,warning\n";
+  }
+  RangeTagger tagger;
+  std::vector<odometry::OdometryFrame> frames;
+  std::vector<TaggedRange> tagged;
+  std::uint32_t batch_index = 0;
+  io::RobotEventStream::Event event;
+  while (!stop && events.next(event)) {
+    if (event.time > t_last) break;
+    if (config_.dataset.rate_factor > 0.0) {  // pace the stream against the wall clock
+      const auto due = wall_start + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                                        std::chrono::duration<double>((event.time - t_first) / config_.dataset.rate_factor));
+      for (auto now = std::chrono::steady_clock::now(); !stop && now < due; now = std::chrono::steady_clock::now())
+        std::this_thread::sleep_for(std::min<std::chrono::steady_clock::duration>(50ms, due - now));
+    }
+    frames.clear();
+    switch (event.kind) {
+      case io::RobotEventStream::Kind::Imu: odometry_->add_imu(events.imu(), frames); break;
+      case io::RobotEventStream::Kind::Lidar: odometry_->add_lidar(events.lidar(), frames); break;
+      case io::RobotEventStream::Kind::Uwb: tagger.add_range(events.uwb()); break;
+    }
+    for (const auto& f : frames) {
+      ++odometry_frames_;
+      if (!f.registered) ++registrations_failed_;
+      if (!f.warning.empty()) spdlog::warn("robot {}: t {:.2f}: {}", config_.robot_id, f.t, f.warning);
+      const auto index = static_cast<std::uint32_t>(f.keyframe_id);
+      if (f.keyframe) publish_keyframe(f);
+      tagger.add_pose(f.t, f.world_T_body, f.keyframe ? &index : nullptr, tagged);
+      trajectory.stamps.push_back(f.t);
+      trajectory.poses.push_back(f.world_T_body);
+      if (odometry_csv.is_open()) {
+        std::string warning = f.warning;
+        std::replace(warning.begin(), warning.end(), ',', ';');
+        odometry_csv << std::setprecision(12) << f.t << ',' << std::setprecision(6) << f.process_ms << ','
+                     << f.keyframe << ',' << f.keyframe_id << ',' << f.registered << ',' << f.degenerate_directions
+                     << ',' << f.scan_points << ',' << f.map_points << ',' << f.inlier_ratio << ',' << warning << '\n';
+      }
+    }
+    if (!tagged.empty()) {
+      msgs::RangeBatch batch;
+      batch.schema_version(msgs::RANGE_BATCH_SCHEMA_VERSION);
+      batch.robot_id(config_.robot_id);
+      batch.session_id(session_id_);
+      batch.batch_index(batch_index++);
+      for (const TaggedRange& r : tagged) {
+        msgs::Range range;
+        range.stamp(r.range.t);
+        range.from_node(config_.robot_id);
+        range.to_node(static_cast<std::uint16_t>(r.range.peer));
+        range.distance_m(static_cast<float>(r.range.range));
+        range.quality(r.range.quality);  // true_los is for evaluation only and never leaves the dataset
+        range.keyframe_index(r.keyframe_index);
+        range.keyframe_T_body(msgs::to_msg(r.keyframe_T_body));
+        batch.ranges().push_back(range);
+      }
+      if (ranges_->write(batch)) ranges_sent_ += tagged.size();
+      else ++write_failures_;
+      tagged.clear();
+    }
+    const auto now = std::chrono::steady_clock::now();
+    if (now >= next_status) {
+      publish_status();
+      next_status = now + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                              std::chrono::duration<double>(config_.status_period_s));
+    }
+    if (now >= next_progress) {
+      const double elapsed = std::chrono::duration<double>(now - wall_start).count();
+      spdlog::info("robot {}: {:.0f} of {:.0f} s of data, {} keyframes, real-time factor {:.2f}", config_.robot_id,
+                   event.time - t_first, t_last - t_first, keyframes_sent_.load(), (event.time - t_first) / elapsed);
+      next_progress = now + 10s;
+    }
+  }
+  const auto& c = odometry_->counters();
+  spdlog::info("robot {}: dataset {}: {} frames, {} keyframes sent, {} ranges sent ({} before the first keyframe, "
+               "{} invalid), {} registrations failed, {} IMU gaps",
+               config_.robot_id, stop ? "interrupted" : "finished", odometry_frames_.load(), keyframes_sent_.load(),
+               ranges_sent_.load(), tagger.dropped_before_keyframe(), tagger.dropped_invalid(), c.registrations_failed,
+               c.sweeps_imu_gap);
+  if (!config_.out_dir.empty()) {
+    io::write_tum(config_.out_dir + "/odometry.tum", trajectory);
+    std::ofstream done(config_.out_dir + "/done.json");
+    done << "{\"frames\": " << odometry_frames_.load() << ", \"keyframes_sent\": " << keyframes_sent_.load()
+         << ", \"ranges_sent\": " << ranges_sent_.load() << ", \"registrations_failed\": " << c.registrations_failed
+         << ", \"wall_s\": " << std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count()
+         << ", \"interrupted\": " << (stop ? "true" : "false") << "}\n";
+  }
+  publish_status();
+}
+
 void RobotNode::run(const std::atomic<bool>& stop) {
-  publish_generated(stop);
+  if (odometry_) publish_dataset(stop);
+  else publish_generated(stop);
   // Stay up: the keyframe writer's transient-local history is how a restarted server recovers.
   while (!stop) {
     publish_status();

@@ -20,6 +20,14 @@
 
 #include "robot_config.hpp"
 
+namespace colrio::io {
+class DatasetReader;
+}
+namespace colrio::odometry {
+class LidarInertialOdometry;
+struct OdometryFrame;
+}
+
 namespace colrio::robot {
 
 class RobotNode {
@@ -32,6 +40,9 @@ class RobotNode {
 
  private:
   void publish_generated(const std::atomic<bool>& stop);
+  /// Runs the odometry over the dataset's streams and publishes its keyframes and ranges.
+  void publish_dataset(const std::atomic<bool>& stop);
+  void publish_keyframe(const odometry::OdometryFrame& frame);
   void correction_worker();
   void publish_status();
 
@@ -51,6 +62,16 @@ class RobotNode {
   std::thread correction_thread_, liveliness_thread_;
   std::atomic<std::uint64_t> keyframes_sent_{0}, write_failures_{0};
   std::atomic<std::uint64_t> corrections_received_{0}, foreign_corrections_{0};
+  std::atomic<std::uint64_t> ranges_sent_{0}, odometry_frames_{0}, registrations_failed_{0};
+
+  // Dataset source (nullptr for the generator). The odometry is created before the correction
+  // worker starts, which hands it server corrections (add_correction is thread-safe).
+  std::unique_ptr<io::DatasetReader> dataset_;
+  std::unique_ptr<odometry::LidarInertialOdometry> odometry_;
+  bool has_previous_keyframe_ = false;
+  Eigen::Isometry3d previous_keyframe_pose_ = Eigen::Isometry3d::Identity();
+  std::uint64_t newest_keyframe_ = 0;
+  std::atomic<std::uint64_t> newest_corrected_{0};
 
   std::mutex correction_mutex_;  // guards the applied correction
   bool aligned_ = false;

@@ -6,12 +6,14 @@ colrio_warnings(bad_publisher)
 # From fastdds-tools (deploy/install-deps.sh), for the discovery-server profile test.
 find_program(FAST_DISCOVERY_SERVER fast-discovery-server REQUIRED)
 
-add_executable(colrio_integration_tests integration_test.cpp process.cpp)
+add_executable(colrio_integration_tests integration_test.cpp dataset_mission_test.cpp process.cpp)
 target_link_libraries(colrio_integration_tests PRIVATE GTest::gtest_main nlohmann_json::nlohmann_json Threads::Threads)
 target_compile_definitions(colrio_integration_tests PRIVATE
   CENTRAL_SERVER="$<TARGET_FILE:central_server>" ROBOT_NODE="$<TARGET_FILE:robot_node>"
-  BAD_PUBLISHER="$<TARGET_FILE:bad_publisher>" FAST_DISCOVERY_SERVER="${FAST_DISCOVERY_SERVER}")
-add_dependencies(colrio_integration_tests central_server robot_node bad_publisher)
+  BAD_PUBLISHER="$<TARGET_FILE:bad_publisher>" FAST_DISCOVERY_SERVER="${FAST_DISCOVERY_SERVER}"
+  COLRIO_SIM="$<TARGET_FILE:colrio_sim_cli>" COLRIO_EVAL_TOOL="$<TARGET_FILE:colrio_eval_cli>"
+  COLRIO_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+add_dependencies(colrio_integration_tests central_server robot_node bad_publisher colrio_sim_cli colrio_eval_cli)
 colrio_warnings(colrio_integration_tests)
 gtest_discover_tests(colrio_integration_tests DISCOVERY_TIMEOUT 60
   PROPERTIES LABELS integration TIMEOUT 180)

@@ -1,0 +1,131 @@
+#!/usr/bin/env bash
+# Headless mission run: builds if needed, simulates the scenario's dataset if missing, runs a
+# central_server and one robot_node per robot as separate processes over DDS, shows progress,
+# stops everything cleanly (also on Ctrl-C), evaluates, and writes report.json, report.md and SVG
+# plots into the output directory. Exits non-zero with a message when any process failed.
+#
+# Usage: deploy/bench.sh SCENARIO [--no-uwb] [--no-loops] [--robots N] [--duration S]
+#                        [--profile udp|shm_udp] [--link SPEC] [--rate-factor F] [--ablation]
+#                        [--data DIR] [--out DIR]
+#   SCENARIO      name under deploy/scenarios (ugv3_campus, uav10_rings, tunnel3, archway3) or a YAML path
+#   --robots N    only the first N robots of the scenario
+#   --duration S  only the first S seconds of data (the dataset is simulated for that long if missing)
+#   --link SPEC   link impairment for every process (robot_node --help lists the syntax)
+#   --ablation    three runs side by side: front end only, with loop closures, full system with UWB
+#   --data DIR    where datasets live (default: $COLRIO_DATA or <repo>/out/data)
+set -euo pipefail
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+usage() { sed -n '2,15p' "$0" | sed 's/^# \{0,1\}//'; }
+
+[ $# -ge 1 ] || { usage >&2; exit 2; }
+case "$1" in -h|--help) usage; exit 0 ;; esac
+SCENARIO="$1"; shift
+LOOPS=1 UWB=1 ROBOTS=0 DURATION=0 PROFILE=udp LINK="" RATE=0 ABLATION=0
+DATA="${COLRIO_DATA:-$ROOT/out/data}" OUT=""
+while [ $# -gt 0 ]; do
+  case "$1" in
+    --no-uwb) UWB=0; shift ;;
+    --no-loops) LOOPS=0; shift ;;
+    --robots) ROBOTS="$2"; shift 2 ;;
+    --duration) DURATION="$2"; shift 2 ;;
+    --profile) PROFILE="$2"; shift 2 ;;
+    --link) LINK="$2"; shift 2 ;;
+    --rate-factor) RATE="$2"; shift 2 ;;
+    --ablation) ABLATION=1; shift ;;
+    --data) DATA="$2"; shift 2 ;;
+    --out) OUT="$2"; shift 2 ;;
+    -h|--help) usage; exit 0 ;;
+    *) echo "bench: unknown argument '$1' (see --help)" >&2; exit 2 ;;
+  esac
+done
+if [ -f "$SCENARIO" ]; then SCENARIO_FILE="$SCENARIO"; NAME="$(basename "$SCENARIO" .yaml)"
+else SCENARIO_FILE="$ROOT/deploy/scenarios/$SCENARIO.yaml"; NAME="$SCENARIO"; fi
+[ -f "$SCENARIO_FILE" ] || { echo "bench: no scenario '$SCENARIO' (looked for $SCENARIO_FILE)" >&2; exit 2; }
+OUT="${OUT:-$ROOT/out/bench/$NAME}"
+
+BUILD="${BUILD_DIR:-$ROOT/build}"
+"$ROOT/deploy/build.sh" --target central_server robot_node colrio_sim_cli colrio_eval_cli >/dev/null \
+  || { echo "bench: build failed" >&2; exit 1; }
+
+# The dataset: simulated once per scenario (and duration), then reused.
+DATASET="$DATA/$NAME"; [ "$DURATION" != 0 ] && DATASET="$DATA/${NAME}_${DURATION}s"
+if [ ! -f "$DATASET/dataset.yaml" ]; then
+  echo "bench: simulating $NAME into $DATASET" >&2
+  sim_args=(--scenario "$SCENARIO_FILE" --out "$DATASET")
+  [ "$DURATION" != 0 ] && sim_args+=(--duration "$DURATION")
+  "$BUILD/deploy/tools/colrio_sim" "${sim_args[@]}" || { echo "bench: simulation failed" >&2; exit 1; }
+fi
+ALL_ROBOTS=$(grep -c '^  - id:' "$DATASET/dataset.yaml" || true)
+[ "$ROBOTS" = 0 ] && ROBOTS=$ALL_ROBOTS
+[ "$ROBOTS" -le "$ALL_ROBOTS" ] || { echo "bench: $NAME has $ALL_ROBOTS robots, not $ROBOTS" >&2; exit 2; }
+
+pids=()
+stop_all() { for p in "${pids[@]}"; do kill -TERM "$p" 2>/dev/null || true; done; wait 2>/dev/null || true; pids=(); }
+trap 'echo; echo "bench: interrupted, stopping every process" >&2; stop_all; exit 130' INT TERM
+
+# One mission: run_mission DIR LOOPS UWB
+run_mission() {
+  local dir="$1" loops="$2" uwb="$3"
+  rm -rf "$dir" && mkdir -p "$dir"
+  local domain=$(( (RANDOM % 200) + 20 ))
+  local common=(--domain "$domain" --transport "$PROFILE")
+  [ -n "$LINK" ] && common+=(--link "$LINK")
+  local server_args=("${common[@]}" --out "$dir/server" --dataset "$DATASET" --max-robots "$ALL_ROBOTS")
+  [ "$loops" = 0 ] && server_args+=(--no-loops)
+  [ "$uwb" = 0 ] && server_args+=(--no-uwb)
+  echo "bench: $NAME, $ROBOTS robots, loops $loops, uwb $uwb, profile $PROFILE, domain $domain -> $dir" >&2
+  "$BUILD/central_server/central_server" "${server_args[@]}" 2> "$dir/server.log" &
+  local server=$!
+  pids=("$server")
+  local r
+  for ((r = 0; r < ROBOTS; r++)); do
+    local robot_args=("${common[@]}" --robot-id "$r" --dataset "$DATASET" --out "$dir/robot$r" --rate-factor "$RATE")
+    [ "$DURATION" != 0 ] && robot_args+=(--duration "$DURATION")
+    "$BUILD/robot_node/robot_node" "${robot_args[@]}" 2> "$dir/robot$r.log" &
+    pids+=($!)
+  done
+  local start=$SECONDS done_count=0
+  while :; do
+    done_count=0
+    local line=""
+    for ((r = 0; r < ROBOTS; r++)); do
+      [ -f "$dir/robot$r/done.json" ] && done_count=$((done_count + 1))
+      local k; k=$(grep -c ',1,' "$dir/robot$r/odometry.csv" 2>/dev/null || true)
+      line+=" r$r:${k:-0}"
+    done
+    local data_s; data_s=$(tail -n 1 "$dir/robot0/odometry.csv" 2>/dev/null | cut -d, -f1 || true)
+    local elapsed=$((SECONDS - start))
+    local rtf=""; [ -n "$data_s" ] && [ "$elapsed" -gt 0 ] && rtf=$(awk -v d="$data_s" -v e="$elapsed" 'BEGIN{printf "%.2f", d/e}')
+    printf '\rbench: %3ds, keyframes%s, real-time factor %s   ' "$elapsed" "$line" "${rtf:--}" >&2
+    [ "$done_count" -ge "$ROBOTS" ] && break
+    for p in "${pids[@]}"; do
+      if ! kill -0 "$p" 2>/dev/null; then
+        echo >&2; echo "bench: a process exited early; see $dir/*.log" >&2; tail -n 5 "$dir"/*.log >&2; stop_all; exit 1
+      fi
+    done
+    sleep 2
+  done
+  echo >&2
+  # Every keyframe sent must reach the server before it stops (reliable, transient local).
+  local sent; sent=$(python3 -c 'import json,sys; print(sum(json.load(open(f))["keyframes_sent"] for f in sys.argv[1:]))' "$dir"/robot*/done.json)
+  local waited=0
+  while [ $(( $(wc -l < "$dir/server/keyframes.csv") - 1 )) -lt "$sent" ] && [ $waited -lt 120 ]; do sleep 1; waited=$((waited + 1)); done
+  sleep 3  # one more back-end update for the last keyframes
+  kill -TERM "$server"; wait "$server" || { echo "bench: central_server failed; see $dir/server.log" >&2; stop_all; exit 1; }
+  local failed=0
+  for p in "${pids[@]:1}"; do kill -TERM "$p" 2>/dev/null || true; wait "$p" || failed=1; done
+  pids=()
+  [ "$failed" = 0 ] || { echo "bench: a robot_node failed; see $dir/robot*.log" >&2; exit 1; }
+  python3 "$ROOT/deploy/tools/bench_report.py" --dataset "$DATASET" --run "$dir" --robots "$ROBOTS" \
+    --eval "$BUILD/deploy/tools/colrio_eval" --loops "$loops" --uwb "$uwb" \
+    || { echo "bench: report failed" >&2; exit 1; }
+}
+
+if [ "$ABLATION" = 1 ]; then
+  run_mission "$OUT/front_end" 0 0
+  run_mission "$OUT/loops" 1 0
+  run_mission "$OUT/full" 1 1
+  python3 "$ROOT/deploy/tools/bench_report.py" --ablation "$OUT" || { echo "bench: ablation report failed" >&2; exit 1; }
+else
+  run_mission "$OUT" "$LOOPS" "$UWB"
+fi

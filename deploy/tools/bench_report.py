@@ -1,0 +1,206 @@
+#!/usr/bin/env python3
+"""Report of one deploy/bench.sh mission (report.json, report.md, SVG plots), or the side-by-side
+table of an ablation (--ablation DIR with front_end/, loops/ and full/ inside)."""
+import argparse
+import csv
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+
+
+def evaluate(tool, gt, est, joint, plot=None):
+    """colrio_eval on a file or a directory pair; returns its JSON."""
+    with tempfile.NamedTemporaryFile(suffix=".json", delete=False) as f:
+        out = f.name
+    cmd = [tool, "--gt", gt, "--est", est, "--align", "se3", "--match", "time", "--json", out]
+    if joint:
+        cmd.append("--joint")
+    if plot:
+        cmd += ["--plot", plot]
+    r = subprocess.run(cmd, capture_output=True, text=True)
+    if r.returncode != 0:
+        raise RuntimeError(f"colrio_eval failed on {est}: {r.stderr.strip()}")
+    with open(out) as f:
+        data = json.load(f)
+    os.unlink(out)
+    return data
+
+
+def traffic_series(nodes_csv, robot):
+    """(node uptime s, bytes sent, bytes received) per status sample of a robot, summed over topics."""
+    rows = {}
+    with open(nodes_csv) as f:
+        for row in csv.DictReader(f):
+            if int(row["node_id"]) != robot:
+                continue
+            key = (row["session_id"], float(row["node_uptime_s"]))
+            sent, received = rows.get(key, (0, 0))
+            rows[key] = (sent + int(row["bytes_sent"]), received + int(row["bytes_received"]))
+    series = sorted((t, s, r) for (_, t), (s, r) in rows.items())
+    return series
+
+
+def svg_lines(path, title, series, unit):
+    """A small line plot: series = {name: [(x, y), ...]}."""
+    w, h, m = 640, 320, 50
+    xs = [x for pts in series.values() for x, _ in pts] or [0, 1]
+    ys = [y for pts in series.values() for _, y in pts] or [0, 1]
+    x0, x1, y1 = min(xs), max(xs) or 1, max(ys) or 1
+    sx = lambda x: m + (x - x0) / max(x1 - x0, 1e-9) * (w - 2 * m)
+    sy = lambda y: h - m - y / y1 * (h - 2 * m)
+    colours = ["#1f77b4", "#d62728", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f", "#bcbd22",
+               "#17becf"]
+    out = [f'<svg xmlns="http://www.w3.org/2000/svg" width="{w}" height="{h}" font-family="sans-serif" font-size="12">',
+           f'<text x="{w/2}" y="20" text-anchor="middle">{title}</text>',
+           f'<line x1="{m}" y1="{h-m}" x2="{w-m}" y2="{h-m}" stroke="black"/>',
+           f'<line x1="{m}" y1="{m}" x2="{m}" y2="{h-m}" stroke="black"/>',
+           f'<text x="{w/2}" y="{h-15}" text-anchor="middle">time (s)</text>',
+           f'<text x="12" y="{m-10}">{y1:.1f} {unit}</text>']
+    for i, (name, pts) in enumerate(sorted(series.items())):
+        c = colours[i % len(colours)]
+        if pts:
+            out.append(f'<polyline fill="none" stroke="{c}" points="' +
+                       " ".join(f"{sx(x):.1f},{sy(y):.1f}" for x, y in pts) + '"/>')
+        out.append(f'<text x="{w-m+5}" y="{m+15*i}" fill="{c}">{name}</text>')
+    out.append("</svg>")
+    with open(path, "w") as f:
+        f.write("\n".join(out))
+
+
+def mission_report(args):
+    run, ds = args.run, args.dataset
+    summary = json.load(open(os.path.join(run, "server", "summary.json")))
+    # colrio_eval pairs files by name: give it exactly the robots of this run.
+    pair = tempfile.mkdtemp(prefix="colrio_report_")
+    os.makedirs(os.path.join(pair, "gt"))
+    os.makedirs(os.path.join(pair, "est"))
+    for r in range(args.robots):
+        name = f"robot_{r}.tum"
+        os.symlink(os.path.join(ds, "ground_truth", name), os.path.join(pair, "gt", name))
+        os.symlink(os.path.join(run, "server", name), os.path.join(pair, "est", name))
+    swarm = evaluate(args.eval, os.path.join(pair, "gt"), os.path.join(pair, "est"), True,
+                     os.path.join(run, "trajectories.svg"))
+
+    robots = []
+    uplink, downlink = {}, {}
+    for r in range(args.robots):
+        done = json.load(open(os.path.join(run, f"robot{r}", "done.json")))
+        odo = evaluate(args.eval, os.path.join(ds, "ground_truth", f"robot_{r}.tum"),
+                       os.path.join(run, f"robot{r}", "odometry.tum"), False)
+        with open(os.path.join(run, f"robot{r}", "odometry.csv")) as f:
+            rows = list(csv.DictReader(f))
+        frame_ms = [float(x["process_ms"]) for x in rows]
+        data_s = float(rows[-1]["t"]) - float(rows[0]["t"]) if rows else 0.0
+        series = traffic_series(os.path.join(run, "server", "nodes.csv"), r)
+        up = down = 0.0
+        if len(series) >= 2:
+            (t0, s0, r0), (t1, s1, r1) = series[0], series[-1]
+            up, down = (s1 - s0) / 1e3 / max(t1 - t0, 1e-9), (r1 - r0) / 1e3 / max(t1 - t0, 1e-9)
+        uplink[f"robot {r}"] = [(series[i][0], (series[i][1] - series[i - 1][1]) / 1e3 / max(series[i][0] - series[i - 1][0], 1e-9))
+                                for i in range(1, len(series))]
+        downlink[f"robot {r}"] = [(series[i][0], (series[i][2] - series[i - 1][2]) / 1e3 / max(series[i][0] - series[i - 1][0], 1e-9))
+                                  for i in range(1, len(series))]
+        joint_entry = next((e for e in swarm.get("robots", []) if e.get("name") == f"robot_{r}"), {})
+        server_robot = summary["robots"].get(str(r), {})
+        robots.append({
+            "robot": r,
+            "ate_rmse_m": joint_entry.get("rmse"),
+            "odometry_ate_rmse_m": odo["rmse"],
+            "odometry_drift_percent": odo.get("robots", [{}])[0].get("drift", {}).get("translation_percent")
+            if odo.get("robots") else odo.get("drift", {}).get("translation_percent"),
+            "aligned": server_robot.get("aligned", False),
+            "frame_ms_median": statistics.median(frame_ms) if frame_ms else None,
+            "frame_ms_p95": sorted(frame_ms)[int(0.95 * len(frame_ms))] if frame_ms else None,
+            "uplink_kBps": up,
+            "downlink_kBps": down,
+            "keyframes_sent": done["keyframes_sent"],
+            "keyframes_received": server_robot.get("keyframes", 0),
+            "ranges_sent": done["ranges_sent"],
+            "registrations_failed": done["registrations_failed"],
+            "data_s": data_s,
+        })
+    svg_lines(os.path.join(run, "uplink.svg"), "uplink per robot", uplink, "kB/s")
+    svg_lines(os.path.join(run, "downlink.svg"), "downlink per robot", downlink, "kB/s")
+    loops = summary.get("backend", {}).get("loops", {})
+    ranges = summary.get("backend", {}).get("ranges", {})
+    wall = max((float(json.load(open(os.path.join(run, f"robot{r}", "done.json"))).get("wall_s", 0)) for r in range(args.robots)), default=0)
+    data = max((x["data_s"] for x in robots), default=0.0)
+    report = {
+        "scenario": os.path.basename(ds.rstrip("/")),
+        "loops_enabled": bool(args.loops),
+        "uwb_enabled": bool(args.uwb),
+        "swarm_ate_rmse_m": swarm["rmse"],
+        "robots_aligned": sum(1 for x in robots if x["aligned"]),
+        "robots": robots,
+        "loops_accepted": loops.get("intra_accepted", 0) + loops.get("inter_accepted", 0) - loops.get("gnc_outliers", 0),
+        "loops_rejected": loops.get("intra_rejected", 0) + loops.get("inter_rejected", 0) + loops.get("gnc_outliers", 0),
+        "loops": loops,
+        "ranges_accepted": ranges.get("added", 0),
+        "ranges_rejected": sum(ranges.get(k, 0) for k in ("low_quality", "too_short", "gated", "unplaceable")),
+        "ranges": ranges,
+        "real_time_factor": data / wall if wall > 0 else None,
+    }
+    json.dump(report, open(os.path.join(run, "report.json"), "w"), indent=2)
+    md = [f"# {report['scenario']}: loops {'on' if args.loops else 'off'}, UWB {'on' if args.uwb else 'off'}", "",
+          f"swarm ATE (one SE(3) alignment for all robots): **{report['swarm_ate_rmse_m']:.3f} m**; "
+          f"{report['robots_aligned']}/{args.robots} robots in the world frame; real-time factor "
+          f"{report['real_time_factor'] or 0:.2f}", "",
+          f"loops accepted {report['loops_accepted']}, rejected {report['loops_rejected']}; "
+          f"ranges accepted {report['ranges_accepted']}, rejected {report['ranges_rejected']}", "",
+          "| robot | ATE (joint) m | odometry ATE m | frame ms (median) | uplink kB/s | downlink kB/s | keyframes sent / received |",
+          "|---|---|---|---|---|---|---|"]
+    for x in robots:
+        ate = f"{x['ate_rmse_m']:.3f}" if x["ate_rmse_m"] is not None else "-"
+        md.append(f"| {x['robot']} | {ate} | {x['odometry_ate_rmse_m']:.3f} | {x['frame_ms_median']:.1f} | "
+                  f"{x['uplink_kBps']:.1f} | {x['downlink_kBps']:.2f} | {x['keyframes_sent']} / {x['keyframes_received']} |")
+    md += ["", "Plots: trajectories.svg, uplink.svg, downlink.svg"]
+    open(os.path.join(run, "report.md"), "w").write("\n".join(md) + "\n")
+    print("\n".join(md))
+
+
+def ablation_report(root):
+    rows = []
+    for name, label in (("front_end", "front end only"), ("loops", "+ loop closures"), ("full", "+ UWB (full system)")):
+        r = json.load(open(os.path.join(root, name, "report.json")))
+        rows.append((label, r))
+    base = rows[0][1]["swarm_ate_rmse_m"]
+    md = ["| configuration | swarm ATE m | ratio to front end | robots aligned | loops | ranges |", "|---|---|---|---|---|---|"]
+    table = []
+    for label, r in rows:
+        md.append(f"| {label} | {r['swarm_ate_rmse_m']:.3f} | {r['swarm_ate_rmse_m'] / base:.2f} | {r['robots_aligned']} | "
+                  f"{r['loops_accepted']} | {r['ranges_accepted']} |")
+        table.append({"configuration": label, "swarm_ate_rmse_m": r["swarm_ate_rmse_m"],
+                      "ratio_to_front_end": r["swarm_ate_rmse_m"] / base, "robots_aligned": r["robots_aligned"]})
+    json.dump({"ablation": table}, open(os.path.join(root, "report.json"), "w"), indent=2)
+    open(os.path.join(root, "report.md"), "w").write("\n".join(md) + "\n")
+    print("\n".join(md))
+
+
+def main():
+    p = argparse.ArgumentParser(description=__doc__)
+    p.add_argument("--dataset")
+    p.add_argument("--run")
+    p.add_argument("--robots", type=int)
+    p.add_argument("--eval")
+    p.add_argument("--loops", type=int, default=1)
+    p.add_argument("--uwb", type=int, default=1)
+    p.add_argument("--ablation")
+    args = p.parse_args()
+    try:
+        if args.ablation:
+            ablation_report(args.ablation)
+        else:
+            if not all([args.dataset, args.run, args.robots, args.eval]):
+                p.error("--dataset, --run, --robots and --eval are required for a mission report")
+            mission_report(args)
+    except (OSError, KeyError, ValueError, RuntimeError) as e:
+        print(f"bench_report: {e}", file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,102 @@
+// End to end on a simulated dataset: colrio_sim writes a short ugv3_campus slice, three robot_node
+// processes run their LiDAR-inertial odometry on it and publish keyframes and ranges over DDS, the
+// central_server fuses them; the published keyframe poses track the truth.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <csignal>
+#include <cstdlib>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "process.hpp"
+
+using namespace std::chrono_literals;
+using colrio::test::Process;
+using colrio::test::read_file;
+using colrio::test::wait_until;
+
+namespace {
+
+constexpr int kRobots = 3;
+constexpr double kSeconds = 25.0;  // 1 s at rest, then about 30 m of driving per robot
+
+std::string run_eval(const std::string& gt, const std::string& est, const std::string& json) {
+  const std::string cmd = std::string(COLRIO_EVAL_TOOL) + " --gt " + gt + " --est " + est +
+                          " --align se3 --match time --json " + json + " > " + json + ".log 2>&1";
+  return std::system(cmd.c_str()) == 0 ? read_file(json) : std::string();
+}
+
+}  // namespace
+
+TEST(DatasetMission, RobotsPublishKeyframesThatTrackTheTruth) {
+  const std::string dir = colrio::test::make_temp_dir("colrio_ds_");
+  const std::string dataset = dir + "/ugv3_campus";
+  {
+    Process sim({COLRIO_SIM, "--scenario", COLRIO_SOURCE_DIR "/deploy/scenarios/ugv3_campus.yaml", "--out", dataset,
+                 "--duration", std::to_string(kSeconds), "--quiet"},
+                dir + "/sim.log");
+    int code = -1;
+    ASSERT_TRUE(sim.wait(120s, &code)) << read_file(dir + "/sim.log");
+    ASSERT_EQ(code, 0) << read_file(dir + "/sim.log");
+  }
+  const int domain = colrio::test::random_domain();
+  Process server({CENTRAL_SERVER, "--domain", std::to_string(domain), "--out", dir + "/server", "--dataset", dataset},
+                 dir + "/server.log");
+  std::vector<std::unique_ptr<Process>> robots;
+  for (int r = 0; r < kRobots; ++r)
+    robots.push_back(std::make_unique<Process>(
+        std::vector<std::string>{ROBOT_NODE, "--robot-id", std::to_string(r), "--domain", std::to_string(domain),
+                                 "--dataset", dataset, "--out", dir + "/robot" + std::to_string(r)},
+        dir + "/robot" + std::to_string(r) + ".log"));
+
+  // Each robot writes done.json when its streams are consumed.
+  ASSERT_TRUE(wait_until([&] {
+    for (int r = 0; r < kRobots; ++r)
+      if (read_file(dir + "/robot" + std::to_string(r) + "/done.json").empty()) return false;
+    return true;
+  }, 150s)) << read_file(dir + "/robot0.log");
+  long sent = 0;
+  for (int r = 0; r < kRobots; ++r) {
+    const auto done = nlohmann::json::parse(read_file(dir + "/robot" + std::to_string(r) + "/done.json"));
+    EXPECT_GE(done["keyframes_sent"].get<long>(), 15) << "robot " << r;  // about 1 per metre
+    EXPECT_GT(done["ranges_sent"].get<long>(), 0) << "robot " << r;
+    EXPECT_FALSE(done["interrupted"].get<bool>());
+    sent += done["keyframes_sent"].get<long>();
+  }
+  // Every keyframe reaches the server (journal: one line per keyframe plus the header).
+  ASSERT_TRUE(wait_until([&] {
+    const std::string j = read_file(dir + "/server/keyframes.csv");
+    return static_cast<long>(std::count(j.begin(), j.end(), '\n')) >= sent + 1;
+  }, 30s)) << read_file(dir + "/server.log");
+  server.signal(SIGTERM);
+  int code = -1;
+  ASSERT_TRUE(server.wait(60s, &code));
+  EXPECT_EQ(code, 0) << read_file(dir + "/server.log");
+  for (auto& r : robots) r->signal(SIGTERM);
+  for (int r = 0; r < kRobots; ++r) {
+    ASSERT_TRUE(robots[r]->wait(20s, &code));
+    EXPECT_EQ(code, 0) << read_file(dir + "/robot" + std::to_string(r) + ".log");
+  }
+
+  const auto summary = nlohmann::json::parse(read_file(dir + "/server/summary.json"));
+  EXPECT_EQ(summary["keyframes"].get<long>(), sent);
+  EXPECT_FALSE(read_file(dir + "/server/graph.g2o").empty());
+  EXPECT_FALSE(read_file(dir + "/server/map.pcd").empty());
+  // The robot in the world frame (robot 0 is the first to send) tracks the truth; every robot's
+  // own odometry does too.
+  for (int r = 0; r < kRobots; ++r) {
+    const std::string gt = dataset + "/ground_truth/robot_" + std::to_string(r) + ".tum";
+    const std::string odo = run_eval(gt, dir + "/robot" + std::to_string(r) + "/odometry.tum",
+                                     dir + "/odometry_" + std::to_string(r) + ".json");
+    ASSERT_FALSE(odo.empty()) << "colrio_eval failed on robot " << r;
+    EXPECT_LT(nlohmann::json::parse(odo)["rmse"].get<double>(), 0.15) << "robot " << r << " odometry";
+    const std::string kf = run_eval(gt, dir + "/server/robot_" + std::to_string(r) + ".tum",
+                                    dir + "/keyframes_" + std::to_string(r) + ".json");
+    ASSERT_FALSE(kf.empty()) << "colrio_eval failed on robot " << r << " keyframes";
+    EXPECT_LT(nlohmann::json::parse(kf)["rmse"].get<double>(), 0.15) << "robot " << r << " keyframes on the server";
+  }
+}
