@@ -90,10 +90,12 @@ run_mission() {
     local line=""
     for ((r = 0; r < ROBOTS; r++)); do
       [ -f "$dir/robot$r/done.json" ] && done_count=$((done_count + 1))
-      local k; k=$(grep -c ',1,' "$dir/robot$r/odometry.csv" 2>/dev/null || true)
+      local k=0
+      [ -f "$dir/robot$r/odometry.csv" ] && k=$(awk -F, 'NR > 1 && $3 == 1 { n++ } END { print n + 0 }' "$dir/robot$r/odometry.csv")
       line+=" r$r:${k:-0}"
     done
-    local data_s; data_s=$(tail -n 1 "$dir/robot0/odometry.csv" 2>/dev/null | cut -d, -f1 || true)
+    local data_s=""
+    [ -f "$dir/robot0/odometry.csv" ] && data_s=$(awk -F, 'NR > 1 { t = $1 } END { print t }' "$dir/robot0/odometry.csv")
     local elapsed=$((SECONDS - start))
     local rtf=""; [ -n "$data_s" ] && [ "$elapsed" -gt 0 ] && rtf=$(awk -v d="$data_s" -v e="$elapsed" 'BEGIN{printf "%.2f", d/e}')
     printf '\rbench: %3ds, keyframes%s, real-time factor %s   ' "$elapsed" "$line" "${rtf:--}" >&2

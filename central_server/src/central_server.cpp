@@ -198,7 +198,7 @@ void CentralServer::backend_worker() {
   auto next = std::chrono::steady_clock::now();
   std::deque<backend::MapperKeyframe> keyframes;
   std::deque<backend::MapperRange> ranges;
-  std::size_t logged_loops = 0;
+  std::size_t logged_loops = 0, logged_attempts = 0;
   while (!workers_stop_) {
     std::this_thread::sleep_for(20ms);
     if (std::chrono::steady_clock::now() < next) continue;
@@ -214,6 +214,10 @@ void CentralServer::backend_worker() {
     const backend::MapperUpdate u = mapper_->update();
     for (const auto robot : u.newly_aligned) spdlog::info("back-end: robot {} joined the world frame", robot);
     const auto& c = mapper_->counters();
+    if (c.range_alignment_attempts != logged_attempts) {
+      spdlog::info("back-end: range alignment {}", c.last_range_alignment);
+      logged_attempts = c.range_alignment_attempts;
+    }
     const std::size_t loops = c.intra_accepted + c.inter_accepted;
     if (loops != logged_loops || u.solve_ms > 500.0) {
       spdlog::info("back-end: {} keyframes, loops intra {} / inter {} accepted, {} / {} rejected, {} GNC outliers, "
@@ -382,6 +386,8 @@ void CentralServer::write_outputs() {
   summary["backend"] = {{"loops",
                          {{"candidates", mc.candidates},
                           {"verified", mc.verified},
+                          {"skipped_near_loop", mc.skipped_near_loop},
+                          {"verification_rejections", mc.verification_rejections},
                           {"intra_accepted", mc.intra_accepted},
                           {"intra_rejected", mc.intra_rejected},
                           {"inter_accepted", mc.inter_accepted},
@@ -395,10 +401,13 @@ void CentralServer::write_outputs() {
                           {"too_short", mc.ranges_too_short},
                           {"gated", mc.ranges_gated},
                           {"thinned", mc.ranges_thinned},
+                          {"between_keyframes", mc.ranges_between_keyframes},
                           {"unplaceable", mc.ranges_unplaceable},
                           {"waiting", mc.ranges_waiting}}},
                         {"keyframes_without_descriptor", mc.keyframes_without_descriptor},
                         {"alignments", mc.alignments},
+                        {"range_alignments", mc.range_alignments},
+                        {"range_alignment_attempts", mc.range_alignment_attempts},
                         {"solves", mc.solves}};
   summary["robots"] = nlohmann::json::object();
   for (const auto id : store_.robots()) {
@@ -438,6 +447,7 @@ void CentralServer::write_outputs() {
   }
   try {
     mapper_->write_g2o(config_.out_dir + "/graph.g2o");
+    mapper_->write_ranges_csv(config_.out_dir + "/ranges.csv");
     io::write_pcd(config_.out_dir + "/map.pcd", mapper_->merged_map(config_.map_voxel_m));
   } catch (const std::exception& e) {
     spdlog::error("cannot write the graph or the map: {}", e.what());

@@ -103,14 +103,13 @@ def mission_report(args):
                                 for i in range(1, len(series))]
         downlink[f"robot {r}"] = [(series[i][0], (series[i][2] - series[i - 1][2]) / 1e3 / max(series[i][0] - series[i - 1][0], 1e-9))
                                   for i in range(1, len(series))]
-        joint_entry = next((e for e in swarm.get("robots", []) if e.get("name") == f"robot_{r}"), {})
+        joint_entry = swarm.get("robots", {}).get(f"robot_{r}", {})
         server_robot = summary["robots"].get(str(r), {})
         robots.append({
             "robot": r,
             "ate_rmse_m": joint_entry.get("rmse"),
             "odometry_ate_rmse_m": odo["rmse"],
-            "odometry_drift_percent": odo.get("robots", [{}])[0].get("drift", {}).get("translation_percent")
-            if odo.get("robots") else odo.get("drift", {}).get("translation_percent"),
+            "odometry_drift_percent": next(iter(odo.get("robots", {}).values()), {}).get("drift", {}).get("translation_percent"),
             "aligned": server_robot.get("aligned", False),
             "frame_ms_median": statistics.median(frame_ms) if frame_ms else None,
             "frame_ms_p95": sorted(frame_ms)[int(0.95 * len(frame_ms))] if frame_ms else None,

@@ -24,8 +24,6 @@ RobotConfig load_robot_config(const std::string& path) {
   ds.read("use_intensity", config.dataset.use_intensity);
   ds.read("cloud_step_m", config.dataset.cloud_step_m);
   ds.read("send_descriptor", config.dataset.send_descriptor);
-  ds.read("correction_sigma_m", config.dataset.correction_sigma_m);
-  ds.read("correction_sigma_rad", config.dataset.correction_sigma_rad);
   ds.reject_unknown_keys();
   root.read("out_dir", config.out_dir);
   root.read("status_period_s", config.status_period_s);
@@ -49,8 +47,6 @@ void check_robot_config(const RobotConfig& c) {
     if (!(d.duration >= 0.0)) throw qos::ConfigError("key 'dataset.duration': must be non-negative");
     if (!(d.scan_voxel >= 0.05) || d.scan_voxel > 5.0) throw qos::ConfigError("key 'dataset.scan_voxel': must be in [0.05, 5] m");
     if (!(d.cloud_step_m >= 0.0) || d.cloud_step_m > 1.0) throw qos::ConfigError("key 'dataset.cloud_step_m': must be in [0, 1] m");
-    if (!(d.correction_sigma_m > 0.0) || !(d.correction_sigma_rad > 0.0))
-      throw qos::ConfigError("key 'dataset.correction_sigma_m/rad': must be positive");
   }
   if (!(c.generator.rate_hz > 0.0) || c.generator.rate_hz > 1000.0)
     throw qos::ConfigError("key 'generator.rate_hz': must be in (0, 1000]");

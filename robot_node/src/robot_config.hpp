@@ -21,13 +21,10 @@ struct DatasetSourceConfig {
   std::string dir;             ///< dataset directory
   double rate_factor = 0.0;    ///< 0: as fast as the odometry runs; 1: real time; 2: twice as fast
   double duration = 0.0;       ///< seconds of data from the start, 0 = all
-  double scan_voxel = 0.3;     ///< metres: registration and keyframe cloud resolution
+  double scan_voxel = 0.5;     ///< metres: registration and keyframe cloud resolution
   bool use_intensity = true;   ///< intensity-aided correspondences
   double cloud_step_m = 0.01;  ///< keyframe cloud quantisation step, metres; 0 = lossless
   bool send_descriptor = true; ///< Scan Context++ descriptor with every keyframe
-  /// Sigma of a server correction used as a prior in the odometry (metres / radians): the
-  /// server's pose already contains this robot's odometry, so it is weighted loosely.
-  double correction_sigma_m = 0.2, correction_sigma_rad = 0.02;
 };
 
 struct RobotConfig {

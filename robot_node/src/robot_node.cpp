@@ -113,20 +113,6 @@ void RobotNode::correction_worker() {
     std::lock_guard<std::mutex> lock(correction_mutex_);
     aligned_ = c.aligned();
     if (aligned_) world_T_odom_ = msgs::to_eigen(c.world_T_odom());
-    // The newest corrected keyframe becomes a prior in the odometry, in its own frame; once per
-    // keyframe, so repeated corrections do not pile up weight on the same state.
-    if (odometry_ && aligned_ && !c.poses().empty()) {
-      const auto newest = std::max_element(c.poses().begin(), c.poses().end(),
-                                           [](const auto& a, const auto& b) { return a.index() < b.index(); });
-      if (msgs::is_valid(newest->world_T_body()) && newest->index() + 1 > newest_corrected_) {
-        newest_corrected_ = newest->index() + 1;
-        Eigen::Matrix<double, 6, 6> information = Eigen::Matrix<double, 6, 6>::Zero();
-        information.diagonal().head<3>().setConstant(1.0 / std::pow(config_.dataset.correction_sigma_rad, 2));
-        information.diagonal().tail<3>().setConstant(1.0 / std::pow(config_.dataset.correction_sigma_m, 2));
-        odometry_->add_correction(newest->index(), world_T_odom_.inverse() * msgs::to_eigen(newest->world_T_body()),
-                                  information);
-      }
-    }
     spdlog::debug("robot {}: correction {} (aligned {})", config_.robot_id, c.version(), c.aligned());
   }
 }
@@ -257,7 +243,6 @@ void RobotNode::publish_keyframe(const odometry::OdometryFrame& frame) {
   }
   has_previous_keyframe_ = true;
   previous_keyframe_pose_ = frame.world_T_body;
-  newest_keyframe_ = frame.keyframe_id;
 }
 
 void RobotNode::publish_dataset(const std::atomic<bool>& stop) {

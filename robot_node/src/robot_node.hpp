@@ -64,14 +64,13 @@ class RobotNode {
   std::atomic<std::uint64_t> corrections_received_{0}, foreign_corrections_{0};
   std::atomic<std::uint64_t> ranges_sent_{0}, odometry_frames_{0}, registrations_failed_{0};
 
-  // Dataset source (nullptr for the generator). The odometry is created before the correction
-  // worker starts, which hands it server corrections (add_correction is thread-safe).
+  // Dataset source (nullptr for the generator). Corrections give world_T_odom; the odometry
+  // itself stays the robot's own (a server pose fed back as a prior would count the robot's
+  // odometry twice).
   std::unique_ptr<io::DatasetReader> dataset_;
   std::unique_ptr<odometry::LidarInertialOdometry> odometry_;
   bool has_previous_keyframe_ = false;
   Eigen::Isometry3d previous_keyframe_pose_ = Eigen::Isometry3d::Identity();
-  std::uint64_t newest_keyframe_ = 0;
-  std::atomic<std::uint64_t> newest_corrected_{0};
 
   std::mutex correction_mutex_;  // guards the applied correction
   bool aligned_ = false;

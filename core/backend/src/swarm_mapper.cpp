@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <fstream>
 #include <stdexcept>
 #include <string>
 
@@ -188,6 +189,12 @@ void SwarmMapper::detect_loops(Key query, MapperUpdate& update) {
     ++counters_.candidates;
     const Key candidate = make_key(c.key.robot, c.key.index);
     const bool intra = c.key.robot == qt.id;
+    const auto pair = std::make_pair(qt.id, static_cast<std::size_t>(c.key.robot));
+    const auto last = last_loop_query_.find(pair);
+    if (last != last_loop_query_.end() && index_of_key(query) < last->second + config_.loop_spacing) {
+      ++counters_.skipped_near_loop;
+      continue;
+    }
     std::optional<Loop> loop = verify(query, candidate, c.yaw, c.lateral_offset);
     if (!loop) {
       ++(intra ? counters_.intra_rejected : counters_.inter_rejected);
@@ -207,12 +214,14 @@ void SwarmMapper::detect_loops(Key query, MapperUpdate& update) {
         continue;
       }
       graph_.add(BetweenFactor{loop->a, loop->b, loop->a_T_b, loop->information}, /*known_inlier=*/true);
+      last_loop_query_[pair] = index_of_key(query);
       ++counters_.intra_accepted;
       ++update.new_loops;
       graph_changed_ = true;
       continue;
     }
     const Trajectory& ct = *trajectories_[c.key.robot];
+    last_loop_query_[pair] = index_of_key(query);
     if (qt.aligned && ct.aligned) {
       graph_.add(BetweenFactor{loop->a, loop->b, loop->a_T_b, loop->information});  // GNC decides
       ++counters_.inter_accepted;
@@ -330,8 +339,7 @@ void SwarmMapper::place_ranges(MapperUpdate& update) {
       continue;
     }
     if (!from.aligned || !peer->aligned) {
-      // Range-only frame alignment is not part of this mapper yet; the range cannot be used.
-      ++counters_.ranges_unplaceable;
+      waiting.push_back(r);  // for range-only alignment, and placed once both share a frame
       continue;
     }
     const auto slot = std::make_tuple(from.id, peer->id, r.keyframe_index);
@@ -348,6 +356,10 @@ void SwarmMapper::place_ranges(MapperUpdate& update) {
     const double w = span > 0.0 ? (r.stamp - peer->stamps[k0]) / span : 0.0;
     const Eigen::Isometry3d peer_body = interpolate(peer->odom[k0], peer->odom[kn], w);
     const std::size_t kb = w < 0.5 ? k0 : kn;
+    if (std::abs(r.stamp - peer->stamps[kb]) > config_.max_keyframe_offset_s) {
+      ++counters_.ranges_between_keyframes;
+      continue;
+    }
     const Eigen::Vector3d arm_from = r.keyframe_T_body * config_.antennas[r.robot];
     const Eigen::Vector3d arm_to = (peer->odom[kb].inverse() * peer_body) * config_.antennas[r.peer];
     RangeFactor f{make_key(from.id, r.keyframe_index), peer->key_at(kb), r.distance,
@@ -357,14 +369,89 @@ void SwarmMapper::place_ranges(MapperUpdate& update) {
       ++counters_.ranges_gated;
       continue;
     }
-    graph_.add(f);
+    range_factors_.push_back(graph_.add(f));
     range_slots_[slot] = true;
     ++counters_.ranges_added;
     ++update.new_ranges;
     graph_changed_ = new_robust_factors_ = true;
   }
+  if (waiting.size() > config_.max_waiting_ranges) {
+    const std::size_t drop = waiting.size() - config_.max_waiting_ranges;
+    counters_.ranges_unplaceable += drop;
+    waiting.erase(waiting.begin(), waiting.begin() + static_cast<std::ptrdiff_t>(drop));
+  }
   pending_ranges_ = std::move(waiting);
   counters_.ranges_waiting = pending_ranges_.size();
+}
+
+StampedTrajectory SwarmMapper::stamped(const Trajectory& t, bool world) const {
+  StampedTrajectory out;
+  for (std::size_t i = 0; i < t.indices.size(); ++i)
+    out.push_back({t.stamps[i], world ? graph_.pose(t.key_at(i)) : t.odom[i]});
+  return out;
+}
+
+void SwarmMapper::try_align_by_ranges(Trajectory& joining, MapperUpdate& update) {
+  // The aligned robot with the most ranges to `joining` is the reference.
+  std::map<std::size_t, std::vector<UwbRange>> by_reference;
+  for (const MapperRange& r : pending_ranges_) {
+    const Trajectory* a = nullptr;
+    const Trajectory* b = nullptr;  // measuring and peer trajectories, newest session of the peer
+    const auto it = trajectory_ids_.find({r.robot, r.session});
+    if (it == trajectory_ids_.end()) continue;
+    a = trajectories_[it->second].get();
+    for (const auto& t : trajectories_)
+      if (t->robot == r.peer && !t->stamps.empty() && t->stamps.front() <= r.stamp) b = t.get();
+    if (!b) continue;
+    const Trajectory* reference = a == &joining ? b : b == &joining ? a : nullptr;
+    if (!reference || !reference->aligned) continue;
+    auto near_keyframe = [&](const Trajectory& t) {
+      const auto k = std::lower_bound(t.stamps.begin(), t.stamps.end(), r.stamp);
+      const double after = k != t.stamps.end() ? *k - r.stamp : 1e300;
+      const double before = k != t.stamps.begin() ? r.stamp - *(k - 1) : 1e300;
+      return std::min(after, before) <= config_.max_keyframe_offset_s;
+    };
+    if (!near_keyframe(*a) || !near_keyframe(*b)) continue;  // both ends interpolated by align_from_ranges
+    UwbRange u;
+    u.time = r.stamp;
+    u.range = r.distance;
+    u.variance = config_.range_sigma * config_.range_sigma;
+    u.arm_reference = config_.antennas[reference->robot];
+    u.arm_peer = config_.antennas[joining.robot];
+    by_reference[reference->id].push_back(u);
+  }
+  const auto best = std::max_element(by_reference.begin(), by_reference.end(),
+                                     [](const auto& x, const auto& y) { return x.second.size() < y.second.size(); });
+  if (best == by_reference.end() || best->second.size() < config_.range_alignment.min_ranges) return;
+  std::size_t& tried = range_alignment_tried_[{best->first, joining.id}];
+  if (tried > 0 && static_cast<double>(best->second.size()) < config_.range_alignment_growth * static_cast<double>(tried))
+    return;
+  tried = best->second.size();
+  ++counters_.range_alignment_attempts;
+  const Trajectory& reference = *trajectories_[best->first];
+  // Robots moving at one height leave the z offset unobservable: then z = 0 (both odometry
+  // frames start on the ground) is assumed, and loops or later ranges refine it in the graph.
+  RangeAlignment a = align_from_ranges(stamped(reference, true), stamped(joining, false), best->second,
+                                       config_.range_alignment);
+  if (!a.accepted) {
+    RangeAlignmentOptions planar = config_.range_alignment;
+    planar.known_z = 0.0;
+    a = align_from_ranges(stamped(reference, true), stamped(joining, false), best->second, planar);
+  }
+  counters_.last_range_alignment = "robot " + std::to_string(joining.robot) + " to robot " +
+                                   std::to_string(reference.robot) + " from " + std::to_string(a.ranges_used) +
+                                   " ranges: " + (a.accepted ? "accepted" : a.reason) + " (residual rms " +
+                                   std::to_string(a.residual_rms_m) + " m, cost gap " + std::to_string(a.cost_gap) + ")";
+  if (!a.accepted) return;
+  for (std::size_t i = 0; i < joining.indices.size(); ++i) {
+    const Key k = joining.key_at(i);
+    graph_.set_pose(k, a.world_T_odom * graph_.pose(k));
+  }
+  graph_.unfix(joining.key_at(0));
+  joining.aligned = true;
+  ++counters_.range_alignments;
+  update.newly_aligned.push_back(joining.robot);
+  graph_changed_ = new_robust_factors_ = true;
 }
 
 MapperUpdate SwarmMapper::update() {
@@ -376,6 +463,9 @@ MapperUpdate SwarmMapper::update() {
     const std::size_t before = update.newly_aligned.size();
     for (auto& t : trajectories_)
       if (!t->aligned) try_align(*t, update);
+    if (config_.ranges)
+      for (auto& t : trajectories_)
+        if (!t->aligned) try_align_by_ranges(*t, update);
     progress = update.newly_aligned.size() > before;
   }
   place_ranges(update);
@@ -426,6 +516,21 @@ void SwarmMapper::write_g2o(const std::string& path) const {
   }
   g.fixed.assign(graph_.fixed().begin(), graph_.fixed().end());
   io::write_g2o(path, g);
+}
+
+void SwarmMapper::write_ranges_csv(const std::string& path) const {
+  std::ofstream out(path);
+  if (!out) throw std::runtime_error("cannot write '" + path + "'");
+  out << "from_robot,from_index,to_robot,to_index,distance,arm_from_x,arm_from_y,arm_from_z,arm_to_x,arm_to_y,arm_to_z,"
+         "residual,weight\n";
+  for (const FactorId id : range_factors_) {
+    const auto& f = std::get<RangeFactor>(graph_.factor(id));
+    out << trajectories_[trajectory_of_key(f.from)]->robot << ',' << index_of_key(f.from) << ','
+        << trajectories_[trajectory_of_key(f.to)]->robot << ',' << index_of_key(f.to) << ',' << f.range << ','
+        << f.arm_from.x() << ',' << f.arm_from.y() << ',' << f.arm_from.z() << ',' << f.arm_to.x() << ','
+        << f.arm_to.y() << ',' << f.arm_to.z() << ',' << f.error(graph_.pose(f.from), graph_.pose(f.to)) << ','
+        << graph_.weight(id) << '\n';
+  }
 }
 
 geometry::PointCloud SwarmMapper::merged_map(double voxel) const {

@@ -112,12 +112,6 @@ void LidarInertialOdometry::add_lidar(const io::LidarFrame& frame, std::vector<O
   pending_.push_back(frame);
 }
 
-void LidarInertialOdometry::add_correction(std::uint64_t id, const Eigen::Isometry3d& odom_T_body,
-                                           const Eigen::Matrix<double, 6, 6>& information) {
-  std::lock_guard<std::mutex> lock(corrections_mutex_);
-  corrections_.push_back({id, PoseMeasurement::from_information(odom_T_body, information)});
-}
-
 void LidarInertialOdometry::try_align_gravity() {
   if (imu_.back().t - imu_.front().t < config_.alignment_window) return;
   try {
@@ -284,14 +278,6 @@ void LidarInertialOdometry::add_keyframe(const imu::ImuState& state, const imu::
     smoother_.add_state_prior(id, {state, diagonal_sqrt_information(0.0, 0.0, 1.0, 1e-3, 1e-2)});
   }
   if (measurement) smoother_.add_pose(id, *measurement);
-  {
-    std::lock_guard<std::mutex> lock(corrections_mutex_);
-    for (const Correction& c : corrections_) {
-      if (smoother_.add_server_prior(c.id, c.measurement, Loss::huber(3.0))) ++counters_.corrections_applied;
-      else ++counters_.corrections_too_old;
-    }
-    corrections_.clear();
-  }
   const auto t_smoother = Clock::now();
   (void)smoother_.update();
   result.smoother_ms = std::chrono::duration<double, std::milli>(Clock::now() - t_smoother).count();

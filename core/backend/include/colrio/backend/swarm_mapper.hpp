@@ -29,6 +29,7 @@
 #include "colrio/backend/gnc.hpp"
 #include "colrio/backend/loop_verifier.hpp"
 #include "colrio/backend/pose_graph.hpp"
+#include "colrio/backend/range_alignment.hpp"
 #include "colrio/geometry/point_cloud.hpp"
 #include "colrio/place/place_database.hpp"
 #include "colrio/place/scan_context.hpp"
@@ -60,7 +61,16 @@ struct MapperRange {
 struct SwarmMapperConfig {
   bool loops = true;   ///< place recognition and loop closures
   bool ranges = true;  ///< UWB range factors
-  place::QueryOptions place;
+  /// Place recognition; two candidates per keyframe (the best rarely is not among them).
+  place::QueryOptions place = [] {
+    place::QueryOptions o;
+    o.max_candidates = 2;
+    return o;
+  }();
+  /// After a loop between two trajectories is accepted, the next this many query keyframes of the
+  /// same pair are not verified: consecutive loops along a shared street add little and each
+  /// verification costs tens of milliseconds.
+  std::uint32_t loop_spacing = 3;
   /// Loop verification (loop_verifier.hpp) of the query keyframe against the candidate and this
   /// many keyframes on each side of it, placed with the candidate trajectory's current estimate.
   int submap_neighbours = 3;
@@ -79,6 +89,17 @@ struct SwarmMapperConfig {
   double range_sigma = 0.15;      ///< metres, LOS noise plus bias per pair
   double range_gate_sigma = 0.5;  ///< metres: estimate uncertainty added for the chi-square gate
   double range_gate_probability = 0.999;
+  /// Seconds: a range is used only this close to a keyframe of the peer (and, for range-only
+  /// alignment, of both robots). Keyframes are a metre apart, so interpolating a body pose between
+  /// two of them is off by decimetres on a curve; ranges come at 20 Hz per pair, so waiting for
+  /// one next to a keyframe costs little.
+  double max_keyframe_offset_s = 0.05;
+  /// Frame alignment from ranges alone (range_alignment.hpp) for a robot that no loop has joined
+  /// yet, retried whenever the ranges to an aligned robot have grown by this factor.
+  RangeAlignmentOptions range_alignment;
+  double range_alignment_growth = 1.5;
+  /// Ranges kept while their robots are not in one frame yet (oldest dropped beyond).
+  std::size_t max_waiting_ranges = 100000;
   /// UWB antenna in each robot's body frame (robot id -> lever arm); missing ids use zero.
   std::map<std::uint16_t, Eigen::Vector3d> antennas;
   GncOptions gnc;
@@ -86,14 +107,16 @@ struct SwarmMapperConfig {
 
 struct MapperCounters {
   std::size_t keyframes = 0, keyframes_without_descriptor = 0;
-  std::size_t candidates = 0, verified = 0;
+  std::size_t candidates = 0, verified = 0, skipped_near_loop = 0;
   std::map<std::string, std::size_t> verification_rejections;  ///< by LoopDecision
   std::size_t intra_accepted = 0, intra_rejected = 0, inter_accepted = 0, inter_rejected = 0;
   std::size_t inter_waiting = 0;  ///< inter-robot loops kept until their robots share a frame
   std::size_t gnc_outliers = 0;   ///< loops and ranges GNC weighted zero in the last solve
   std::size_t ranges_received = 0, ranges_added = 0, ranges_low_quality = 0, ranges_too_short = 0,
-              ranges_gated = 0, ranges_thinned = 0, ranges_unplaceable = 0, ranges_waiting = 0;
-  std::size_t alignments = 0;
+              ranges_gated = 0, ranges_thinned = 0, ranges_unplaceable = 0, ranges_waiting = 0,
+              ranges_between_keyframes = 0;
+  std::size_t alignments = 0, range_alignments = 0, range_alignment_attempts = 0;
+  std::string last_range_alignment;  ///< outcome of the last attempt, with its figures
   std::size_t solves = 0;
 };
 
@@ -131,6 +154,9 @@ class SwarmMapper {
   const PoseGraph& graph() const { return graph_; }
   /// The final graph (vertices by key, every factor of positive weight, fixed vertices).
   void write_g2o(const std::string& path) const;
+  /// Every range factor: robot and keyframe index of both ends, measured distance, lever arms,
+  /// residual at the final estimate and GNC weight.
+  void write_ranges_csv(const std::string& path) const;
   /// Aligned keyframes' clouds in the world frame, merged on a voxel grid of `voxel` metres.
   geometry::PointCloud merged_map(double voxel) const;
 
@@ -142,6 +168,8 @@ class SwarmMapper {
   std::optional<Loop> verify(Key query, Key candidate, double yaw, float lateral);
   void try_align(Trajectory& joining, MapperUpdate& update);
   void place_ranges(MapperUpdate& update);
+  void try_align_by_ranges(Trajectory& joining, MapperUpdate& update);
+  StampedTrajectory stamped(const Trajectory& t, bool world) const;
   Eigen::Isometry3d odom_pose(Key key) const;
 
   SwarmMapperConfig config_;
@@ -154,6 +182,9 @@ class SwarmMapper {
   std::vector<MapperRange> pending_ranges_;
   std::vector<std::unique_ptr<Loop>> waiting_loops_;  // inter-robot, robots not yet in one frame
   std::map<std::tuple<std::size_t, std::size_t, std::uint32_t>, bool> range_slots_;  // thinning
+  std::map<std::pair<std::size_t, std::size_t>, std::uint32_t> last_loop_query_;      // spacing
+  std::vector<FactorId> range_factors_;
+  std::map<std::pair<std::size_t, std::size_t>, std::size_t> range_alignment_tried_;  // ranges at last try
   bool graph_changed_ = false, new_robust_factors_ = false;
   MapperCounters counters_;
 };

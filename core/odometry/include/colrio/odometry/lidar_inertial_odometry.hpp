@@ -10,8 +10,6 @@
 #include <cstddef>
 #include <cstdint>
 #include <deque>
-#include <memory>
-#include <mutex>
 #include <optional>
 #include <string>
 #include <vector>
@@ -83,7 +81,6 @@ struct OdometryCounters {
   std::size_t sweeps = 0, sweeps_before_alignment = 0, sweeps_empty = 0, sweeps_out_of_order = 0;
   std::size_t sweeps_imu_gap = 0, registrations_failed = 0, degenerate_frames = 0;
   std::size_t points_non_finite = 0, keyframes = 0;
-  std::size_t corrections_applied = 0, corrections_too_old = 0;
 };
 
 class LidarInertialOdometry {
@@ -99,10 +96,6 @@ class LidarInertialOdometry {
   void add_imu(const io::ImuSample& sample, std::vector<OdometryFrame>& out);
   /// Queues a sweep until the IMU covers it. Empty or out-of-order sweeps are counted and skipped.
   void add_lidar(const io::LidarFrame& frame, std::vector<OdometryFrame>& out);
-
-  /// A pose of keyframe `id` from the server, in this odometry frame (odom_T_body) with its
-  /// information. Applied at the next keyframe if `id` is still in the smoother's window.
-  void add_correction(std::uint64_t id, const Eigen::Isometry3d& odom_T_body, const Eigen::Matrix<double, 6, 6>& information);
 
   bool initialised() const { return initialised_; }
   const OdometryCounters& counters() const { return counters_; }
@@ -137,12 +130,6 @@ class LidarInertialOdometry {
   imu::ImuState last_keyframe_state_;
   std::optional<imu::ImuPreintegrator> since_keyframe_;
 
-  struct Correction {
-    std::uint64_t id;
-    PoseMeasurement measurement;
-  };
-  std::mutex corrections_mutex_;  // add_correction may be called from another thread
-  std::vector<Correction> corrections_;
 
   OdometryCounters counters_;
   geometry::PointCloud deskewed_;
