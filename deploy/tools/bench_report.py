@@ -83,6 +83,13 @@ def mission_report(args):
         os.symlink(os.path.join(run, "server", name), os.path.join(pair, "est", name))
     swarm = evaluate(args.eval, os.path.join(pair, "gt"), os.path.join(pair, "est"), True,
                      os.path.join(run, "trajectories.svg"))
+    # The front end alone: each robot's own odometry, aligned to its own truth (favours it: no
+    # robot has to agree with another), pooled over all robots' sweeps.
+    odo_pair = tempfile.mkdtemp(prefix="colrio_report_odo_")
+    os.makedirs(os.path.join(odo_pair, "est"))
+    for r in range(args.robots):
+        os.symlink(os.path.join(run, f"robot{r}", "odometry.tum"), os.path.join(odo_pair, "est", f"robot_{r}.tum"))
+    odometry_pooled = evaluate(args.eval, os.path.join(pair, "gt"), os.path.join(odo_pair, "est"), False)
 
     robots = []
     uplink, downlink = {}, {}
@@ -131,7 +138,9 @@ def mission_report(args):
         "scenario": os.path.basename(ds.rstrip("/")),
         "loops_enabled": bool(args.loops),
         "uwb_enabled": bool(args.uwb),
-        "swarm_ate_rmse_m": swarm["rmse"],
+        # One SE(3) alignment for all robots; meaningless (null) unless every robot is in the world frame.
+        "swarm_ate_rmse_m": swarm["rmse"] if all(x["aligned"] for x in robots) else None,
+        "odometry_pooled_ate_rmse_m": odometry_pooled["rmse"],
         "robots_aligned": sum(1 for x in robots if x["aligned"]),
         "robots": robots,
         "loops_accepted": loops.get("intra_accepted", 0) + loops.get("inter_accepted", 0) - loops.get("gnc_outliers", 0),
@@ -143,10 +152,14 @@ def mission_report(args):
         "real_time_factor": data / wall if wall > 0 else None,
     }
     json.dump(report, open(os.path.join(run, "report.json"), "w"), indent=2)
+    swarm_text = (f"**{report['swarm_ate_rmse_m']:.3f} m**" if report["swarm_ate_rmse_m"] is not None
+                  else "none (not every robot is in the world frame)")
     md = [f"# {report['scenario']}: loops {'on' if args.loops else 'off'}, UWB {'on' if args.uwb else 'off'}", "",
-          f"swarm ATE (one SE(3) alignment for all robots): **{report['swarm_ate_rmse_m']:.3f} m**; "
+          f"swarm ATE (one SE(3) alignment for all robots): {swarm_text}; "
           f"{report['robots_aligned']}/{args.robots} robots in the world frame; real-time factor "
           f"{report['real_time_factor'] or 0:.2f}", "",
+          f"front end alone (each robot's odometry aligned to its own truth, pooled): "
+          f"{report['odometry_pooled_ate_rmse_m']:.3f} m", "",
           f"loops accepted {report['loops_accepted']}, rejected {report['loops_rejected']}; "
           f"ranges accepted {report['ranges_accepted']}, rejected {report['ranges_rejected']}", "",
           "| robot | ATE (joint) m | odometry ATE m | frame ms (median) | uplink kB/s | downlink kB/s | keyframes sent / received |",
@@ -165,14 +178,19 @@ def ablation_report(root):
     for name, label in (("front_end", "front end only"), ("loops", "+ loop closures"), ("full", "+ UWB (full system)")):
         r = json.load(open(os.path.join(root, name, "report.json")))
         rows.append((label, r))
-    base = rows[0][1]["swarm_ate_rmse_m"]
-    md = ["| configuration | swarm ATE m | ratio to front end | robots aligned | loops | ranges |", "|---|---|---|---|---|---|"]
+    # The front end alone cannot put robots into one frame, so its row is each robot's odometry
+    # aligned to its own truth (pooled): a lower bound for what it could be, not a swarm figure.
+    base = rows[0][1]["swarm_ate_rmse_m"] or rows[0][1]["odometry_pooled_ate_rmse_m"]
+    md = ["| configuration | ATE m | ratio to front end | robots aligned | loops | ranges |", "|---|---|---|---|---|---|"]
     table = []
     for label, r in rows:
-        md.append(f"| {label} | {r['swarm_ate_rmse_m']:.3f} | {r['swarm_ate_rmse_m'] / base:.2f} | {r['robots_aligned']} | "
+        ate = r["swarm_ate_rmse_m"]
+        if ate is None:
+            ate, label = r["odometry_pooled_ate_rmse_m"], label + " (per-robot alignment)"
+        md.append(f"| {label} | {ate:.3f} | {ate / base:.2f} | {r['robots_aligned']} | "
                   f"{r['loops_accepted']} | {r['ranges_accepted']} |")
-        table.append({"configuration": label, "swarm_ate_rmse_m": r["swarm_ate_rmse_m"],
-                      "ratio_to_front_end": r["swarm_ate_rmse_m"] / base, "robots_aligned": r["robots_aligned"]})
+        table.append({"configuration": label, "ate_rmse_m": ate, "swarm_ate_rmse_m": r["swarm_ate_rmse_m"],
+                      "ratio_to_front_end": ate / base, "robots_aligned": r["robots_aligned"]})
     json.dump({"ablation": table}, open(os.path.join(root, "report.json"), "w"), indent=2)
     open(os.path.join(root, "report.md"), "w").write("\n".join(md) + "\n")
     print("\n".join(md))
