@@ -399,6 +399,7 @@ void CentralServer::write_outputs() {
                           {"added", mc.ranges_added},
                           {"low_quality", mc.ranges_low_quality},
                           {"too_short", mc.ranges_too_short},
+                          {"invalid", mc.ranges_invalid},
                           {"gated", mc.ranges_gated},
                           {"thinned", mc.ranges_thinned},
                           {"between_keyframes", mc.ranges_between_keyframes},

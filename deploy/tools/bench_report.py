@@ -102,10 +102,13 @@ def mission_report(args):
         frame_ms = [float(x["process_ms"]) for x in rows]
         data_s = float(rows[-1]["t"]) - float(rows[0]["t"]) if rows else 0.0
         series = traffic_series(os.path.join(run, "server", "nodes.csv"), r)
-        up = down = 0.0
-        if len(series) >= 2:
-            (t0, s0, r0), (t1, s1, r1) = series[0], series[-1]
-            up, down = (s1 - s0) / 1e3 / max(t1 - t0, 1e-9), (r1 - r0) / 1e3 / max(t1 - t0, 1e-9)
+        # Per second of data: what the link must carry when the mission runs in real time (a run
+        # faster than real time squeezes the same bytes into less wall time).
+        up = down = up_wall = down_wall = 0.0
+        if series:
+            _, s1, r1 = series[-1]
+            up, down = s1 / 1e3 / max(data_s, 1e-9), r1 / 1e3 / max(data_s, 1e-9)
+            up_wall, down_wall = s1 / 1e3 / max(series[-1][0], 1e-9), r1 / 1e3 / max(series[-1][0], 1e-9)
         uplink[f"robot {r}"] = [(series[i][0], (series[i][1] - series[i - 1][1]) / 1e3 / max(series[i][0] - series[i - 1][0], 1e-9))
                                 for i in range(1, len(series))]
         downlink[f"robot {r}"] = [(series[i][0], (series[i][2] - series[i - 1][2]) / 1e3 / max(series[i][0] - series[i - 1][0], 1e-9))
@@ -122,6 +125,8 @@ def mission_report(args):
             "frame_ms_p95": sorted(frame_ms)[int(0.95 * len(frame_ms))] if frame_ms else None,
             "uplink_kBps": up,
             "downlink_kBps": down,
+            "uplink_kBps_wall": up_wall,
+            "downlink_kBps_wall": down_wall,
             "keyframes_sent": done["keyframes_sent"],
             "keyframes_received": server_robot.get("keyframes", 0),
             "ranges_sent": done["ranges_sent"],
@@ -162,7 +167,7 @@ def mission_report(args):
           f"{report['odometry_pooled_ate_rmse_m']:.3f} m", "",
           f"loops accepted {report['loops_accepted']}, rejected {report['loops_rejected']}; "
           f"ranges accepted {report['ranges_accepted']}, rejected {report['ranges_rejected']}", "",
-          "| robot | ATE (joint) m | odometry ATE m | frame ms (median) | uplink kB/s | downlink kB/s | keyframes sent / received |",
+          "| robot | ATE (joint) m | odometry ATE m | frame ms (median) | uplink kB/s of data | downlink kB/s of data | keyframes sent / received |",
           "|---|---|---|---|---|---|---|"]
     for x in robots:
         ate = f"{x['ate_rmse_m']:.3f}" if x["ate_rmse_m"] is not None else "-"

@@ -33,6 +33,9 @@ int run_odometry(int argc, char** argv) {
       ->check(CLI::NonNegativeNumber);
   app.add_option("--voxel", config.scan_voxel, "scan resolution, metres")->check(CLI::PositiveNumber);
   app.add_option("--threads", config.gicp.num_threads, "GICP threads")->check(CLI::Range(1, 64));
+  app.add_option("--degenerate-sigma", config.degenerate_sigma,
+                 "directions the registration constrains worse than this (m or rad) are left to the IMU")
+      ->check(CLI::PositiveNumber);
   app.add_option("--trajectory", trajectory_out, "write the per-sweep odometry as TUM to this file");
   CLI11_PARSE(app, argc, argv);
   config.gicp.use_intensity = !no_intensity;

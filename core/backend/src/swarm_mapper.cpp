@@ -143,6 +143,10 @@ void SwarmMapper::add_keyframe(MapperKeyframe kf) {
 void SwarmMapper::add_range(const MapperRange& range) {
   ++counters_.ranges_received;
   if (!config_.ranges) return;
+  if (!std::isfinite(range.stamp) || !std::isfinite(range.distance) || !range.keyframe_T_body.matrix().allFinite()) {
+    ++counters_.ranges_invalid;
+    return;
+  }
   if (range.quality >= 0.0f && range.quality < config_.min_quality) {
     ++counters_.ranges_low_quality;
     return;

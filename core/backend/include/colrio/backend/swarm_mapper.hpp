@@ -114,7 +114,7 @@ struct MapperCounters {
   std::size_t gnc_outliers = 0;   ///< loops and ranges GNC weighted zero in the last solve
   std::size_t ranges_received = 0, ranges_added = 0, ranges_low_quality = 0, ranges_too_short = 0,
               ranges_gated = 0, ranges_thinned = 0, ranges_unplaceable = 0, ranges_waiting = 0,
-              ranges_between_keyframes = 0;
+              ranges_between_keyframes = 0, ranges_invalid = 0;
   std::size_t alignments = 0, range_alignments = 0, range_alignment_attempts = 0;
   std::string last_range_alignment;  ///< outcome of the last attempt, with its figures
   std::size_t solves = 0;

@@ -37,8 +37,11 @@ struct OdometryConfig {
   /// too confident: 0.01 gives about 1 cm translation sigma on a well-structured scan.
   double registration_information_scale = 0.01;
   /// Directions the registration constrains worse than this sigma (m, or rad) are degenerate and
-  /// left to the IMU: eigenvalues of the scaled information below 1 / sigma^2.
-  double degenerate_sigma = 0.1;
+  /// left to the IMU: eigenvalues of the scaled information below 1 / sigma^2. Only truly blind
+  /// directions: in tunnel3 the axis is weakly held by the ribs, and that weak information is
+  /// what keeps the odometry there (with 0.1 m the axis went to the IMU alone, whose bias error
+  /// grows quadratically: 20 m ATE in 90 s; with 1 m, 0.24 m and 1.1 % drift).
+  double degenerate_sigma = 1.0;
   DeskewConfig deskew;
   LocalMapConfig map;
   FixedLagSmootherConfig smoother;
