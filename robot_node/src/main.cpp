@@ -17,9 +17,10 @@ void on_signal(int) { g_stop = true; }
 }  // namespace
 
 int main(int argc, char** argv) {
-  CLI::App app{"CoLRIO-DDS robot node: publishes this robot's keyframes (colrio/keyframe) and UWB range\n"
-               "batches (colrio/range), receives its own corrections (colrio/correction/<id>) and\n"
-               "publishes NodeStatus at 1 Hz. Stops cleanly on SIGINT/SIGTERM."};
+  CLI::App app{"CoLRIO-DDS robot node: runs LiDAR-inertial odometry on this robot's dataset streams\n"
+               "(--dataset) or generates synthetic keyframes, publishes keyframes (colrio/keyframe) and\n"
+               "UWB range batches (colrio/range), receives its own corrections (colrio/correction/<id>)\n"
+               "and publishes NodeStatus at 1 Hz. Stops cleanly on SIGINT/SIGTERM."};
   std::string config_path, source, transport, discovery_server, profiles, out_dir, link, log_level = "info";
   int robot_id = -1, domain = -1, keyframes = -1, points = -1, robots = -1;
   double rate = -1.0, keyframe_rate_kBps = -1.0, rate_factor = -1.0, duration = -1.0, cloud_step = -1.0;

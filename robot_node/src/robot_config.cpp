@@ -52,7 +52,7 @@ void check_robot_config(const RobotConfig& c) {
     throw qos::ConfigError("key 'generator.rate_hz': must be in (0, 1000]");
   if (c.generator.points == 0 || c.generator.points > (1u << 20))
     throw qos::ConfigError("key 'generator.points': must be in 1..1048576");
-  if (c.generator.robots == 0 || c.robot_id >= c.generator.robots)
+  if (c.source == "generator" && (c.generator.robots == 0 || c.robot_id >= c.generator.robots))
     throw qos::ConfigError("key 'generator.robots': must be greater than robot_id " + std::to_string(c.robot_id));
   if (!(c.status_period_s > 0.0)) throw qos::ConfigError("key 'status_period_s': must be positive");
 }

@@ -1,11 +1,13 @@
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <fstream>
 
 #include <colrio/codec/cloud_codec.hpp>
 #include <colrio/qos/config.hpp>
 
 #include "keyframe_generator.hpp"
+#include "range_tagger.hpp"
 #include "robot_config.hpp"
 
 using namespace colrio;
@@ -72,4 +74,59 @@ TEST(KeyframeGenerator, FullSizeCloudsAndConsistentPoses) {
   }
   // Deterministic: the same index gives the same cloud.
   EXPECT_EQ(generator.make(7).cloud.xyz[123], generator.make(7).cloud.xyz[123]);
+}
+
+TEST(RobotConfig, DatasetSourceKeysAndErrors) {
+  const auto c = robot::load_robot_config(write_temp(
+      "robot_id: 7\nsource: dataset\ndataset: {dir: d, rate_factor: 1, duration: 30, scan_voxel: 0.4, "
+      "use_intensity: false, cloud_step_m: 0, send_descriptor: false}\n"));
+  EXPECT_EQ(c.source, "dataset");
+  EXPECT_EQ(c.dataset.dir, "d");
+  EXPECT_DOUBLE_EQ(c.dataset.rate_factor, 1.0);
+  EXPECT_DOUBLE_EQ(c.dataset.duration, 30.0);
+  EXPECT_DOUBLE_EQ(c.dataset.scan_voxel, 0.4);
+  EXPECT_FALSE(c.dataset.use_intensity);
+  EXPECT_DOUBLE_EQ(c.dataset.cloud_step_m, 0.0);
+  EXPECT_FALSE(c.dataset.send_descriptor);
+  // The generator's swarm size does not limit a dataset robot's id.
+  EXPECT_EQ(error_of("robot_id: 7\nsource: dataset\ndataset: {dir: d}\n"), "");
+  EXPECT_NE(error_of("source: dataset\n").find("dataset.dir"), std::string::npos);
+  EXPECT_NE(error_of("source: dataset\ndataset: {dir: d, rate_factor: -1}\n").find("dataset.rate_factor"), std::string::npos);
+  EXPECT_NE(error_of("source: dataset\ndataset: {dir: d, scan_voxel: 0}\n").find("dataset.scan_voxel"), std::string::npos);
+  EXPECT_NE(error_of("source: dataset\ndataset: {dir: d, cloud_step_m: 2}\n").find("dataset.cloud_step_m"), std::string::npos);
+  EXPECT_NE(error_of("dataset: {dri: d}\n").find("dataset.dri': unknown key"), std::string::npos);
+}
+
+TEST(RangeTagger, TiesRangesToTheLatestKeyframeWithTheInterpolatedOffset) {
+  robot::RangeTagger tagger;
+  std::vector<robot::TaggedRange> out;
+  auto pose = [](double x) {
+    Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+    T.translation().x() = x;
+    return T;
+  };
+  io::UwbRange r;
+  r.t = 0.05, r.range = 4.0, r.quality = 0.9f;
+  tagger.add_range(r);  // before any keyframe: nothing to hang on
+  r.range = std::nan("");
+  tagger.add_range(r);  // invalid
+  const std::uint32_t k0 = 0, k1 = 1;
+  tagger.add_pose(0.1, pose(0.0), &k0, out);
+  EXPECT_TRUE(out.empty());
+  EXPECT_EQ(tagger.dropped_before_keyframe(), 1u);
+  EXPECT_EQ(tagger.dropped_invalid(), 1u);
+  r.t = 0.15, r.range = 5.0;
+  tagger.add_range(r);
+  r.t = 0.25;
+  tagger.add_range(r);  // waits: no pose after it yet
+  tagger.add_pose(0.2, pose(1.0), nullptr, out);
+  ASSERT_EQ(out.size(), 1u);
+  EXPECT_EQ(out[0].keyframe_index, 0u);
+  EXPECT_NEAR(out[0].keyframe_T_body.translation().x(), 0.5, 1e-9);  // halfway between 0 and 1 m
+  EXPECT_EQ(tagger.waiting(), 1u);
+  out.clear();
+  tagger.add_pose(0.3, pose(2.0), &k1, out);  // a keyframe after the range: the range keeps keyframe 0
+  ASSERT_EQ(out.size(), 1u);
+  EXPECT_EQ(out[0].keyframe_index, 0u);
+  EXPECT_NEAR(out[0].keyframe_T_body.translation().x(), 1.5, 1e-9);
 }
