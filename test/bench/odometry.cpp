@@ -33,6 +33,11 @@ int run_odometry(int argc, char** argv) {
       ->check(CLI::NonNegativeNumber);
   app.add_option("--voxel", config.scan_voxel, "scan resolution, metres")->check(CLI::PositiveNumber);
   app.add_option("--threads", config.gicp.num_threads, "GICP threads")->check(CLI::Range(1, 64));
+  app.add_option("--max-correspondence", config.gicp.max_correspondence_distance, "GICP correspondence distance, metres")
+      ->check(CLI::PositiveNumber);
+  app.add_option("--max-fitness-ratio", config.gicp.max_fitness_ratio,
+                 "GICP acceptance: inlier fitness at most this times the correspondence distance squared")
+      ->check(CLI::PositiveNumber);
   app.add_option("--degenerate-sigma", config.degenerate_sigma,
                  "directions the registration constrains worse than this (m or rad) are left to the IMU")
       ->check(CLI::PositiveNumber);

@@ -47,9 +47,15 @@ struct OdometryConfig {
   FixedLagSmootherConfig smoother;
   /// Registration settings; voxel_size is replaced by scan_voxel. Ten neighbours per covariance:
   /// at the scan resolution they span about a metre, enough for a plane, and half the search of 20.
+  /// Acceptance at fitness 0.3 d^2 instead of GICP's 0.15: at 0.5 m scan and 0.4 m map voxels a
+  /// true alignment's nearest map points lie a fraction of a voxel away in the surface, and over
+  /// the sparse rings of uav10_rings that reached 0.19 m^2, so a third of one drone's sweeps were
+  /// refused and it diverged (12 m ATE in 60 s; 0.13 m with 0.3). Unrelated clouds spread their
+  /// partners over the whole ball (0.6 d^2), still far above.
   registration::GicpSettings gicp = [] {
     registration::GicpSettings s;
     s.covariance_neighbours = 10;
+    s.max_fitness_ratio = 0.3;
     return s;
   }();
   imu::GravityAlignmentConfig gravity;
