@@ -324,6 +324,7 @@ void CentralServer::publish_status() {
       if (rejections_[i]) add(std::string("rejected.") + to_string(static_cast<Rejection>(i)), rejections_[i]);
   }
   add("keyframe_queue", keyframes_->queued());
+  qos::add_link_counters(s, qos::participant_link(participant_).get());
   status_->write(s);
 }
 
@@ -356,6 +357,8 @@ void CentralServer::run(const std::atomic<bool>& stop) {
     }
     std::this_thread::sleep_for(50ms);
   }
+  if (const auto link = qos::participant_link(participant_))
+    spdlog::info("central_server: impaired link: {}", qos::describe_link(*link));
   spdlog::info("central_server: stopping");
   workers_stop_ = true;
   keyframe_thread_.join();

@@ -37,4 +37,19 @@ void add_counter(msgs::NodeStatus& status, const std::string& name, std::uint64_
   status.counters().push_back(c);
 }
 
+void add_link_counters(msgs::NodeStatus& status, const ImpairedLink* link) {
+  if (!link) return;
+  const LinkCounters c = link->counters();
+  add_counter(status, "link.sent", c.sent);
+  add_counter(status, "link.dropped_loss", c.dropped_loss);
+  add_counter(status, "link.dropped_queue", c.dropped_queue);
+  add_counter(status, "link.delayed", c.delayed);
+}
+
+std::string describe_link(const ImpairedLink& link) {
+  const LinkCounters c = link.counters();
+  return "sent " + std::to_string(c.sent) + " datagrams, " + std::to_string(c.dropped_loss) + " lost, " +
+         std::to_string(c.dropped_queue) + " dropped by the rate cap, " + std::to_string(c.delayed) + " delayed";
+}
+
 }  // namespace colrio::qos

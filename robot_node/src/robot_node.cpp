@@ -126,6 +126,7 @@ void RobotNode::publish_status() {
   add("foreign_corrections", foreign_corrections_);
   add("correction_queue", corrections_->queued());
   add("ranges_sent", ranges_sent_);
+  qos::add_link_counters(s, qos::participant_link(participant_).get());
   if (odometry_) {
     add("odometry_frames", odometry_frames_);
     add("registrations_failed", registrations_failed_);
@@ -356,6 +357,8 @@ void RobotNode::run(const std::atomic<bool>& stop) {
     publish_status();
     for (int i = 0; i < 20 && !stop; ++i) std::this_thread::sleep_for(std::chrono::duration<double>(config_.status_period_s / 20));
   }
+  if (const auto link = qos::participant_link(participant_))
+    spdlog::info("robot {}: impaired link: {}", config_.robot_id, qos::describe_link(*link));
   spdlog::info("robot {}: stopping", config_.robot_id);
 }
 

@@ -271,3 +271,29 @@ TEST_F(Mission, DiscoveryServerProfile) {
   stop_server(*server, "server");
   expect_every_keyframe_once_in_order(read_journal(journal("server")), 2, 20);
 }
+
+// 6. Through lossy links (20% of every process's outgoing datagrams dropped inside the DDS stack,
+// each process with its own seed), reliable keyframes still arrive once each and in order.
+TEST_F(Mission, EveryKeyframeArrivesThroughTwentyPercentLoss) {
+  constexpr int kLossyKeyframes = 40;
+  auto server = start_server("server", {"--link", "loss=0.2,seed=11"});
+  std::vector<std::unique_ptr<Process>> robots;
+  for (int r = 0; r < 3; ++r)
+    robots.push_back(start_robot(r, kLossyKeyframes, 20.0, "",
+                                 {"--points", "4000", "--link", "loss=0.2,seed=" + std::to_string(r + 1)}));
+  ASSERT_TRUE(wait_until([&] { return read_journal(journal("server")).lines >= 3 * kLossyKeyframes; }, 90s))
+      << read_journal(journal("server")).lines << " keyframes\n" << log("server");
+  const auto summary = stop_server(*server, "server");
+  const Journal j = read_journal(journal("server"));
+  EXPECT_EQ(j.lines, 3u * kLossyKeyframes);
+  expect_every_keyframe_once_in_order(j, 3, kLossyKeyframes);
+  EXPECT_TRUE(summary["rejected"].empty()) << summary["rejected"].dump();
+  // The loss really happened: the server reports what its link dropped.
+  const std::regex lost("impaired link: sent ([0-9]+) datagrams, ([0-9]+) lost");
+  std::smatch m;
+  const std::string server_log = log("server");
+  ASSERT_TRUE(std::regex_search(server_log, m, lost)) << server_log;
+  const double sent = std::stod(m[1]), dropped = std::stod(m[2]);
+  EXPECT_GT(dropped, 0.1 * (sent + dropped)) << server_log;
+  EXPECT_LT(dropped, 0.3 * (sent + dropped)) << server_log;
+}
