@@ -9,7 +9,6 @@
 #include <spdlog/spdlog.h>
 
 #include <colrio/backend/swarm_mapper.hpp>
-#include <colrio/codec/cloud_codec.hpp>
 #include <colrio/io/dataset.hpp>
 #include <colrio/io/pcd.hpp>
 #include <colrio/io/trajectory.hpp>
@@ -101,41 +100,17 @@ void CentralServer::keyframe_worker() {
   while (!workers_stop_) {
     if (!keyframes_->pop(item, 100ms)) continue;
     const auto& kf = item.msg;
-    auto problem = validate(kf, config_.limits);
-    std::lock_guard<std::mutex> lock(state_mutex_);
-    if (!problem) problem = store_.insert(kf);
-    if (problem) {
-      reject("keyframe", kf.robot_id(), kf.index(), *problem);
-      continue;
-    }
-    writer_robot_[item.publication] = kf.robot_id();
-    RobotState& robot = robots_[kf.robot_id()];
-    const bool joined = !robot.joined;
-    robot.joined = true;
-    if (joined) {
-      spdlog::info("robot {} joined (session {})", kf.robot_id(), kf.session_id());
-    } else if (!robot.alive) {
-      spdlog::info("robot {} is back (session {})", kf.robot_id(), kf.session_id());
-    } else if (robot.session_id != kf.session_id()) {
-      spdlog::info("robot {} started a new session {}", kf.robot_id(), kf.session_id());
-    }
-    if (joined || robot.session_id != kf.session_id()) robot.correction_due = true;
-    robot.alive = true;
-    robot.session_id = kf.session_id();
-    journal_ << kf.robot_id() << ',' << kf.session_id() << ',' << kf.index() << ',' << std::setprecision(17)
-             << kf.stamp() << ',' << kf.cloud().size() << ',' << kf.cloud_point_count() << '\n';
-    journal_.flush();  // the journal must survive a SIGKILL
-
-    // For the back-end: the cloud (validated above, so it decodes) and the descriptor, which a
-    // keyframe may lack or carry in another shape; then it is kept aside from place recognition.
     backend::MapperKeyframe m;
+    if (!accept_keyframe(item, m.cloud)) continue;
+
+    // For the back-end: the cloud (decoded once, by the validation) and the descriptor, which a
+    // keyframe may lack or carry in another shape; then it is kept aside from place recognition.
     m.robot = kf.robot_id();
     m.session = kf.session_id();
     m.index = kf.index();
     m.stamp = kf.stamp();
     m.odom_T_body = msgs::to_eigen(kf.odom_T_body());
     m.relative_covariance = Eigen::Map<const Eigen::Matrix<double, 6, 6, Eigen::RowMajor>>(kf.relative_covariance().data());
-    m.cloud = codec::decode_cloud(kf.cloud().data(), kf.cloud().size(), config_.limits.max_cloud_points);
     if (!kf.descriptor().empty()) {
       codec::QuantizedDescriptor d;
       d.rows = kf.descriptor_rows();
@@ -149,6 +124,35 @@ void CentralServer::keyframe_worker() {
     std::lock_guard<std::mutex> backend_lock(backend_mutex_);
     backend_keyframes_.push_back(std::move(m));
   }
+}
+
+bool CentralServer::accept_keyframe(const qos::Received<msgs::Keyframe>& item, geometry::PointCloud& cloud) {
+  const auto& kf = item.msg;
+  auto problem = validate(kf, config_.limits, &cloud);
+  std::lock_guard<std::mutex> lock(state_mutex_);
+  if (!problem) problem = store_.insert(kf);
+  if (problem) {
+    reject("keyframe", kf.robot_id(), kf.index(), *problem);
+    return false;
+  }
+  writer_robot_[item.publication] = kf.robot_id();
+  RobotState& robot = robots_[kf.robot_id()];
+  const bool joined = !robot.joined;
+  robot.joined = true;
+  if (joined) {
+    spdlog::info("robot {} joined (session {})", kf.robot_id(), kf.session_id());
+  } else if (!robot.alive) {
+    spdlog::info("robot {} is back (session {})", kf.robot_id(), kf.session_id());
+  } else if (robot.session_id != kf.session_id()) {
+    spdlog::info("robot {} started a new session {}", kf.robot_id(), kf.session_id());
+  }
+  if (joined || robot.session_id != kf.session_id()) robot.correction_due = true;
+  robot.alive = true;
+  robot.session_id = kf.session_id();
+  journal_ << kf.robot_id() << ',' << kf.session_id() << ',' << kf.index() << ',' << std::setprecision(17)
+           << kf.stamp() << ',' << kf.cloud().size() << ',' << kf.cloud_point_count() << '\n';
+  journal_.flush();  // the journal must survive a SIGKILL
+  return true;
 }
 
 void CentralServer::range_worker() {
@@ -260,16 +264,13 @@ void CentralServer::handle_liveliness_events() {
 void CentralServer::publish_corrections() {
   std::vector<msgs::Correction> due;
   {
-    std::lock_guard<std::mutex> lock(backend_mutex_);
-    if (estimates_version_ != published_version_) {
-      published_version_ = estimates_version_;
-      std::lock_guard<std::mutex> state_lock(state_mutex_);
-      for (auto& [id, robot] : robots_) robot.correction_due = robot.correction_due || robot.joined;
-    }
-  }
-  {
+    // Lock order everywhere: state, then back-end (the workers take them so).
     std::lock_guard<std::mutex> lock(state_mutex_);
     std::lock_guard<std::mutex> backend_lock(backend_mutex_);
+    if (estimates_version_ != published_version_) {  // new estimates: every joined robot gets one
+      published_version_ = estimates_version_;
+      for (auto& [id, robot] : robots_) robot.correction_due = robot.correction_due || robot.joined;
+    }
     for (auto& [id, robot] : robots_) {
       if (!robot.joined || !robot.correction_due) continue;
       robot.correction_due = false;

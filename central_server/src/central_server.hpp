@@ -55,6 +55,9 @@ class CentralServer {
   };
 
   void keyframe_worker();
+  /// Validates (decoding the cloud into `cloud`), stores and journals a keyframe, and follows its
+  /// robot joining or coming back; false (and counted) if it is rejected.
+  bool accept_keyframe(const qos::Received<msgs::Keyframe>& item, geometry::PointCloud& cloud);
   void range_worker();
   /// Owns the mapper: takes decoded keyframes and ranges from the workers, updates the graph
   /// every update_period_s, and leaves the estimates for the corrections.

@@ -57,7 +57,8 @@ bool known_codec(std::uint8_t id) {
 
 }  // namespace
 
-std::optional<Problem> validate(const msgs::Keyframe& kf, const ValidationLimits& limits) {
+std::optional<Problem> validate(const msgs::Keyframe& kf, const ValidationLimits& limits,
+                                geometry::PointCloud* cloud) {
   if (kf.schema_version() != msgs::KEYFRAME_SCHEMA_VERSION)
     return Problem{Rejection::kSchemaVersion, "schema version " + std::to_string(kf.schema_version()) +
                                                   ", expected " + std::to_string(msgs::KEYFRAME_SCHEMA_VERSION)};
@@ -98,7 +99,8 @@ std::optional<Problem> validate(const msgs::Keyframe& kf, const ValidationLimits
     if (info.size_bytes != kf.cloud().size())
       return Problem{Rejection::kCloudSize, "blob is " + std::to_string(kf.cloud().size()) +
                                                 " bytes, its header declares " + std::to_string(info.size_bytes)};
-    codec::decode_cloud(kf.cloud().data(), kf.cloud().size(), limits.max_cloud_points);
+    geometry::PointCloud decoded = codec::decode_cloud(kf.cloud().data(), kf.cloud().size(), limits.max_cloud_points);
+    if (cloud) *cloud = std::move(decoded);
   } catch (const codec::DecodeError& e) {
     return Problem{Rejection::kCloudCorrupt, e.what()};
   }

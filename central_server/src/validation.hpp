@@ -5,6 +5,7 @@
 #include <optional>
 #include <string>
 
+#include <colrio/geometry/point_cloud.hpp>
 #include <colrio/msgs/Keyframe.h>
 #include <colrio/msgs/RangeBatch.h>
 
@@ -45,8 +46,9 @@ struct ValidationLimits {
 };
 
 /// Stateless checks of one keyframe (order and duplicates are the store's job). Decodes the cloud
-/// blob to verify it, so a keyframe that passes can be decoded later without surprises.
-std::optional<Problem> validate(const msgs::Keyframe& keyframe, const ValidationLimits& limits);
+/// blob to verify it; the decoded cloud goes to `cloud` when given, so it is decoded only once.
+std::optional<Problem> validate(const msgs::Keyframe& keyframe, const ValidationLimits& limits,
+                                geometry::PointCloud* cloud = nullptr);
 
 std::optional<Problem> validate(const msgs::RangeBatch& batch, const ValidationLimits& limits);
 

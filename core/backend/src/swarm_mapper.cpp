@@ -123,17 +123,15 @@ void SwarmMapper::add_keyframe(MapperKeyframe kf) {
   t.odom.push_back(kf.odom_T_body);
 
   if (config_.loops) {
-    place::PlaceKeyframe entry;
-    entry.key = {static_cast<std::uint32_t>(t.id), kf.index};
-    entry.stamp = kf.stamp;
+    std::vector<place::LateralAugmentation> augmentations;
     if (kf.descriptor) {
-      entry.augmentations = place::augment_laterally(kf.cloud, places_.params(), place::default_lateral_offsets());
-      entry.descriptor = std::move(kf.descriptor);
+      augmentations = place::augment_laterally(kf.cloud, places_.params(), place::default_lateral_offsets());
       pending_queries_.push_back(key);
     } else {
-      ++counters_.keyframes_without_descriptor;
+      ++counters_.keyframes_without_descriptor;  // kept aside by the database, listed there
     }
-    places_.insert(std::move(entry));
+    places_.insert(place::PlaceKeyframe{{static_cast<std::uint32_t>(t.id), kf.index}, kf.stamp, kf.descriptor,
+                                        std::move(augmentations)});
   }
   t.clouds.push_back(std::move(kf.cloud));
   ++counters_.keyframes;
@@ -330,10 +328,7 @@ void SwarmMapper::place_ranges(MapperUpdate& update) {
       continue;
     }
     const Trajectory& from = *trajectories_[from_it->second];
-    // The peer's newest trajectory whose keyframes reach the range's time.
-    const Trajectory* peer = nullptr;
-    for (const auto& t : trajectories_)
-      if (t->robot == r.peer && !t->stamps.empty() && t->stamps.front() <= r.stamp) peer = t.get();
+    const Trajectory* peer = peer_trajectory(r);
     const bool from_known = from.position.count(r.keyframe_index) != 0;
     if (!from_known || !peer || peer->stamps.back() < r.stamp) {
       // Not placeable yet: the keyframes may still be on their way. Ranges older than a minute
@@ -388,6 +383,14 @@ void SwarmMapper::place_ranges(MapperUpdate& update) {
   counters_.ranges_waiting = pending_ranges_.size();
 }
 
+const SwarmMapper::Trajectory* SwarmMapper::peer_trajectory(const MapperRange& r) const {
+  // The peer's newest session whose keyframes start at or before the range.
+  const Trajectory* peer = nullptr;
+  for (const auto& t : trajectories_)
+    if (t->robot == r.peer && !t->stamps.empty() && t->stamps.front() <= r.stamp) peer = t.get();
+  return peer;
+}
+
 StampedTrajectory SwarmMapper::stamped(const Trajectory& t, bool world) const {
   StampedTrajectory out;
   for (std::size_t i = 0; i < t.indices.size(); ++i)
@@ -399,13 +402,10 @@ void SwarmMapper::try_align_by_ranges(Trajectory& joining, MapperUpdate& update)
   // The aligned robot with the most ranges to `joining` is the reference.
   std::map<std::size_t, std::vector<UwbRange>> by_reference;
   for (const MapperRange& r : pending_ranges_) {
-    const Trajectory* a = nullptr;
-    const Trajectory* b = nullptr;  // measuring and peer trajectories, newest session of the peer
     const auto it = trajectory_ids_.find({r.robot, r.session});
     if (it == trajectory_ids_.end()) continue;
-    a = trajectories_[it->second].get();
-    for (const auto& t : trajectories_)
-      if (t->robot == r.peer && !t->stamps.empty() && t->stamps.front() <= r.stamp) b = t.get();
+    const Trajectory* a = trajectories_[it->second].get();  // measuring
+    const Trajectory* b = peer_trajectory(r);
     if (!b) continue;
     const Trajectory* reference = a == &joining ? b : b == &joining ? a : nullptr;
     if (!reference || !reference->aligned) continue;

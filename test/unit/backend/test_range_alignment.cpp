@@ -70,6 +70,17 @@ std::vector<UwbRange> simulate_ranges(const StampedTrajectory& reference, const 
 
 // Reference on a circle at z = 0; the peer flies a figure eight that also climbs and descends,
 // so that all four DoF are observable; antennas on masts (non-zero lever arms).
+// The set-up of the rejection tests: the peer's odometry (its world poses seen from
+// world_T_odom), 400 ranges with zero lever arms, and the alignment with `options`.
+RangeAlignment align_planar(Scenario& s, const Eigen::Vector4d& world_T_odom, double sigma, std::mt19937& rng,
+                            const RangeAlignmentOptions& options) {
+  s.world_T_odom = world_T_odom;
+  s.peer_odom = transformed(planar_yaw_transform(s.world_T_odom).inverse(), s.peer_world);
+  s.ranges = simulate_ranges(s.reference_world, s.peer_world, 400, sigma, Eigen::Vector3d::Zero(),
+                             Eigen::Vector3d::Zero(), rng);
+  return align_from_ranges(s.reference_world, s.peer_odom, s.ranges, options);
+}
+
 Scenario curved_scenario(std::size_t count, double sigma, std::mt19937& rng, double peer_z_amplitude = 0.6) {
   Scenario s;
   s.reference_world = sample([](double t) { return Eigen::Vector3d(2.0 * std::cos(0.1 * t), 2.0 * std::sin(0.1 * t), 0.0); },
@@ -196,13 +207,9 @@ TEST(RangeAlignment, RejectsParallelStraightLines) {
   // line explains every range as well, and the geometry barely changes along the way.
   s.reference_world = sample([](double t) { return Eigen::Vector3d(0.2 * t, 0.0, 0.0); }, 60.0, 0.05);
   s.peer_world = sample([](double t) { return Eigen::Vector3d(1.0 + 0.15 * t, 3.0, 0.0); }, 60.0, 0.05);
-  s.world_T_odom = Eigen::Vector4d(1.0, 3.0, 0.0, 0.0);
-  s.peer_odom = transformed(planar_yaw_transform(s.world_T_odom).inverse(), s.peer_world);
-  s.ranges = simulate_ranges(s.reference_world, s.peer_world, 400, sigma, Eigen::Vector3d::Zero(),
-                             Eigen::Vector3d::Zero(), rng);
   RangeAlignmentOptions options;
   options.known_z = 0.0;
-  const RangeAlignment a = align_from_ranges(s.reference_world, s.peer_odom, s.ranges, options);
+  const RangeAlignment a = align_planar(s, Eigen::Vector4d(1.0, 3.0, 0.0, 0.0), sigma, rng, options);
   EXPECT_FALSE(a.accepted);
   EXPECT_FALSE(a.reason.empty());
 }
@@ -216,13 +223,9 @@ TEST(RangeAlignment, RejectsMirrorAmbiguityOfStraightLinesThatCross) {
   // reached by a rotation and a translation, that fits every range as well.
   s.reference_world = sample([](double t) { return Eigen::Vector3d(0.2 * t, 0.0, 0.0); }, 60.0, 0.05);
   s.peer_world = sample([](double t) { return Eigen::Vector3d(1.0 + 0.1 * t, 3.0 - 0.1 * t, 0.0); }, 60.0, 0.05);
-  s.world_T_odom = Eigen::Vector4d(1.0, 3.0, 0.0, -kPi / 4);
-  s.peer_odom = transformed(planar_yaw_transform(s.world_T_odom).inverse(), s.peer_world);
-  s.ranges = simulate_ranges(s.reference_world, s.peer_world, 400, sigma, Eigen::Vector3d::Zero(),
-                             Eigen::Vector3d::Zero(), rng);
   RangeAlignmentOptions options;
   options.known_z = 0.0;
-  const RangeAlignment a = align_from_ranges(s.reference_world, s.peer_odom, s.ranges, options);
+  const RangeAlignment a = align_planar(s, Eigen::Vector4d(1.0, 3.0, 0.0, -kPi / 4), sigma, rng, options);
   EXPECT_GE(a.min_information_eigenvalue, options.min_information_eigenvalue);
   EXPECT_FALSE(a.accepted);
   EXPECT_NE(a.reason.find("ambiguous"), std::string::npos) << a.reason;
@@ -239,13 +242,9 @@ TEST(RangeAlignment, RejectsStaticPeerAsIllConditioned) {
   // The peer never moves: its yaw about its own antenna cannot show in any range.
   s.peer_world = sample([](double) { return Eigen::Vector3d(5.0, 1.0, 0.0); }, 60.0, 0.05);
   for (StampedPose& p : s.peer_world) p.pose = pose_at(5.0, 1.0, 0.0, 0.3);
-  s.world_T_odom = Eigen::Vector4d(4.0, 2.0, 0.0, 0.5);
-  s.peer_odom = transformed(planar_yaw_transform(s.world_T_odom).inverse(), s.peer_world);
-  s.ranges = simulate_ranges(s.reference_world, s.peer_world, 400, sigma, Eigen::Vector3d::Zero(),
-                             Eigen::Vector3d::Zero(), rng);
   RangeAlignmentOptions options;
   options.known_z = 0.0;
-  const RangeAlignment a = align_from_ranges(s.reference_world, s.peer_odom, s.ranges, options);
+  const RangeAlignment a = align_planar(s, Eigen::Vector4d(4.0, 2.0, 0.0, 0.5), sigma, rng, options);
   EXPECT_FALSE(a.accepted);
   EXPECT_NE(a.reason.find("ill-conditioned"), std::string::npos) << a.reason;
 }

@@ -170,6 +170,7 @@ class SwarmMapper {
   void place_ranges(MapperUpdate& update);
   void try_align_by_ranges(Trajectory& joining, MapperUpdate& update);
   StampedTrajectory stamped(const Trajectory& t, bool world) const;
+  const Trajectory* peer_trajectory(const MapperRange& range) const;
   Eigen::Isometry3d odom_pose(Key key) const;
 
   SwarmMapperConfig config_;
