@@ -15,6 +15,7 @@
 #include <colrio/msgs/convert.hpp>
 #include <colrio/place/descriptor_message.hpp>
 #include <colrio/qos/node_status.hpp>
+#include <colrio/qos/traffic_report.hpp>
 
 namespace colrio::server {
 
@@ -45,7 +46,7 @@ CentralServer::CentralServer(ServerConfig config) : config_(std::move(config)) {
   nodes_csv_.open(config_.out_dir + "/nodes.csv");
   if (!journal_ || !status_csv_ || !nodes_csv_)
     throw std::runtime_error("cannot write to output directory '" + config_.out_dir + "'");
-  journal_ << "robot_id,session_id,index,stamp,cloud_bytes,points\n";
+  journal_ << "robot_id,session_id,index,stamp,cloud_bytes,points,transit_ms\n";
   status_csv_ << "uptime_s,topic,bytes_sent,samples_sent,bytes_received,samples_received\n";
   nodes_csv_ << "server_uptime_s,node_id,session_id,node_uptime_s,cpu_percent,rss_bytes,topic,bytes_sent,"
                 "samples_sent,bytes_received,samples_received\n";
@@ -150,7 +151,8 @@ bool CentralServer::accept_keyframe(const qos::Received<msgs::Keyframe>& item, g
   robot.alive = true;
   robot.session_id = kf.session_id();
   journal_ << kf.robot_id() << ',' << kf.session_id() << ',' << kf.index() << ',' << std::setprecision(17)
-           << kf.stamp() << ',' << kf.cloud().size() << ',' << kf.cloud_point_count() << '\n';
+           << kf.stamp() << ',' << kf.cloud().size() << ',' << kf.cloud_point_count() << ','
+           << std::setprecision(6) << static_cast<double>(item.transit_ns) * 1e-6 << '\n';
   journal_.flush();  // the journal must survive a SIGKILL
   return true;
 }
@@ -381,10 +383,8 @@ void CentralServer::write_outputs() {
   for (std::size_t i = 0; i < rejections_.size(); ++i)
     if (rejections_[i]) rejected[to_string(static_cast<Rejection>(i))] = rejections_[i];
   summary["rejected"] = rejected;
-  summary["traffic"] = nlohmann::json::array();
-  for (const auto& t : traffic_.snapshot())
-    summary["traffic"].push_back({{"topic", t.topic}, {"bytes_sent", t.bytes_sent}, {"samples_sent", t.samples_sent},
-                                  {"bytes_received", t.bytes_received}, {"samples_received", t.samples_received}});
+  summary["traffic"] = qos::traffic_json(traffic_);
+  summary["link"] = qos::link_json(qos::participant_link(participant_).get());
   const auto estimates = mapper_->estimates();
   const auto& mc = mapper_->counters();
   summary["backend"] = {{"loops",

@@ -23,7 +23,7 @@ namespace colrio::qos {
 
 namespace {
 
-constexpr const char* kKeys = "loss, burst, delay, jitter, rate, queue, bucket, seed";
+constexpr const char* kKeys = "loss, burst, delay, jitter, rate, queue, bucket, mtu, seed";
 
 [[noreturn]] void fail(const std::string& spec, const std::string& key, const std::string& problem) {
   throw LinkImpairmentError("link impairment \"" + spec + "\": key '" + key + "': " + problem);
@@ -86,9 +86,13 @@ std::chrono::microseconds duration(const std::string& spec, const std::string& k
   return std::chrono::microseconds(static_cast<std::int64_t>(std::llround(us)));
 }
 
+// The shortest form that reads back as the same double ("0.2", not "0.20000000000000001").
 std::string format_number(double value) {
   char buffer[32];
-  std::snprintf(buffer, sizeof buffer, "%.17g", value);
+  for (int digits = 6; digits <= 17; ++digits) {
+    std::snprintf(buffer, sizeof buffer, "%.*g", digits, value);
+    if (std::strtod(buffer, nullptr) == value) break;
+  }
   return buffer;
 }
 
@@ -118,6 +122,10 @@ double LinkImpairment::stationary_loss() const {
   return 1.0 - (1.0 - loss) * (1.0 - bursty_loss);
 }
 
+std::size_t LinkImpairment::frames(std::size_t bytes) const {
+  return mtu == 0 ? 1 : std::max<std::size_t>(1, (bytes + mtu - 1) / mtu);
+}
+
 std::string LinkImpairment::to_string() const {
   std::vector<std::string> items;
   if (loss > 0.0) items.push_back("loss=" + format_number(loss));
@@ -129,6 +137,7 @@ std::string LinkImpairment::to_string() const {
   if (rate_Bps > 0.0) items.push_back("rate=" + format_number(rate_Bps) + "B/s");
   if (bucket_bytes > 0) items.push_back("bucket=" + std::to_string(bucket_bytes) + "B");
   if (queue_bytes != LinkImpairment{}.queue_bytes) items.push_back("queue=" + std::to_string(queue_bytes) + "B");
+  if (mtu > 0) items.push_back("mtu=" + std::to_string(mtu) + "B");
   if (seed != LinkImpairment{}.seed) items.push_back("seed=" + std::to_string(seed));
   if (items.empty()) return "none";
   std::string out;
@@ -152,6 +161,8 @@ void LinkImpairment::validate() const {
   if (delay.count() < 0) fail(spec, "delay", "must not be negative");
   if (jitter.count() < 0) fail(spec, "jitter", "must not be negative");
   if (!(std::isfinite(rate_Bps) && rate_Bps >= 0.0)) fail(spec, "rate", "must be a non-negative byte rate");
+  // IPv4 requires every link to carry 68-byte datagrams unfragmented.
+  if (mtu != 0 && mtu < 68) fail(spec, "mtu", std::to_string(mtu) + " bytes is below IPv4's minimum of 68");
 }
 
 LinkImpairment parse_link_impairment(const std::string& spec) {
@@ -190,10 +201,16 @@ LinkImpairment parse_link_impairment(const std::string& spec) {
                                {{"B/s", 1.0}, {"kB/s", 1e3}, {"MB/s", 1e6}, {"bit/s", 1.0 / 8.0},
                                 {"kbit/s", 1e3 / 8.0}, {"Mbit/s", 1e6 / 8.0}},
                                "byte rate");
-    } else if (key == "queue" || key == "bucket") {
+    } else if (key == "queue" || key == "bucket" || key == "mtu") {
       const double bytes = with_unit(spec, key, value, {{"B", 1.0}, {"kB", 1e3}, {"MB", 1e6}}, "size");
       if (bytes > 1e10) fail(spec, key, "'" + value + "' is larger than 10 GB");
-      (key == "queue" ? out.queue_bytes : out.bucket_bytes) = static_cast<std::size_t>(std::llround(bytes));
+      const auto n = static_cast<std::size_t>(std::llround(bytes));
+      if (key == "mtu") {
+        if (n < 68) fail(spec, key, "'" + value + "' is below IPv4's minimum of 68 bytes");
+        out.mtu = n;
+      } else {
+        (key == "queue" ? out.queue_bytes : out.bucket_bytes) = n;
+      }
     } else if (key == "seed") {
       char* end = nullptr;
       errno = 0;
@@ -222,13 +239,16 @@ LossModel::LossModel(const LinkImpairment& config)
 
 double LossModel::uniform() { return static_cast<double>(rng_() >> 11) * 0x1.0p-53; }
 
-bool LossModel::drop() {
-  // Three draws per datagram whatever happens, so one setting never shifts another's sequence.
-  const double independent = uniform(), in_state = uniform(), move = uniform();
-  bool lost = independent < loss_;
-  if (bursty_) {
-    lost = (in_state < (bad_ ? bad_loss_ : good_loss_)) || lost;
-    bad_ = bad_ ? !(move < p_bad_to_good_) : (move < p_good_to_bad_);
+bool LossModel::drop(std::size_t frames) {
+  bool lost = false;
+  for (std::size_t f = 0; f < frames; ++f) {
+    // Three draws per frame whatever happens, so one setting never shifts another's sequence.
+    const double independent = uniform(), in_state = uniform(), move = uniform();
+    lost = (independent < loss_) || lost;
+    if (bursty_) {
+      lost = (in_state < (bad_ ? bad_loss_ : good_loss_)) || lost;
+      bad_ = bad_ ? !(move < p_bad_to_good_) : (move < p_good_to_bad_);
+    }
   }
   return lost;
 }
@@ -307,13 +327,13 @@ ImpairedLink::~ImpairedLink() { stop(); }
 ImpairedLink::Decision ImpairedLink::decide(std::size_t bytes, Clock::time_point now) {
   std::lock_guard<std::mutex> lock(mutex_);
   if (stopped_ || !config_.holds_datagrams()) {
-    if (!stopped_ && loss_.drop()) {
+    if (!stopped_ && loss_.drop(config_.frames(bytes))) {
       ++counters_.dropped_loss;
       return {Fate::kDrop, now};
     }
     return {Fate::kSendNow, now};
   }
-  if (loss_.drop()) {
+  if (loss_.drop(config_.frames(bytes))) {
     ++counters_.dropped_loss;
     return {Fate::kDrop, now};
   }

@@ -41,6 +41,7 @@ void add_link_counters(msgs::NodeStatus& status, const ImpairedLink* link) {
   if (!link) return;
   const LinkCounters c = link->counters();
   add_counter(status, "link.sent", c.sent);
+  add_counter(status, "link.bytes_sent", c.bytes_sent);
   add_counter(status, "link.dropped_loss", c.dropped_loss);
   add_counter(status, "link.dropped_queue", c.dropped_queue);
   add_counter(status, "link.delayed", c.delayed);
@@ -48,7 +49,8 @@ void add_link_counters(msgs::NodeStatus& status, const ImpairedLink* link) {
 
 std::string describe_link(const ImpairedLink& link) {
   const LinkCounters c = link.counters();
-  return "sent " + std::to_string(c.sent) + " datagrams, " + std::to_string(c.dropped_loss) + " lost, " +
+  return "sent " + std::to_string(c.sent) + " datagrams (" + std::to_string(c.bytes_sent) + " bytes), " +
+         std::to_string(c.dropped_loss) + " lost, " +
          std::to_string(c.dropped_queue) + " dropped by the rate cap, " + std::to_string(c.delayed) + " delayed";
 }
 

@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <filesystem>
+#include <fstream>
 #include <iomanip>
 #include <random>
 
@@ -17,6 +18,7 @@
 #include <colrio/place/descriptor_message.hpp>
 #include <colrio/place/scan_context.hpp>
 #include <colrio/qos/node_status.hpp>
+#include <colrio/qos/traffic_report.hpp>
 
 #include "keyframe_generator.hpp"
 #include "range_tagger.hpp"
@@ -357,8 +359,12 @@ void RobotNode::run(const std::atomic<bool>& stop) {
     publish_status();
     for (int i = 0; i < 20 && !stop; ++i) std::this_thread::sleep_for(std::chrono::duration<double>(config_.status_period_s / 20));
   }
-  if (const auto link = qos::participant_link(participant_))
-    spdlog::info("robot {}: impaired link: {}", config_.robot_id, qos::describe_link(*link));
+  const auto link = qos::participant_link(participant_);
+  if (link) spdlog::info("robot {}: impaired link: {}", config_.robot_id, qos::describe_link(*link));
+  if (!config_.out_dir.empty()) {  // at shutdown, so retransmissions after the data count too
+    nlohmann::json traffic = {{"traffic", qos::traffic_json(traffic_)}, {"link", qos::link_json(link.get())}};
+    std::ofstream(config_.out_dir + "/traffic.json") << traffic.dump(2) << '\n';
+  }
   spdlog::info("robot {}: stopping", config_.robot_id);
 }
 

@@ -141,7 +141,8 @@ TEST_F(Mission, EveryKeyframeArrivesOnceInOrder) {
   EXPECT_EQ(summary["keyframes"], 3 * kKeyframes);
   EXPECT_TRUE(summary["rejected"].empty()) << summary.dump();
 
-  // Payloads are full size: at least 250 kB of cloud per keyframe.
+  // Payloads are full size: at least 250 kB of cloud per keyframe. Transit (reception minus the
+  // writer's source timestamp, one host's clock) is non-negative and within the test's minute.
   std::istringstream in(read_file(journal("server")));
   std::string line;
   std::getline(in, line);
@@ -149,8 +150,10 @@ TEST_F(Mission, EveryKeyframeArrivesOnceInOrder) {
     std::vector<std::string> f;
     std::istringstream fields(line);
     for (std::string x; std::getline(fields, x, ',');) f.push_back(x);
-    ASSERT_EQ(f.size(), 6u);
+    ASSERT_EQ(f.size(), 7u);
     EXPECT_GE(std::stol(f[4]), 250000) << line;
+    EXPECT_GE(std::stod(f[6]), 0.0) << line;
+    EXPECT_LT(std::stod(f[6]), 60000.0) << line;
   }
 
   for (int r = 0; r < 3; ++r) {
@@ -288,12 +291,15 @@ TEST_F(Mission, EveryKeyframeArrivesThroughTwentyPercentLoss) {
   EXPECT_EQ(j.lines, 3u * kLossyKeyframes);
   expect_every_keyframe_once_in_order(j, 3, kLossyKeyframes);
   EXPECT_TRUE(summary["rejected"].empty()) << summary["rejected"].dump();
-  // The loss really happened: the server reports what its link dropped.
-  const std::regex lost("impaired link: sent ([0-9]+) datagrams, ([0-9]+) lost");
+  // The loss really happened: the server reports what its link dropped, in its log and summary.
+  const std::regex lost("impaired link: sent ([0-9]+) datagrams \\(([0-9]+) bytes\\), ([0-9]+) lost");
   std::smatch m;
   const std::string server_log = log("server");
   ASSERT_TRUE(std::regex_search(server_log, m, lost)) << server_log;
-  const double sent = std::stod(m[1]), dropped = std::stod(m[2]);
+  const double sent = std::stod(m[1]), dropped = std::stod(m[3]);
   EXPECT_GT(dropped, 0.1 * (sent + dropped)) << server_log;
   EXPECT_LT(dropped, 0.3 * (sent + dropped)) << server_log;
+  EXPECT_GT(std::stod(m[2]), 0.0) << server_log;
+  EXPECT_EQ(summary["link"]["spec"], "loss=0.2,seed=11") << summary["link"].dump();
+  EXPECT_GE(summary["link"]["dropped_loss"].get<double>(), dropped) << summary["link"].dump();
 }

@@ -94,6 +94,28 @@ TEST(LinkLoss, PartialLossInBothStatesAndIndependentLossCombine) {
               binomial_tolerance(config.stationary_loss(), n) * std::sqrt((1 + l) / (1 - l)));
 }
 
+// A datagram larger than the radio frame is lost when any of its frames is: 12 kB at 1500 B is 8
+// frames, so 5 % frame loss loses 1 - 0.95^8 = 34 % of those datagrams, and small ones stay at 5 %.
+TEST(LinkLoss, LossAppliesPerRadioFrameOfTheMtu) {
+  const auto config = impairment("loss=0.05,mtu=1500B,seed=3");
+  EXPECT_EQ(config.frames(1), 1u);
+  EXPECT_EQ(config.frames(1500), 1u);
+  EXPECT_EQ(config.frames(1501), 2u);
+  EXPECT_EQ(config.frames(12000), 8u);
+  EXPECT_EQ(impairment("loss=0.05").frames(60000), 1u);
+  ImpairedLink link(config);
+  const int n = 20000;
+  int big_lost = 0, small_lost = 0;
+  for (int i = 0; i < n; ++i) {
+    big_lost += link.decide(12000).fate == ImpairedLink::Fate::kDrop;
+    small_lost += link.decide(200).fate == ImpairedLink::Fate::kDrop;
+  }
+  const double big = 1.0 - std::pow(0.95, 8);
+  EXPECT_NEAR(big_lost / double(n), big, binomial_tolerance(big, n));
+  EXPECT_NEAR(small_lost / double(n), 0.05, binomial_tolerance(0.05, n));
+  EXPECT_EQ(link.counters().dropped_loss, static_cast<std::uint64_t>(big_lost + small_lost));
+}
+
 // ---------------------------------------------------------------------------------------------
 // Token bucket
 
@@ -292,6 +314,8 @@ TEST(LinkImpairmentParse, UnitsNoneAndRoundTrip) {
   EXPECT_EQ(impairment("bucket=2MB").bucket_bytes, 2000000u);
   EXPECT_DOUBLE_EQ(impairment("rate=100kB/s").effective_bucket_bytes(), 2000.0);  // 20 ms
   EXPECT_DOUBLE_EQ(impairment("rate=10kB/s").effective_bucket_bytes(), 1500.0);   // one frame
+  EXPECT_EQ(impairment("mtu=1.5kB").mtu, 1500u);
+  EXPECT_EQ(impairment("mtu=1500B").to_string(), "mtu=1500B");
   const auto c = impairment(" loss = 0.05 , burst=0.1:0.5:0.9:0.01, delay=750us, rate=3kbit/s, queue=9kB, seed=42");
   EXPECT_DOUBLE_EQ(c.loss, 0.05);
   EXPECT_DOUBLE_EQ(c.bad_loss, 0.9);
@@ -327,6 +351,8 @@ TEST(LinkImpairmentParse, BadInputNamesTheKeyAndValue) {
       {"burst=0.1:0.2:3", "'burst'", "3"},
       {"seed=-3", "'seed'", "-3"},
       {"seed=7x", "'seed'", "7x"},
+      {"mtu=20B", "'mtu'", "minimum of 68"},
+      {"mtu=1500", "'mtu'", "no unit"},
   };
   for (const auto& c : cases) {
     try {

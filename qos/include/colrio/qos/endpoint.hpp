@@ -81,6 +81,10 @@ template <class Msg>
 struct Received {
   Msg msg;
   eprosima::fastdds::dds::InstanceHandle_t publication;  ///< the writer that sent it
+  /// Transit time, reception minus the writer's source timestamp (both system clocks; meaningful
+  /// between processes of one host or with synchronised clocks): queueing in the writer, the flow
+  /// controller, the link and every retransmission, in nanoseconds.
+  std::int64_t transit_ns = 0;
 };
 
 template <class Msg, class PubSubType>
@@ -173,6 +177,7 @@ class Reader : public eprosima::fastdds::dds::DataReaderListener {
       if (!info.valid_data) continue;  // instance state change, no payload
       counter_.received(serialized_size<PubSubType>(item.msg));
       item.publication = info.publication_handle;
+      item.transit_ns = info.reception_timestamp.to_ns() - info.source_timestamp.to_ns();
       {
         std::lock_guard<std::mutex> lock(queue_mutex_);
         queue_.push_back(std::move(item));

@@ -43,13 +43,19 @@ struct LinkImpairment {
   std::size_t bucket_bytes = 0;   ///< token-bucket depth, 0 = max(1500 B, 20 ms at the rate)
   std::size_t queue_bytes = 256000;  ///< bytes waiting for the rate cap; datagrams beyond are dropped
   std::uint64_t seed = 1;         ///< loss and jitter are a function of the seed and the datagram order
+  /// Radio frame size: a datagram of n bytes crosses the air as ceil(n / mtu) frames (IP
+  /// fragments) and is lost when any of them is, so the loss models apply per frame. 0 = one frame
+  /// per datagram whatever its size (loopback, or a link that fragments nothing).
+  std::size_t mtu = 0;
 
   /// Datagrams are held and sent later by a worker thread (delay, jitter or a rate cap is set).
   bool holds_datagrams() const;
   /// Token-bucket depth in use (bucket_bytes or its default).
   double effective_bucket_bytes() const;
-  /// Long-run fraction of datagrams lost by both loss models together.
+  /// Long-run fraction of frames lost by both loss models together (of datagrams, without mtu).
   double stationary_loss() const;
+  /// Frames a datagram of `bytes` takes on the air (1 without mtu).
+  std::size_t frames(std::size_t bytes) const;
   /// The compact form, accepted by parse_link_impairment.
   std::string to_string() const;
   /// Throws LinkImpairmentError naming the first setting out of range.
@@ -65,21 +71,24 @@ struct LinkImpairment {
 ///   delay=T, jitter=T       T with a unit: us, ms or s
 ///   rate=R                  B/s, kB/s, MB/s, bit/s, kbit/s or Mbit/s (k = 1000)
 ///   queue=N, bucket=N       bytes: B, kB or MB
+///   mtu=N                   bytes (B or kB): loss per radio frame of that size, see LinkImpairment::mtu
 ///   seed=N                  unsigned integer
 LinkImpairment parse_link_impairment(const std::string& spec);
 
 /// One line of help for command-line flags.
 inline constexpr const char* kLinkImpairmentHelp =
     "impair outgoing UDP datagrams: key=value list of loss=P, burst=P:R[:H[:K]] (Gilbert-Elliott), "
-    "delay=20ms, jitter=5ms, rate=200kB/s (or kbit/s, Mbit/s), queue=256kB, bucket=16kB, seed=N";
+    "delay=20ms, jitter=5ms, rate=200kB/s (or kbit/s, Mbit/s), queue=256kB, bucket=16kB, mtu=1500B (loss per "
+    "radio frame), seed=N";
 
-/// Per-datagram loss: an independent Bernoulli draw and a two-state Gilbert-Elliott chain, both
-/// from one seeded generator that draws the same amount per datagram whatever the outcome.
+/// Per-frame loss: an independent Bernoulli draw and a two-state Gilbert-Elliott chain, both from
+/// one seeded generator that draws the same amount per frame whatever the outcome.
 class LossModel {
  public:
   explicit LossModel(const LinkImpairment& config);
-  /// True when the next datagram is lost. The chain decides in its current state, then moves.
-  bool drop();
+  /// True when the next datagram, sent as `frames` frames, is lost: when any frame is. For each
+  /// frame the chain decides in its current state, then moves.
+  bool drop(std::size_t frames = 1);
   bool bad_state() const { return bad_; }
 
  private:

@@ -18,10 +18,10 @@ msgs::NodeStatus make_node_status(std::uint16_t node_id, std::uint32_t session_i
 /// Appends a counter; counters beyond the IDL bound (64) are left out.
 void add_counter(msgs::NodeStatus& status, const std::string& name, std::uint64_t value);
 
-/// The link impairment's counters (link.sent, link.dropped_loss, link.dropped_queue, link.delayed)
+/// The link impairment's counters (link.sent, link.bytes_sent, link.dropped_loss, link.dropped_queue, link.delayed)
 /// when `link` is set (participant_link), so an experiment shows what the link did.
 void add_link_counters(msgs::NodeStatus& status, const ImpairedLink* link);
-/// One line for the log: "sent N datagrams, M lost, Q dropped by the rate cap, D delayed".
+/// One line for the log: "sent N datagrams (B bytes), M lost, Q dropped by the rate cap, D delayed".
 std::string describe_link(const ImpairedLink& link);
 
 }  // namespace colrio::qos
