@@ -6,21 +6,24 @@
 #
 # Usage: deploy/bench.sh SCENARIO [--no-uwb] [--no-loops] [--robots N] [--duration S]
 #                        [--profile udp|shm_udp] [--link SPEC] [--rate-factor F] [--ablation]
+#                        [--profiles XML] [--keyframe-rate KBPS] [--cloud-step M] [--netns PREFIX]
 #                        [--data DIR] [--out DIR]
 #   SCENARIO      name under deploy/scenarios (ugv3_campus, uav10_rings, tunnel3, archway3) or a YAML path
 #   --robots N    only the first N robots of the scenario
 #   --duration S  only the first S seconds of data (the dataset is simulated for that long if missing)
 #   --link SPEC   link impairment for every process (robot_node --help lists the syntax)
 #   --ablation    three runs side by side: front end only, with loop closures, full system with UWB
+#   --profiles, --keyframe-rate, --cloud-step   passed to the processes (see their --help)
+#   --netns P     run the server in network namespace Psrv and robot i in Pr<i> (deploy/netns/run.sh)
 #   --data DIR    where datasets live (default: $COLRIO_DATA or <repo>/out/data)
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-usage() { sed -n '2,15p' "$0" | sed 's/^# \{0,1\}//'; }
+usage() { sed -n '2,18p' "$0" | sed 's/^# \{0,1\}//'; }
 
 [ $# -ge 1 ] || { usage >&2; exit 2; }
 case "$1" in -h|--help) usage; exit 0 ;; esac
 SCENARIO="$1"; shift
-LOOPS=1 UWB=1 ROBOTS=0 DURATION=0 PROFILE=udp LINK="" RATE=0 ABLATION=0
+LOOPS=1 UWB=1 ROBOTS=0 DURATION=0 PROFILE=udp LINK="" RATE=0 ABLATION=0 PROFILES="" KF_RATE="" STEP="" NETNS=""
 DATA="${COLRIO_DATA:-$ROOT/out/data}" OUT=""
 while [ $# -gt 0 ]; do
   case "$1" in
@@ -32,6 +35,10 @@ while [ $# -gt 0 ]; do
     --link) LINK="$2"; shift 2 ;;
     --rate-factor) RATE="$2"; shift 2 ;;
     --ablation) ABLATION=1; shift ;;
+    --profiles) PROFILES="$2"; shift 2 ;;
+    --keyframe-rate) KF_RATE="$2"; shift 2 ;;
+    --cloud-step) STEP="$2"; shift 2 ;;
+    --netns) NETNS="$2"; shift 2 ;;
     --data) DATA="$2"; shift 2 ;;
     --out) OUT="$2"; shift 2 ;;
     -h|--help) usage; exit 0 ;;
@@ -70,18 +77,24 @@ run_mission() {
   local domain=$(( (RANDOM % 200) + 20 ))
   local common=(--domain "$domain" --transport "$PROFILE")
   [ -n "$LINK" ] && common+=(--link "$LINK")
+  [ -n "$PROFILES" ] && common+=(--profiles "$PROFILES")
+  local in_server=() in_robot=()
+  [ -n "$NETNS" ] && in_server=(ip netns exec "${NETNS}srv")
   local server_args=("${common[@]}" --out "$dir/server" --dataset "$DATASET" --max-robots "$ALL_ROBOTS")
   [ "$loops" = 0 ] && server_args+=(--no-loops)
   [ "$uwb" = 0 ] && server_args+=(--no-uwb)
   echo "bench: $NAME, $ROBOTS robots, loops $loops, uwb $uwb, profile $PROFILE, domain $domain -> $dir" >&2
-  "$BUILD/central_server/central_server" "${server_args[@]}" 2> "$dir/server.log" &
+  "${in_server[@]}" "$BUILD/central_server/central_server" "${server_args[@]}" 2> "$dir/server.log" &
   local server=$!
   pids=("$server")
   local r
   for ((r = 0; r < ROBOTS; r++)); do
     local robot_args=("${common[@]}" --robot-id "$r" --dataset "$DATASET" --out "$dir/robot$r" --rate-factor "$RATE")
     [ "$DURATION" != 0 ] && robot_args+=(--duration "$DURATION")
-    "$BUILD/robot_node/robot_node" "${robot_args[@]}" 2> "$dir/robot$r.log" &
+    [ -n "$KF_RATE" ] && robot_args+=(--keyframe-rate-kBps "$KF_RATE")
+    [ -n "$STEP" ] && robot_args+=(--cloud-step "$STEP")
+    [ -n "$NETNS" ] && in_robot=(ip netns exec "${NETNS}r$r")
+    "${in_robot[@]}" "$BUILD/robot_node/robot_node" "${robot_args[@]}" 2> "$dir/robot$r.log" &
     pids+=($!)
   done
   local start=$SECONDS done_count=0

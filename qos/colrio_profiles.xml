@@ -14,6 +14,12 @@
         <!-- Large keyframes are fragmented; bigger socket buffers absorb bursts of fragments. -->
         <sendBufferSize>4194304</sendBufferSize>
         <receiveBufferSize>4194304</receiveBufferSize>
+        <!-- RTPS fragments that fit one radio frame (1500 B MTU, with room for IP/UDP and tunnel
+             headers). With Fast DDS's 64 kB default a 17 kB keyframe is one UDP datagram that IP
+             splits into 12 frames: losing any frame loses the datagram, and the whole of it is
+             resent. At 10 % frame loss keyframe transit went from 432 ms median, 130 s max, to
+             8.5 ms, 0.4 s (docs/QOS.md). -->
+        <maxMessageSize>1400</maxMessageSize>
       </transport_descriptor>
       <transport_descriptor>
         <transport_id>colrio_shm</transport_id>

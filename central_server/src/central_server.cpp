@@ -385,6 +385,7 @@ void CentralServer::write_outputs() {
   summary["rejected"] = rejected;
   summary["traffic"] = qos::traffic_json(traffic_);
   summary["link"] = qos::link_json(qos::participant_link(participant_).get());
+  summary["uptime_s"] = process_.uptime_s();
   const auto estimates = mapper_->estimates();
   const auto& mc = mapper_->counters();
   summary["backend"] = {{"loops",

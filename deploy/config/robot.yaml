@@ -4,7 +4,7 @@ dds:
   domain: 0
   transport: udp                    # udp | shm_udp | discovery_client
   discovery_server: 127.0.0.1:11811
-  keyframe_rate_kBps: 0             # flow-controller budget for keyframes; 0 = unlimited
+  keyframe_rate_kBps: 60            # flow-controller budget for keyframes (this robot's share of the radio); 0 = unlimited
 source: generator                   # synthetic keyframes (the dataset source comes with the simulator)
 generator:
   keyframes: 100

@@ -70,6 +70,13 @@ def svg_lines(path, title, series, unit):
         f.write("\n".join(out))
 
 
+def percentile(sorted_values, q):
+    """Nearest-rank percentile of an ascending list; None when empty."""
+    if not sorted_values:
+        return None
+    return sorted_values[min(len(sorted_values) - 1, int(q * len(sorted_values)))]
+
+
 def mission_report(args):
     run, ds = args.run, args.dataset
     summary = json.load(open(os.path.join(run, "server", "summary.json")))
@@ -91,10 +98,23 @@ def mission_report(args):
         os.symlink(os.path.join(run, f"robot{r}", "odometry.tum"), os.path.join(odo_pair, "est", f"robot_{r}.tum"))
     odometry_pooled = evaluate(args.eval, os.path.join(pair, "gt"), os.path.join(odo_pair, "est"), False)
 
+    # Keyframe transit per robot: reception minus the writer's source timestamp (one host's clock).
+    transit = {}
+    with open(os.path.join(run, "server", "keyframes.csv")) as f:
+        for row in csv.DictReader(f):
+            transit.setdefault(int(row["robot_id"]), []).append(float(row["transit_ms"]))
+    pooled_transit = sorted(t for ts in transit.values() for t in ts)
+
     robots = []
     uplink, downlink = {}, {}
     for r in range(args.robots):
         done = json.load(open(os.path.join(run, f"robot{r}", "done.json")))
+        # Written at shutdown: payload per topic, and with --link what went on the wire.
+        traffic_file = os.path.join(run, f"robot{r}", "traffic.json")
+        traffic = json.load(open(traffic_file)) if os.path.exists(traffic_file) else {"traffic": [], "link": None}
+        payload_sent = sum(t["bytes_sent"] for t in traffic["traffic"])
+        link = traffic["link"]
+        ts = sorted(transit.get(r, []))
         odo = evaluate(args.eval, os.path.join(ds, "ground_truth", f"robot_{r}.tum"),
                        os.path.join(run, f"robot{r}", "odometry.tum"), False)
         with open(os.path.join(run, f"robot{r}", "odometry.csv")) as f:
@@ -132,6 +152,14 @@ def mission_report(args):
             "ranges_sent": done["ranges_sent"],
             "registrations_failed": done["registrations_failed"],
             "data_s": data_s,
+            "keyframe_transit_ms_median": percentile(ts, 0.5),
+            "keyframe_transit_ms_p95": percentile(ts, 0.95),
+            "keyframe_transit_ms_max": ts[-1] if ts else None,
+            "payload_bytes_sent": payload_sent,
+            "wire_bytes_sent": link["bytes_sent"] if link else None,
+            # Over the process's life: the link carries repairs and heartbeats after the data ends.
+            "wire_kBps": link["bytes_sent"] / 1e3 / traffic["uptime_s"] if link and traffic.get("uptime_s") else None,
+            "link": link,
         })
     svg_lines(os.path.join(run, "uplink.svg"), "uplink per robot", uplink, "kB/s")
     svg_lines(os.path.join(run, "downlink.svg"), "downlink per robot", downlink, "kB/s")
@@ -155,7 +183,17 @@ def mission_report(args):
         "ranges_rejected": sum(ranges.get(k, 0) for k in ("low_quality", "too_short", "gated", "unplaceable")),
         "ranges": ranges,
         "real_time_factor": data / wall if wall > 0 else None,
+        "keyframe_transit_ms_median": percentile(pooled_transit, 0.5),
+        "keyframe_transit_ms_p95": percentile(pooled_transit, 0.95),
+        "keyframe_transit_ms_max": pooled_transit[-1] if pooled_transit else None,
+        "server_link": summary.get("link"),
+        "server_uptime_s": summary.get("uptime_s"),
     }
+    # Bytes on the wire (payload, retransmissions, heartbeats, acknowledgements, discovery) over
+    # the payload the robots wrote: what reliability and the protocol cost on this link.
+    if all(x["wire_bytes_sent"] is not None for x in robots) and robots:
+        report["robot_wire_overhead"] = (sum(x["wire_bytes_sent"] for x in robots) /
+                                         max(1, sum(x["payload_bytes_sent"] for x in robots)))
     json.dump(report, open(os.path.join(run, "report.json"), "w"), indent=2)
     swarm_text = (f"**{report['swarm_ate_rmse_m']:.3f} m**" if report["swarm_ate_rmse_m"] is not None
                   else "none (not every robot is in the world frame)")
@@ -173,6 +211,12 @@ def mission_report(args):
         ate = f"{x['ate_rmse_m']:.3f}" if x["ate_rmse_m"] is not None else "-"
         md.append(f"| {x['robot']} | {ate} | {x['odometry_ate_rmse_m']:.3f} | {x['frame_ms_median']:.1f} | "
                   f"{x['uplink_kBps']:.1f} | {x['downlink_kBps']:.2f} | {x['keyframes_sent']} / {x['keyframes_received']} |")
+    if report["keyframe_transit_ms_median"] is not None:
+        md += ["", f"keyframe transit (reception minus source timestamp): median "
+                   f"{report['keyframe_transit_ms_median']:.1f} ms, p95 {report['keyframe_transit_ms_p95']:.1f} ms, "
+                   f"max {report['keyframe_transit_ms_max']:.1f} ms"]
+    if "robot_wire_overhead" in report:
+        md += ["", f"robots' bytes on the wire / payload written: {report['robot_wire_overhead']:.2f}"]
     md += ["", "Plots: trajectories.svg, uplink.svg, downlink.svg"]
     open(os.path.join(run, "report.md"), "w").write("\n".join(md) + "\n")
     print("\n".join(md))

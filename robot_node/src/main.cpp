@@ -53,7 +53,7 @@ int main(int argc, char** argv) {
   app.add_option("--link", link, colrio::qos::kLinkImpairmentHelp);
   app.add_option("--profiles", profiles, "Fast DDS XML QoS profiles (default: qos/colrio_profiles.xml)")
       ->check(CLI::ExistingFile);
-  app.add_option("--keyframe-rate-kBps", keyframe_rate_kBps, "flow-controller budget for keyframes, 0 = unlimited")
+  app.add_option("--keyframe-rate-kBps", keyframe_rate_kBps, "flow-controller budget for keyframes in kB/s, 0 = unlimited (default 60)")
       ->check(CLI::Range(0.0, 1e7));
   app.add_option("-o,--out", out_dir, "directory for corrections.csv and, with a dataset, odometry.csv, "
                  "odometry.tum and done.json (default: none)");

@@ -362,7 +362,9 @@ void RobotNode::run(const std::atomic<bool>& stop) {
   const auto link = qos::participant_link(participant_);
   if (link) spdlog::info("robot {}: impaired link: {}", config_.robot_id, qos::describe_link(*link));
   if (!config_.out_dir.empty()) {  // at shutdown, so retransmissions after the data count too
-    nlohmann::json traffic = {{"traffic", qos::traffic_json(traffic_)}, {"link", qos::link_json(link.get())}};
+    nlohmann::json traffic = {{"uptime_s", process_.uptime_s()},
+                              {"traffic", qos::traffic_json(traffic_)},
+                              {"link", qos::link_json(link.get())}};
     std::ofstream(config_.out_dir + "/traffic.json") << traffic.dump(2) << '\n';
   }
   spdlog::info("robot {}: stopping", config_.robot_id);

@@ -75,7 +75,9 @@ class Mission : public ::testing::Test {
     const std::string name = "robot" + std::to_string(id) + tag;
     std::vector<std::string> argv = {ROBOT_NODE, "--robot-id", std::to_string(id), "--domain", std::to_string(domain_),
                                      "--keyframes", std::to_string(keyframes), "--rate", std::to_string(rate),
-                                     "--robots", "3", "--out", dir_ + "/" + name};
+                                     "--robots", "3", "--out", dir_ + "/" + name,
+                                     // Loopback stress at up to 5 MB/s: no radio budget.
+                                     "--keyframe-rate-kBps", "0"};
     argv.insert(argv.end(), extra.begin(), extra.end());
     return std::make_unique<Process>(argv, dir_ + "/" + name + ".log");
   }

@@ -49,7 +49,10 @@ struct ParticipantConfig {
   std::string profiles_file;                    ///< empty: the default (see default_profiles_file)
   std::string transport = "udp";                ///< udp | shm_udp | discovery_client
   std::string discovery_server = "127.0.0.1:11811";  ///< host:port, for discovery_client
-  double keyframe_rate_kBps = 0.0;              ///< flow-controller budget, 0 = unlimited
+  /// Flow-controller budget of the keyframe writer in kB/s, 0 = unlimited. On by default at the
+  /// per-robot uplink budget: without it a reliable writer on a link slower than its bursts
+  /// resends faster than the link drains and delivery collapses (docs/QOS.md).
+  double keyframe_rate_kBps = 60.0;
   /// When set, every datagram this participant sends over UDPv4 is impaired (even an impairment
   /// of nothing goes through the layer and is counted); unset, the transports are untouched.
   std::optional<LinkImpairment> impairment;
