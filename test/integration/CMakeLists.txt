@@ -17,3 +17,9 @@ add_dependencies(colrio_integration_tests central_server robot_node bad_publishe
 colrio_warnings(colrio_integration_tests)
 gtest_discover_tests(colrio_integration_tests DISCOVERY_TIMEOUT 60
   PROPERTIES LABELS integration TIMEOUT 180)
+
+# deploy/netns/run.sh and the QoS variant tool, end to end (skipped without root or namespaces).
+add_test(NAME NetnsMission.TwoRobotsBehindTbfDeliverEveryKeyframe
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/netns_test.sh ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR})
+set_tests_properties(NetnsMission.TwoRobotsBehindTbfDeliverEveryKeyframe PROPERTIES
+  LABELS integration TIMEOUT 300 SKIP_RETURN_CODE 77)
