@@ -1,5 +1,6 @@
-// colrio_bench pgo: batch pose-graph optimisation of a g2o file (chordal initialisation, then LM),
-// optionally with random outlier loop closures resolved by the robust pipeline.
+// colrio_bench pgo: batch pose-graph optimisation of a g2o file (chordal initialisation, then LM;
+// a 2D file natively in 2D), optionally with random outlier loop closures resolved by the robust
+// pipeline (noise calibrated on the odometry unless --uncalibrated).
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <chrono>
@@ -14,6 +15,7 @@
 #include "colrio/backend/g2o_graph.hpp"
 #include "colrio/backend/gnc.hpp"
 #include "colrio/backend/levenberg_marquardt.hpp"
+#include "colrio/backend/planar_solver.hpp"
 #include "colrio/io/g2o.hpp"
 
 namespace {
@@ -79,6 +81,12 @@ int run_pgo(int argc, char** argv) {
   app.add_option("--seed", seed, "random seed for the outliers");
   app.add_option("--gnc-inner", inner_iterations, "LM iterations per GNC step")->check(CLI::Range(1, 100));
   app.add_flag("--verbose", verbose, "Ceres' full report on stderr");
+  bool planar_as_3d = false;
+  bool uncalibrated = false;
+  app.add_flag("--uncalibrated", uncalibrated,
+               "with outliers: trust the file's information as it is (no noise calibration on the odometry)");
+  app.add_flag("--planar-as-3d", planar_as_3d,
+               "solve a 2D graph as planar 3D poses in Ceres instead of natively in 2D (without outliers)");
   CLI11_PARSE(app, argc, argv);
 
   return bench::run_and_print("pgo", [&] {
@@ -94,6 +102,11 @@ int run_pgo(int argc, char** argv) {
     std::cerr << "pgo: " << graph.poses().size() << " poses, " << graph.num_factors() << " edges, chi2 of the file "
               << graph.chi2() << '\n';
 
+    // The native 2D graph, built like `graph` before the timed span (reading excluded).
+    const bool native_planar = g2o.planar && !planar_as_3d && !robust;
+    backend::PlanarPoseGraph planar;
+    if (native_planar) planar = backend::to_planar_pose_graph(g2o);
+
     const std::clock_t cpu_start = std::clock();
     const auto start = std::chrono::steady_clock::now();
     // Without outliers: chordal initialisation, then LM. With outliers: robust_optimize (GNC-TLS on
@@ -103,17 +116,31 @@ int run_pgo(int argc, char** argv) {
     options.verbose = verbose;
     int iterations = 0;
     int outer_iterations = 0;
+    double noise_scale = 1.0;
     double init_s = 0.0, init_chi2 = 0.0;
     std::string message;
     if (robust) {
       backend::GncOptions gnc;
       gnc.lm = options;
       gnc.inner_iterations = inner_iterations;
+      // The odometry of a g2o file is known inliers with the loop closures' noise: calibrate on it.
+      gnc.calibrate_noise_scale = !uncalibrated;
       const backend::GncSummary s = backend::robust_optimize(graph, gnc);
       iterations = s.lm_iterations;
       outer_iterations = s.outer_iterations;
+      noise_scale = s.noise_scale;
       message = "GNC " + std::to_string(s.outer_iterations) + " outer iterations, " +
                 std::to_string(s.outliers.size()) + " rejected";
+    } else if (native_planar) {
+      // Natively in 2D: 3 unknowns a pose, 2D chordal initialisation, LM over Eigen's sparse Cholesky.
+      backend::planar_chordal_initialization(planar);
+      init_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+      init_chi2 = planar.chi2();
+      const backend::PlanarSolverSummary s = backend::optimize_planar(planar);
+      iterations = s.iterations;
+      for (const auto& [key, pose] : planar.poses) graph.set_pose(key, backend::to_isometry(pose));
+      message = "planar chordal " + std::to_string(init_s) + " s (chi2 " + std::to_string(init_chi2) + "); LM chi2 " +
+                std::to_string(s.final_chi2) + (s.converged ? ", converged" : ", iteration limit");
     } else {
       backend::chordal_initialization(graph);
       init_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
@@ -135,6 +162,7 @@ int run_pgo(int argc, char** argv) {
     out["time_s"] = time_s;
     out["cpu_time_s"] = cpu_s;  // process CPU time of the same span: steadier than wall time on a shared machine
     out["iterations"] = iterations;
+    out["solver"] = native_planar ? "planar LM (Eigen sparse Cholesky)" : "LM (Ceres, SuiteSparse)";
     if (!robust) {
       out["init_time_s"] = init_s;
       out["init_chi2"] = init_chi2;
@@ -153,6 +181,7 @@ int run_pgo(int argc, char** argv) {
       out["inlier_chi2"] = graph.chi2(original);
       out["chi2"] = graph.weighted_chi2();
       out["gnc_outer_iterations"] = outer_iterations;
+      out["noise_scale"] = noise_scale;
     }
     return out;
   });

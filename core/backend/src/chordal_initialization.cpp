@@ -6,7 +6,7 @@
 #include <unordered_map>
 
 #include <Eigen/SVD>
-#include <Eigen/SparseCholesky>
+#include <Eigen/CholmodSupport>
 
 namespace colrio::backend {
 namespace {
@@ -35,7 +35,9 @@ class BlockNormalEquations {
   }
   Eigen::Ref<Eigen::MatrixXd> rhs(std::size_t pose) { return b_.middleRows(row(pose), 3); }
 
-  using Solver = Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>>;
+  // Supernodal: random loop closures (GNC's outliers) make the factor nearly dense, where a
+  // simplicial factorisation is many times slower.
+  using Solver = Eigen::CholmodSupernodalLLT<Eigen::SparseMatrix<double>>;
   /// With `analysed`, the solver's symbolic analysis is reused (same sparsity pattern every call).
   Eigen::MatrixXd solve(const char* what, Solver* reuse = nullptr, bool analysed = false) {
     Eigen::SparseMatrix<double> H(b_.rows(), b_.rows());
