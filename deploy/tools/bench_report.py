@@ -98,7 +98,7 @@ def mission_report(args):
         os.symlink(os.path.join(run, f"robot{r}", "odometry.tum"), os.path.join(odo_pair, "est", f"robot_{r}.tum"))
     odometry_pooled = evaluate(args.eval, os.path.join(pair, "gt"), os.path.join(odo_pair, "est"), False)
 
-    # Keyframe transit per robot: reception minus the writer's source timestamp (one host's clock).
+    # Keyframe transit per robot: taken by the server minus the writer's source timestamp (one host's clock).
     transit = {}
     with open(os.path.join(run, "server", "keyframes.csv")) as f:
         for row in csv.DictReader(f):
@@ -212,7 +212,7 @@ def mission_report(args):
         md.append(f"| {x['robot']} | {ate} | {x['odometry_ate_rmse_m']:.3f} | {x['frame_ms_median']:.1f} | "
                   f"{x['uplink_kBps']:.1f} | {x['downlink_kBps']:.2f} | {x['keyframes_sent']} / {x['keyframes_received']} |")
     if report["keyframe_transit_ms_median"] is not None:
-        md += ["", f"keyframe transit (reception minus source timestamp): median "
+        md += ["", f"keyframe transit (taken by the server minus source timestamp): median "
                    f"{report['keyframe_transit_ms_median']:.1f} ms, p95 {report['keyframe_transit_ms_p95']:.1f} ms, "
                    f"max {report['keyframe_transit_ms_max']:.1f} ms"]
     if "robot_wire_overhead" in report:

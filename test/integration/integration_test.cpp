@@ -143,7 +143,7 @@ TEST_F(Mission, EveryKeyframeArrivesOnceInOrder) {
   EXPECT_EQ(summary["keyframes"], 3 * kKeyframes);
   EXPECT_TRUE(summary["rejected"].empty()) << summary.dump();
 
-  // Payloads are full size: at least 250 kB of cloud per keyframe. Transit (reception minus the
+  // Payloads are full size: at least 250 kB of cloud per keyframe. Transit (taken by the server minus the
   // writer's source timestamp, one host's clock) is non-negative and within the test's minute.
   std::istringstream in(read_file(journal("server")));
   std::string line;

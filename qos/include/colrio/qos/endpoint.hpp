@@ -81,9 +81,12 @@ template <class Msg>
 struct Received {
   Msg msg;
   eprosima::fastdds::dds::InstanceHandle_t publication;  ///< the writer that sent it
-  /// Transit time, reception minus the writer's source timestamp (both system clocks; meaningful
-  /// between processes of one host or with synchronised clocks): queueing in the writer, the flow
-  /// controller, the link and every retransmission, in nanoseconds.
+  /// Transit time: when the reader took the sample minus the writer's source timestamp (system
+  /// clocks; meaningful between processes of one host or with synchronised clocks), so queueing
+  /// in the writer, the flow controller, the link, every retransmission and the reassembly of
+  /// fragments, in nanoseconds. Not SampleInfo::reception_timestamp: for a fragmented sample
+  /// Fast DDS 2.9 stamps the arrival of its first fragment (a 16 kB sample through a 40 kB/s
+  /// link showed 15 ms instead of 400).
   std::int64_t transit_ns = 0;
 };
 
@@ -177,7 +180,9 @@ class Reader : public eprosima::fastdds::dds::DataReaderListener {
       if (!info.valid_data) continue;  // instance state change, no payload
       counter_.received(serialized_size<PubSubType>(item.msg));
       item.publication = info.publication_handle;
-      item.transit_ns = info.reception_timestamp.to_ns() - info.source_timestamp.to_ns();
+      item.transit_ns = std::chrono::duration_cast<std::chrono::nanoseconds>(
+                            std::chrono::system_clock::now().time_since_epoch()).count() -
+                        info.source_timestamp.to_ns();
       {
         std::lock_guard<std::mutex> lock(queue_mutex_);
         queue_.push_back(std::move(item));
