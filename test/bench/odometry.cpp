@@ -25,7 +25,7 @@ int run_odometry(int argc, char** argv) {
   bool no_intensity = false;
   double duration = 0.0;
   colrio::odometry::OdometryConfig config;
-  std::string trajectory_out;
+  std::string trajectory_out, frames_out;
   app.add_option("--dataset", dataset, "dataset directory (colrio_sim output)")->required();
   app.add_option("--robot", robot_id, "robot id")->required();
   app.add_flag("--no-intensity", no_intensity, "geometric correspondences only (the intensity stage off)");
@@ -41,7 +41,18 @@ int run_odometry(int argc, char** argv) {
   app.add_option("--degenerate-sigma", config.degenerate_sigma,
                  "directions the registration constrains worse than this (m or rad) are left to the IMU")
       ->check(CLI::PositiveNumber);
+  app.add_option("--information-scale", config.registration_information_scale,
+                 "scale from the GICP Hessian to the registration's information")
+      ->check(CLI::PositiveNumber);
+  app.add_option("--gicp-iterations", config.gicp.max_iterations, "GICP passes before giving up")
+      ->check(CLI::Range(1, 1000));
+  app.add_option("--turn-bias-scale", config.turn_bias_scale,
+                 "accelerometer bias freedom across turns, in initial bias sigmas (0: off)")
+      ->check(CLI::NonNegativeNumber);
+  app.add_option("--window", config.smoother.window, "keyframes in the fixed-lag smoother")->check(CLI::Range(2, 200));
   app.add_option("--trajectory", trajectory_out, "write the per-sweep odometry as TUM to this file");
+  app.add_option("--frames", frames_out,
+                 "write one CSV line per sweep (registration, fitness, correction against the IMU prediction)");
   CLI11_PARSE(app, argc, argv);
   config.gicp.use_intensity = !no_intensity;
 
@@ -52,6 +63,13 @@ int run_odometry(int argc, char** argv) {
     colrio::io::RobotEventStream events = reader.events(robot_id);
 
     std::vector<colrio::odometry::OdometryFrame> frames;
+    std::FILE* frames_csv = nullptr;
+    if (!frames_out.empty()) {
+      frames_csv = std::fopen(frames_out.c_str(), "w");
+      if (!frames_csv) throw std::runtime_error("cannot write " + frames_out);
+      std::fprintf(frames_csv, "t,registered,keyframe,degenerate,inlier_ratio,fitness,iterations,min_information,"
+                               "d_rx,d_ry,d_rz,d_x,d_y,d_z,vx,vy,vz,bax,bay,baz,ms,warning\n");
+    }
     colrio::io::Trajectory estimate;
     std::vector<double> frame_ms, deskew_ms, preprocess_ms, register_ms, smoother_ms, map_ms, iterations, scan_points, map_points;
     std::size_t keyframes = 0, registered = 0, degenerate = 0, warnings = 0;
@@ -83,6 +101,14 @@ int run_odometry(int argc, char** argv) {
         registered += f.registered;
         degenerate += f.degenerate_directions > 0;
         if (!f.warning.empty() && warnings++ == 0) first_warning = f.warning;
+        if (frames_csv) {
+          std::fprintf(frames_csv, "%.3f,%d,%d,%d,%.4f,%.5f,%d,%.4g", f.t, f.registered, f.keyframe,
+                       f.degenerate_directions, f.inlier_ratio, f.fitness, f.iterations, f.min_information);
+          for (int k = 0; k < 6; ++k) std::fprintf(frames_csv, ",%.5f", f.correction[k]);
+          for (int k = 0; k < 3; ++k) std::fprintf(frames_csv, ",%.4f", f.velocity[k]);
+          for (int k = 0; k < 3; ++k) std::fprintf(frames_csv, ",%.5f", f.accel_bias[k]);
+          std::fprintf(frames_csv, ",%.2f,\"%s\"\n", f.process_ms, f.warning.c_str());
+        }
       }
       if (event.time >= next_progress) {
         std::fprintf(stderr, "odometry: %.0f s of data, %zu sweeps, %zu keyframes, %.1f s elapsed\n",
@@ -91,6 +117,7 @@ int run_odometry(int argc, char** argv) {
       }
     }
     const double wall_s = colrio::bench::ms_since(t0) / 1e3;
+    if (frames_csv) std::fclose(frames_csv);
     if (estimate.empty()) throw std::runtime_error("the odometry produced no pose (is the robot ever at rest?)");
     if (!trajectory_out.empty()) colrio::io::write_tum(trajectory_out, estimate);
 

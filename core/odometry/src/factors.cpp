@@ -2,6 +2,8 @@
 
 #include <stdexcept>
 
+#include <Eigen/Eigenvalues>
+
 #include "colrio/odometry/information.hpp"
 
 namespace colrio::odometry {
@@ -22,15 +24,28 @@ void prepare(Jacobians* J, std::size_t states, int rows) {
 }
 }  // namespace
 
-ImuFactor::ImuFactor(const imu::ImuPreintegrator& pre) : preintegration(pre) {
+ImuFactor::ImuFactor(const imu::ImuPreintegrator& pre, const Matrix3d& extra_accel_bias_covariance)
+    : preintegration(pre) {
   if (pre.intervals() < 1 || !(pre.delta_t() > 0.0))
     throw std::invalid_argument("imu factor: the preintegration holds no samples");
-  // Block diagonal: the white-noise part and the (diagonal) bias random walk, whitened apart so
-  // that their very different scales do not meet in one eigen-decomposition.
+  if (!extra_accel_bias_covariance.allFinite() ||
+      (extra_accel_bias_covariance - extra_accel_bias_covariance.transpose()).cwiseAbs().maxCoeff() > 1e-12 ||
+      extra_accel_bias_covariance.trace() < 0.0 ||
+      Eigen::SelfAdjointEigenSolver<Matrix3d>(extra_accel_bias_covariance).eigenvalues().minCoeff() < -1e-12)
+    throw std::invalid_argument("imu factor: extra accelerometer bias covariance is not symmetric positive semi-definite");
+  // Block diagonal: the white-noise part, the gyro and the accelerometer bias random walks,
+  // whitened apart so that their very different scales do not meet in one eigen-decomposition.
   sqrt_information.setZero();
   sqrt_information.topLeftCorner<9, 9>() = sqrt_information_from_covariance(pre.covariance(), 1e300);
-  sqrt_information.bottomRightCorner<6, 6>().diagonal() =
-      pre.bias_random_walk_covariance().diagonal().cwiseSqrt().cwiseInverse();
+  const Eigen::Matrix<double, 6, 6> walk = pre.bias_random_walk_covariance();
+  sqrt_information.block<3, 3>(9, 9).diagonal() = walk.topLeftCorner<3, 3>().diagonal().cwiseSqrt().cwiseInverse();
+  if (extra_accel_bias_covariance.isZero(0.0)) {
+    sqrt_information.bottomRightCorner<3, 3>().diagonal() =
+        walk.bottomRightCorner<3, 3>().diagonal().cwiseSqrt().cwiseInverse();
+  } else {
+    const Matrix3d accel = walk.bottomRightCorner<3, 3>() + extra_accel_bias_covariance;
+    sqrt_information.bottomRightCorner<3, 3>() = sqrt_information_from_covariance(accel, 1e300);
+  }
 }
 
 Eigen::VectorXd ImuFactor::evaluate(const StateRefs& x, Jacobians* jacobians) const {

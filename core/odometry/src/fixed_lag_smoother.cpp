@@ -20,7 +20,8 @@ void FixedLagSmoother::add_keyframe(Key key, const imu::ImuState& initial_guess)
   last_key_ = key;
 }
 
-void FixedLagSmoother::add_imu(Key i, Key j, const imu::ImuPreintegrator& pre) {
+void FixedLagSmoother::add_imu(Key i, Key j, const imu::ImuPreintegrator& pre,
+                               const Eigen::Matrix3d& extra_accel_bias_covariance) {
   const double ti = graph_.state(i).t, tj = graph_.state(j).t;
   if (std::fabs(pre.start_time() - ti) > config_.time_tolerance ||
       std::fabs(pre.end_time() - tj) > config_.time_tolerance) {
@@ -29,7 +30,7 @@ void FixedLagSmoother::add_imu(Key i, Key j, const imu::ImuPreintegrator& pre) {
         << "] does not span keyframes " << i << " (t = " << ti << ") to " << j << " (t = " << tj << ")";
     throw std::invalid_argument(msg.str());
   }
-  graph_.add("imu", {i, j}, ImuFactor(pre));
+  graph_.add("imu", {i, j}, ImuFactor(pre, extra_accel_bias_covariance));
 }
 
 void FixedLagSmoother::add_pose(Key key, const PoseMeasurement& m, Loss loss) {

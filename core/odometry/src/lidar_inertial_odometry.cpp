@@ -5,11 +5,14 @@
 #include <sstream>
 #include <stdexcept>
 
+#include <Eigen/Eigenvalues>
+
 #include "colrio/geometry/so3.hpp"
 #include "colrio/odometry/factors.hpp"
 #include "colrio/odometry/imu_pose_track.hpp"
 #include "colrio/odometry/information.hpp"
 #include "colrio/odometry/solver.hpp"
+#include "colrio/odometry/turn_bias.hpp"
 
 namespace colrio::odometry {
 
@@ -55,6 +58,7 @@ LidarInertialOdometry::LidarInertialOdometry(const OdometryConfig& config, const
   require(config.registration_information_scale > 0.0, "registration_information_scale must be positive");
   require(config.degenerate_sigma > 0.0, "degenerate_sigma must be positive");
   require(config.alignment_window > 0.0, "alignment_window must be positive");
+  require(config.turn_bias_scale >= 0.0, "turn_bias_scale must be >= 0");
   require(config.map.voxel_size > 0.0, "map voxel_size must be positive");
   require(std::isfinite(gravity) && gravity > 0.0, "gravity must be positive");
   imu_config_.noise = imu::ImuNoise::from_info(robot.imu);
@@ -142,6 +146,7 @@ void LidarInertialOdometry::process(const io::LidarFrame& frame, const io::ImuSa
   auto finish = [&](const std::string& warning) {
     result.world_T_body = pose_of(state_);
     result.velocity = state_.v;
+    result.accel_bias = state_.bias_a;
     result.warning = warning;
     result.process_ms = std::chrono::duration<double, std::milli>(Clock::now() - start).count();
     out.push_back(std::move(result));
@@ -207,6 +212,11 @@ void LidarInertialOdometry::process(const io::LidarFrame& frame, const io::ImuSa
   result.iterations = reg.iterations;
   result.inlier_ratio = reg.inlier_ratio;
   result.fitness = reg.fitness;
+  result.correction = geometry::se3_log(predicted_lidar.inverse() * reg.pose);
+  {
+    const geometry::Matrix6d H = reg.hessian * config_.registration_information_scale;
+    result.min_information = Eigen::SelfAdjointEigenSolver<geometry::Matrix6d>(0.5 * (H + H.transpose())).eigenvalues()[0];
+  }
   std::string warning;
   std::optional<PoseMeasurement> measurement;
   if (reg.accepted) {
@@ -269,10 +279,11 @@ void LidarInertialOdometry::add_keyframe(const imu::ImuState& state, const imu::
   smoother_.add_keyframe(id, state);
   if (id == 0) {
     // Gauge: the odometry frame is the first pose (yaw 0); roll and pitch come from gravity.
-    const double accel_bias_sigma = std::max(robot_.imu.accel_bias_initial_sigma, 0.02);
-    smoother_.add_state_prior(id, {state, diagonal_sqrt_information(1e-3, 1e-3, 0.05, 2e-3, accel_bias_sigma)});
+    smoother_.add_state_prior(id, {state, diagonal_sqrt_information(1e-3, 1e-3, 0.05, 2e-3, initial_accel_bias_sigma())});
   } else if (since_last && since_last->intervals() > 0) {
-    smoother_.add_imu(last_keyframe_id_, id, *since_last);
+    smoother_.add_imu(last_keyframe_id_, id, *since_last,
+                      turn_bias_covariance(last_keyframe_state_.R, since_last->delta_R(),
+                                           config_.turn_bias_scale * initial_accel_bias_sigma()));
   } else {
     // After an IMU gap: no pose information from the IMU, loose velocity, biases held.
     smoother_.add_state_prior(id, {state, diagonal_sqrt_information(0.0, 0.0, 1.0, 1e-3, 1e-2)});
@@ -305,6 +316,10 @@ void LidarInertialOdometry::add_keyframe(const imu::ImuState& state, const imu::
   const Eigen::Matrix3f R = body_T_lidar.linear().cast<float>();
   const Eigen::Vector3f t = body_T_lidar.translation().cast<float>();
   for (auto& p : result.cloud.xyz) p = R * p + t;
+}
+
+double LidarInertialOdometry::initial_accel_bias_sigma() const {
+  return std::max(robot_.imu.accel_bias_initial_sigma, 0.02);
 }
 
 void LidarInertialOdometry::restart_preintegration(double t, const io::ImuSample& after) {

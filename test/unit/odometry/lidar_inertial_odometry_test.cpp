@@ -168,5 +168,8 @@ TEST(LidarInertialOdometry, RejectsAnUnusableConfiguration) {
   config = {};
   config.keyframe_distance = -1.0;
   EXPECT_THROW(odometry::LidarInertialOdometry(config, reader.metadata().robot(0), 9.8), std::invalid_argument);
+  config = {};
+  config.turn_bias_scale = -1.0;
+  EXPECT_THROW(odometry::LidarInertialOdometry(config, reader.metadata().robot(0), 9.8), std::invalid_argument);
   EXPECT_THROW(odometry::LidarInertialOdometry({}, reader.metadata().robot(0), std::nan("")), std::invalid_argument);
 }

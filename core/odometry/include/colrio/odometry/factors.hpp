@@ -40,8 +40,11 @@ struct ImuFactor {
   imu::ImuPreintegrator preintegration;
   Matrix15d sqrt_information;
 
-  /// Throws std::invalid_argument if the preintegration holds no interval.
-  explicit ImuFactor(const imu::ImuPreintegrator& preintegration);
+  /// Throws std::invalid_argument if the preintegration holds no interval, or if
+  /// `extra_accel_bias_covariance` (added to the accelerometer bias random walk over the
+  /// interval, (m/s^2)^2, body frame) is not symmetric positive semi-definite.
+  explicit ImuFactor(const imu::ImuPreintegrator& preintegration,
+                     const Eigen::Matrix3d& extra_accel_bias_covariance = Eigen::Matrix3d::Zero());
   int dimension() const { return kDim; }
   Eigen::VectorXd evaluate(const StateRefs& x, Jacobians* jacobians) const;
 };

@@ -27,7 +27,9 @@ class FixedLagSmoother {
   /// Keys must increase (they order the window); throws std::invalid_argument otherwise.
   void add_keyframe(Key key, const imu::ImuState& initial_guess);
   /// Throws std::invalid_argument unless the preintegration spans exactly state i to state j.
-  void add_imu(Key i, Key j, const imu::ImuPreintegrator& preintegration);
+  /// `extra_accel_bias_covariance`: see ImuFactor.
+  void add_imu(Key i, Key j, const imu::ImuPreintegrator& preintegration,
+               const Eigen::Matrix3d& extra_accel_bias_covariance = Eigen::Matrix3d::Zero());
   /// Scan-to-map registration result for a keyframe (world_T_body).
   void add_pose(Key key, const PoseMeasurement& measurement, Loss loss = {});
   /// Scan-to-scan registration result (i_T_j).

@@ -58,6 +58,16 @@ struct OdometryConfig {
     s.max_fitness_ratio = 0.3;
     return s;
   }();
+  /// Horizontal accelerometer bias freedom across turns (turn_bias.hpp), in units of the first
+  /// keyframe's accelerometer bias sigma (which bounds the map's tilt: sigma_b / g): each IMU
+  /// factor between keyframes gets (scale * sigma_b * dpsi)^2 added to its bias random walk in
+  /// the horizontal plane. Without it (0), tunnel3 robot 0 came back from its U-turn at 76 s
+  /// with its body-x bias 0.019 m/s^2 off and 0.2 m/s too fast for a minute (4.46 % drift over
+  /// the run), and uav10_rings drone 3 (turn-on bias 1 sigma on both horizontal axes) drifted to
+  /// 3.7 m ATE; with 1: 0.19 % and 0.23 %. Scale 1 is the physical value (the tilt a bias of
+  /// one sigma fakes). Drift over tunnel3's first 130 s / drone 3 with 0.5: 0.66 / 0.47 %,
+  /// with 1: 0.21 / 0.23 %, with 2: 0.20 / 0.12 %.
+  double turn_bias_scale = 1.0;
   imu::GravityAlignmentConfig gravity;
   /// Seconds of IMU at rest used for gravity alignment before the first sweep is processed.
   double alignment_window = 1.0;
@@ -68,6 +78,7 @@ struct OdometryFrame {
   double t = 0.0;                                                 ///< sweep end, dataset clock
   Eigen::Isometry3d world_T_body = Eigen::Isometry3d::Identity();  ///< odometry frame
   Eigen::Vector3d velocity = Eigen::Vector3d::Zero();             ///< odometry frame, m/s
+  Eigen::Vector3d accel_bias = Eigen::Vector3d::Zero();           ///< estimate, m/s^2 (body)
   bool keyframe = false;
   std::uint64_t keyframe_id = 0;  ///< valid if keyframe; ids count from 0
   /// Keyframes only: the deskewed scan at scan_voxel in the body frame at t (what is sent).
@@ -78,6 +89,10 @@ struct OdometryFrame {
   double inlier_ratio = 0.0, fitness = 0.0;
   int iterations = 0;
   std::size_t scan_points = 0, map_points = 0;
+  /// GICP's pose minus the IMU prediction, LiDAR frame (rotation, translation), before the
+  /// degenerate directions are removed; and the smallest eigenvalue of the scaled information.
+  geometry::Vector6d correction = geometry::Vector6d::Zero();
+  double min_information = 0.0;
   double process_ms = 0.0;  ///< wall time spent on this sweep
   /// Of which: deskew, voxelisation and covariances, GICP; on keyframes smoother and map update.
   double deskew_ms = 0.0, preprocess_ms = 0.0, register_ms = 0.0, smoother_ms = 0.0, map_ms = 0.0;
@@ -117,6 +132,8 @@ class LidarInertialOdometry {
                     const std::optional<PoseMeasurement>& measurement, const io::ImuSample& after,
                     OdometryFrame& result);
   void restart_preintegration(double t, const io::ImuSample& after);
+  /// Accelerometer bias sigma of the first keyframe's prior: the IMU's turn-on sigma, at least 0.02 m/s^2.
+  double initial_accel_bias_sigma() const;
   std::vector<io::ImuSample> imu_since(double t) const;
 
   OdometryConfig config_;
