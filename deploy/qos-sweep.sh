@@ -1,45 +1,65 @@
 #!/usr/bin/env bash
-# QoS experiments on impaired links: runs the same mission (deploy/bench.sh, real time) once per
-# link and QoS variant, then tabulates keyframe delivery, transit time, bytes on the wire and
-# losses per run (sweep.md, sweep.json). Every link impairs every process's outgoing datagrams
-# inside Fast DDS (robot_node --help, --link), with loss per 1500-byte radio frame; each QoS variant
-# is the shipped QoS with one setting changed. docs/QOS.md reads the results.
+# Missions on impaired links, one per (link, QoS variant), run in real time with deploy/bench.sh
+# and tabulated (sweep.md, sweep.json): keyframes delivered, keyframe transit (median, p95, max),
+# bytes on the wire, losses, swarm ATE and its ratio to the clean run. Every link impairs every
+# process's outgoing datagrams inside Fast DDS (robot_node --help, --link), with loss per
+# 1500-byte radio frame. docs/QOS.md reads the results.
 #
-# Usage: deploy/qos-sweep.sh [--runs LIST] [--netns] [--scenario NAME] [--duration S]
+# Usage: deploy/qos-sweep.sh [SCENARIO] [--study] [--runs LIST] [--netns] [--duration S]
 #                            [--data DIR] [--out DIR]
-#   --runs LIST    comma-separated LINK.VARIANT names (default: the list in RUNS below)
-#                  links: clean, loss5, burst, delay, rate40; variants: shipped, frag64k, hb3s,
-#                  noflow, flow30
-#   --netns        also rate40.shipped and rate40.noflow with the cap enforced by the kernel
-#                  (deploy/netns/run.sh: namespaces, veth and tbf; needs root)
-#   --duration S   seconds of data per run (default 60; a run takes about that plus 40 s)
+#   SCENARIO     default ugv3_campus
+#   (default)    the link grid with the shipped QoS over the whole scenario: loss 0, 5 and 20 %
+#                (and 20 % in bursts), delay 50 and 200 ms, rate 1 Mbit/s and 256 kbit/s per
+#                process, and all of 20 % loss, 200 ms and 256 kbit/s together (about 6 min each)
+#   --study      the QoS study instead: each QoS variant (the shipped QoS with one setting
+#                changed) on the links where it matters, 60 s of data per run
+#   --runs LIST  comma-separated LINK.VARIANT names instead of either list (see LINK and VARIANT)
+#   --netns      also the rate cap enforced by the kernel (deploy/netns/run.sh: namespaces, veth
+#                and tbf; needs root): rate40 with and without the flow controller
+#   --duration S seconds of data per run (0 = all)
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-usage() { sed -n '2,16p' "$0" | sed 's/^# \{0,1\}//'; }
+usage() { sed -n '2,19p' "$0" | sed 's/^# \{0,1\}//'; }
 
-# Each run answers one question: what one QoS setting does on one kind of link.
-RUNS="clean.shipped,clean.noflow,clean.frag64k,loss5.shipped,loss5.frag64k,loss5.hb3s,burst.shipped,\
-burst.frag64k,burst.hb3s,delay.shipped,rate40.shipped,rate40.noflow,rate40.flow30,rate40.frag64k"
-SCENARIO=ugv3_campus DURATION=60
+# The grid of the issue: each impairment alone, then all the worst together.
+GRID="clean.shipped,loss5.shipped,loss20.shipped,burst20.shipped,delay50.shipped,delay200.shipped,\
+rate1M.shipped,rate256k.shipped,worst.shipped"
+# The QoS study: each run answers what one QoS setting does on one kind of link.
+STUDY="clean.shipped,clean.noflow,clean.frag64k,loss5.shipped,loss5.frag64k,loss5.hb3s,loss10.shipped,\
+loss10.frag64k,burst.shipped,burst.frag64k,burst.hb3s,delay.shipped,rate40.shipped,rate40.noflow,rate40.flow30,\
+rate40.frag64k"
+SCENARIO=ugv3_campus RUNS="" DURATION=""
 NETNS=0 DATA="${COLRIO_DATA:-$ROOT/out/data}" OUT="$ROOT/out/qos-sweep"
+STUDY_MODE=0
 while [ $# -gt 0 ]; do
   case "$1" in
-    --scenario) SCENARIO="$2"; shift 2 ;;
+    --study) STUDY_MODE=1; shift ;;
     --duration) DURATION="$2"; shift 2 ;;
     --runs) RUNS="$2"; shift 2 ;;
     --netns) NETNS=1; shift ;;
     --data) DATA="$2"; shift 2 ;;
     --out) OUT="$2"; shift 2 ;;
     -h|--help) usage; exit 0 ;;
-    *) echo "qos-sweep: unknown argument '$1' (see --help)" >&2; exit 2 ;;
+    -*) echo "qos-sweep: unknown argument '$1' (see --help)" >&2; exit 2 ;;
+    *) SCENARIO="$1"; shift ;;
   esac
 done
+if [ "$STUDY_MODE" = 1 ]; then RUNS="${RUNS:-$STUDY}"; DURATION="${DURATION:-60}"
+else RUNS="${RUNS:-$GRID}"; DURATION="${DURATION:-0}"; fi
 
 # The links. mtu=1500B on every one, the clean link included, so that each counts its bytes on
 # the wire and a datagram larger than a frame is lost when any of its frames is (IP fragmentation).
 declare -A LINK=(
   [clean]="mtu=1500B"
+  [loss20]="loss=0.2,mtu=1500B,seed=1"
+  [burst20]="burst=0.0625:0.25,mtu=1500B,seed=1"   # 20 % of frames, in bursts of 4 on average
+  [delay50]="delay=50ms,mtu=1500B"
+  [delay200]="delay=200ms,mtu=1500B"
+  [rate1M]="rate=1Mbit/s,mtu=1500B"
+  [rate256k]="rate=256kbit/s,mtu=1500B"
+  [worst]="loss=0.2,delay=200ms,rate=256kbit/s,mtu=1500B,seed=1"
   [loss5]="loss=0.05,mtu=1500B,seed=1"
+  [loss10]="loss=0.1,mtu=1500B,seed=1"
   [burst]="burst=0.01:0.25,mtu=1500B,seed=1"
   [delay]="delay=50ms,jitter=20ms,mtu=1500B,seed=1"
   [rate40]="rate=40kB/s,queue=64kB,mtu=1500B,seed=1"

@@ -56,15 +56,23 @@ def main(argv):
     for line in open(os.path.join(sweep, "runs.tsv")):
         name, link, variant, setting = line.rstrip("\n").split("\t")
         rows.append(row(sweep, name, link, variant, setting))
+    # Accuracy against the clean run of the same sweep, when there is one and every robot joined.
+    clean = next((r["swarm_ate_m"] for r in rows if r["run"] == "clean.shipped"), None)
+    for r in rows:
+        r["swarm_ate_vs_clean"] = r["swarm_ate_m"] / clean if clean and r["swarm_ate_m"] is not None else None
     json.dump(rows, open(os.path.join(sweep, "sweep.json"), "w"), indent=2)
     md = ["| run | link (every process) | QoS | keyframes sent / received | transit ms median / p95 / max | "
-          "wire / payload | robot wire kB/s | server wire kB/s | datagrams lost | robots seen leaving |",
-          "|---|---|---|---|---|---|---|---|---|---|"]
+          "wire / payload | robot wire kB/s | server wire kB/s | datagrams lost | robots seen leaving | "
+          "swarm ATE m (vs clean) |",
+          "|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
+        ate = "-" if r["swarm_ate_m"] is None else f"{r['swarm_ate_m']:.3f}"
+        if r["swarm_ate_vs_clean"] is not None:
+            ate += f" ({r['swarm_ate_vs_clean']:.2f})"
         md.append(f"| {r['run']} | `{r['link']}` | {r['qos_setting']} | {r['keyframes_sent']} / {r['keyframes_received']} | "
                   f"{fmt(r['transit_ms_median'])} / {fmt(r['transit_ms_p95'])} / {fmt(r['transit_ms_max'])} | "
                   f"{fmt(r['robot_wire_overhead'], 2)} | {fmt(r['robot_wire_kBps'])} | {fmt(r['server_wire_kBps'])} | "
-                  f"{r['datagrams_lost']} | {r['robot_left_events']} |")
+                  f"{r['datagrams_lost']} | {r['robot_left_events']} | {ate} |")
     open(os.path.join(sweep, "sweep.md"), "w").write("\n".join(md) + "\n")
     print("\n".join(md))
     return 0
