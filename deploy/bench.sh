@@ -70,11 +70,25 @@ pids=()
 stop_all() { for p in "${pids[@]}"; do kill -TERM "$p" 2>/dev/null || true; done; wait 2>/dev/null || true; pids=(); }
 trap 'echo; echo "bench: interrupted, stopping every process" >&2; stop_all; exit 130' INT TERM
 
+# A DDS domain no test or other bench on this host holds (the lock files of test/dds_domain.hpp);
+# sets DOMAIN; the lock stays with this shell (and the processes it starts) until they exit.
+reserve_domain() {
+  local start=$((RANDOM % 220)) i d
+  for ((i = 0; i < 220; i++)); do
+    d=$((10 + (start + i) % 220))
+    exec {DOMAIN_FD}>>"/tmp/colrio-dds-domain-$d.lock" || continue
+    if flock -n "$DOMAIN_FD"; then DOMAIN=$d; return 0; fi
+    exec {DOMAIN_FD}>&-
+  done
+  return 1
+}
+
 # One mission: run_mission DIR LOOPS UWB
 run_mission() {
   local dir="$1" loops="$2" uwb="$3"
   rm -rf "$dir" && mkdir -p "$dir"
-  local domain=$(( (RANDOM % 200) + 20 ))
+  reserve_domain || { echo "bench: no free DDS domain (lock files /tmp/colrio-dds-domain-*.lock)" >&2; exit 1; }
+  local domain=$DOMAIN
   local common=(--domain "$domain" --transport "$PROFILE")
   [ -n "$LINK" ] && common+=(--link "$LINK")
   [ -n "$PROFILES" ] && common+=(--profiles "$PROFILES")

@@ -1,5 +1,7 @@
 #include "process.hpp"
 
+#include "../dds_domain.hpp"
+
 #include <csignal>
 #include <cstdlib>
 #include <fstream>
@@ -77,10 +79,6 @@ std::string make_temp_dir(const std::string& prefix) {
   return pattern;
 }
 
-int random_domain() {
-  std::random_device device;
-  std::mt19937 rng(device() ^ static_cast<unsigned>(::getpid()));
-  return 10 + static_cast<int>(rng() % 220);
-}
+int random_domain() { return reserve_dds_domain(); }
 
 }  // namespace colrio::test

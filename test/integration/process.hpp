@@ -37,7 +37,7 @@ std::string read_file(const std::string& path);
 /// A fresh directory under the system temp dir.
 std::string make_temp_dir(const std::string& prefix);
 
-/// A DDS domain id in 10..229 that differs between concurrently running tests.
+/// A DDS domain id in 10..229 that no concurrently running test holds (reserve_dds_domain).
 int random_domain();
 
 }  // namespace colrio::test

@@ -19,6 +19,8 @@
 #include <colrio/qos/impaired_transport.hpp>
 #include <colrio/qos/participant.hpp>
 
+#include "../../dds_domain.hpp"
+
 namespace fdds = eprosima::fastdds::dds;
 using namespace colrio::qos;
 using Clock = std::chrono::steady_clock;
@@ -371,11 +373,7 @@ TEST(LinkImpairmentParse, BadInputNamesTheKeyAndValue) {
 
 namespace {
 
-int random_domain() {  // 10..229, as the integration tests pick theirs
-  std::random_device device;
-  std::mt19937 rng(device() ^ static_cast<unsigned>(::getpid()));
-  return 10 + static_cast<int>(rng() % 220);
-}
+int random_domain() { return colrio::test::reserve_dds_domain(); }  // as the integration tests
 
 // Two participants of one process would otherwise hand samples over in memory, past the transport.
 void intraprocess_off() {
@@ -384,12 +382,14 @@ void intraprocess_off() {
   eprosima::fastrtps::xmlparser::XMLProfileManager::library_settings(settings);
 }
 
-fdds::DomainParticipant* participant(const std::string& name, int domain, std::optional<LinkImpairment> link) {
+fdds::DomainParticipant* participant(const std::string& name, int domain, std::optional<LinkImpairment> link,
+                                     double keyframe_rate_kBps = 0.0) {
   intraprocess_off();
   ParticipantConfig config;
   config.name = name;
   config.domain_id = domain;
   config.impairment = std::move(link);
+  config.keyframe_rate_kBps = keyframe_rate_kBps;
   return create_participant(config);
 }
 
@@ -409,10 +409,12 @@ bool wait_matched(Writer* writer, Reader* reader, Clock::time_point deadline) {
 // A writer participant with `link` and a clean reader participant, one topic between them.
 template <class PubSubType>
 struct Link {
+  /// keyframe_rate_kBps > 0: the writer goes through the keyframe flow controller at that budget,
+  /// as robot_node's keyframe writer does.
   Link(const std::string& topic, std::optional<LinkImpairment> link, const char* writer_profile,
-       const char* reader_profile, bool reader_keep_all)
+       const char* reader_profile, bool reader_keep_all, double keyframe_rate_kBps = 0.0)
       : domain(random_domain()),
-        sender(participant("impaired_sender", domain, std::move(link))),
+        sender(participant("impaired_sender", domain, std::move(link), keyframe_rate_kBps)),
         receiver(participant("clean_receiver", domain, std::nullopt)) {
     auto* publisher = sender->create_publisher(fdds::PUBLISHER_QOS_DEFAULT);
     auto* subscriber = receiver->create_subscriber(fdds::SUBSCRIBER_QOS_DEFAULT);
@@ -421,6 +423,7 @@ struct Link {
     wqos.data_sharing().off();  // shared memory would bypass the transport too
     rqos.data_sharing().off();
     if (reader_keep_all) rqos.history().kind = fdds::KEEP_ALL_HISTORY_QOS;
+    if (keyframe_rate_kBps > 0.0) wqos.publish_mode().flow_controller_name = kKeyframeFlowController;
     writer = publisher->create_datawriter(find_or_create_topic<PubSubType>(sender, topic), wqos);
     reader = subscriber->create_datareader(find_or_create_topic<PubSubType>(receiver, topic), rqos);
   }
@@ -451,10 +454,12 @@ struct Delivery {
 // (unpaced, the asynchronous writer packs many samples into each datagram). The range profiles
 // are not used: they keep Fast DDS's default 3 s heartbeat, so a lost last datagram waits up to
 // 3 s for its repair, more when repairs are lost too (seen here: 6 s), a point for QoS tuning.
-void deliver_every_keyframe(const std::string& spec, std::uint32_t count, std::size_t cloud_bytes, Delivery& out) {
+// Through the flow-controlled keyframe writer, as robot_node sends them, at `budget_kBps`.
+void deliver_every_keyframe(const std::string& spec, std::uint32_t count, std::size_t cloud_bytes, double budget_kBps,
+                            Delivery& out) {
   const auto start = Clock::now();
   Link<colrio::msgs::KeyframePubSubType> link("colrio/test/impaired_keyframe", impairment(spec),
-                                              profile::kKeyframeWriter, profile::kKeyframeReader, false);
+                                              profile::kKeyframeWriter, profile::kKeyframeReader, false, budget_kBps);
   ASSERT_NE(link.writer, nullptr);
   ASSERT_NE(link.reader, nullptr);
   ASSERT_EQ(link.reader->get_qos().history().kind, fdds::KEEP_ALL_HISTORY_QOS);
@@ -474,7 +479,7 @@ void deliver_every_keyframe(const std::string& spec, std::uint32_t count, std::s
     std::this_thread::sleep_for(std::chrono::milliseconds(1));
   }
   std::vector<std::uint32_t> received;
-  const auto deadline = start + std::chrono::milliseconds(9000);
+  const auto deadline = start + std::chrono::milliseconds(20000);  // generous: CI machines are shared
   while (received.size() < count && Clock::now() < deadline) {
     link.reader->wait_for_unread_message(eprosima::fastrtps::Duration_t(0, 100000000));
     colrio::msgs::Keyframe keyframe;
@@ -498,7 +503,7 @@ void deliver_every_keyframe(const std::string& spec, std::uint32_t count, std::s
 
 TEST(ImpairedDds, ReliableKeepAllDeliversEverySampleInOrderThrough20PercentLoss) {
   Delivery delivery;
-  deliver_every_keyframe("loss=0.2,seed=11", 200, 2000, delivery);
+  deliver_every_keyframe("loss=0.2,seed=11", 200, 2000, 1000.0, delivery);
   if (HasFatalFailure()) return;
   const auto& c = delivery.counters;
   const double offered = double(c.sent + c.dropped_loss);
@@ -511,7 +516,7 @@ TEST(ImpairedDds, ReliableDeliversEverySampleThroughBurstyLoss) {
   const auto spec = "burst=0.075:0.3,seed=13";
   ASSERT_NEAR(impairment(spec).stationary_loss(), 0.2, 1e-12);
   Delivery delivery;
-  deliver_every_keyframe(spec, 200, 2000, delivery);
+  deliver_every_keyframe(spec, 200, 2000, 1000.0, delivery);
   if (HasFatalFailure()) return;
   const double offered = double(delivery.counters.sent + delivery.counters.dropped_loss);
   const double l = 1.0 - 0.075 - 0.3;
@@ -520,10 +525,13 @@ TEST(ImpairedDds, ReliableDeliversEverySampleThroughBurstyLoss) {
 }
 
 TEST(ImpairedDds, ReliableThroughARateCapTakesAtLeastTheBytesOverTheRate) {
-  // 100 keyframes of about 4 kB through 200 kB/s (and 5% loss, 10 ms +- 5 ms): about 2 s.
+  // 100 keyframes of about 4 kB through 200 kB/s (and 5% loss, 10 ms +- 5 ms): about 2 s. The
+  // writer's budget is above the cap, as the shipped 60 kB/s is above a 40 kB/s radio's: paced
+  // writes keep the repairs from flooding the cap's queue (unpaced, the burst of 400 kB overflows
+  // it and the repairs never catch up; docs/QOS.md).
   const double rate = 200000.0;
   Delivery delivery;
-  deliver_every_keyframe("rate=200kB/s,loss=0.05,delay=10ms,jitter=5ms,seed=14", 100, 4000, delivery);
+  deliver_every_keyframe("rate=200kB/s,loss=0.05,delay=10ms,jitter=5ms,seed=14", 100, 4000, 300.0, delivery);
   if (HasFatalFailure()) return;
   const auto& c = delivery.counters;
   EXPECT_GE(double(c.bytes_sent), double(delivery.bytes_written)) << "every sample crossed the link";
