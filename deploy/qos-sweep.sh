@@ -71,6 +71,7 @@ declare -A VARIANT=(
   [hb3s]="heartbeat_ms=3000"           # Fast DDS's default heartbeat period
   [noflow]="--keyframe-rate 0"         # keyframe writer without its flow controller
   [flow30]="--keyframe-rate 30"        # flow controller at 30 kB/s instead of the shipped 60
+  [flow24]="--keyframe-rate 24"        # budget below a 256 kbit/s (32 kB/s) link, its overhead included
 )
 for run in ${RUNS//,/ }; do
   l="${run%%.*}" v="${run#*.}"
