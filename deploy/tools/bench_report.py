@@ -142,7 +142,7 @@ def mission_report(args):
             "odometry_drift_percent": next(iter(odo.get("robots", {}).values()), {}).get("drift", {}).get("translation_percent"),
             "aligned": server_robot.get("aligned", False),
             "frame_ms_median": statistics.median(frame_ms) if frame_ms else None,
-            "frame_ms_p95": sorted(frame_ms)[int(0.95 * len(frame_ms))] if frame_ms else None,
+            "frame_ms_p95": percentile(sorted(frame_ms), 0.95),
             "uplink_kBps": up,
             "downlink_kBps": down,
             "uplink_kBps_wall": up_wall,
