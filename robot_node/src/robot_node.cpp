@@ -212,13 +212,17 @@ void RobotNode::publish_keyframe(const odometry::OdometryFrame& frame) {
   const Eigen::Isometry3d prev_T_body =
       has_previous_keyframe_ ? previous_keyframe_pose_.inverse() * frame.world_T_body : Eigen::Isometry3d::Identity();
   kf.prev_T_body(msgs::to_msg(prev_T_body));
-  // Odometry noise model of the relative pose: a floor plus a share of the motion (1% of the
-  // distance, 1 mrad per 0.1 rad turned), the order of the drift the odometry benchmark measures.
+  // Odometry noise model of the relative pose, per axis: a floor plus a share of the motion.
+  // Measured on the whole ugv3_campus mission (colrio_bench graph-check): keyframe-to-keyframe
+  // errors against truth are 3.0 mm and 0.33 mrad RMS per axis for steps of 1 to 2 m and turns up
+  // to 0.2 rad, nearly independent of both; the model states about 1.7x that (5 mm and 0.6 mrad
+  // for a 1 m step turning 0.1 rad) so that harder scenes stay covered. Overstating it (it was
+  // 15 mm and 3 mrad) lets the server bend the odometry to fit range noise.
   const double distance = prev_T_body.translation().norm();
   const double angle = Eigen::AngleAxisd(prev_T_body.linear()).angle();
   Eigen::Matrix<double, 6, 6> cov = Eigen::Matrix<double, 6, 6>::Zero();
-  cov.diagonal().head<3>().setConstant(std::pow(1e-3 + 1e-2 * angle + 1e-3 * distance, 2));
-  cov.diagonal().tail<3>().setConstant(std::pow(5e-3 + 1e-2 * distance, 2));
+  cov.diagonal().head<3>().setConstant(std::pow(2e-4 + 2e-3 * angle + 2e-4 * distance, 2));
+  cov.diagonal().tail<3>().setConstant(std::pow(2e-3 + 3e-3 * distance, 2));
   kf.relative_covariance(msgs::to_msg(cov));
   const Eigen::Vector3d down = frame.world_T_body.linear().transpose() * Eigen::Vector3d(0.0, 0.0, -1.0);
   kf.gravity_body({down.x(), down.y(), down.z()});

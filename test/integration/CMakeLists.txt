@@ -12,8 +12,10 @@ target_compile_definitions(colrio_integration_tests PRIVATE
   CENTRAL_SERVER="$<TARGET_FILE:central_server>" ROBOT_NODE="$<TARGET_FILE:robot_node>"
   BAD_PUBLISHER="$<TARGET_FILE:bad_publisher>" FAST_DISCOVERY_SERVER="${FAST_DISCOVERY_SERVER}"
   COLRIO_SIM="$<TARGET_FILE:colrio_sim_cli>" COLRIO_EVAL_TOOL="$<TARGET_FILE:colrio_eval_cli>"
+  COLRIO_BENCH="$<TARGET_FILE:colrio_bench>"
   COLRIO_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-add_dependencies(colrio_integration_tests central_server robot_node bad_publisher colrio_sim_cli colrio_eval_cli)
+add_dependencies(colrio_integration_tests central_server robot_node bad_publisher colrio_sim_cli colrio_eval_cli
+  colrio_bench)
 colrio_warnings(colrio_integration_tests)
 gtest_discover_tests(colrio_integration_tests DISCOVERY_TIMEOUT 60
   PROPERTIES LABELS integration TIMEOUT 180)

@@ -99,4 +99,15 @@ TEST(DatasetMission, RobotsPublishKeyframesThatTrackTheTruth) {
     ASSERT_FALSE(kf.empty()) << "colrio_eval failed on robot " << r << " keyframes";
     EXPECT_LT(nlohmann::json::parse(kf)["rmse"].get<double>(), 0.15) << "robot " << r << " keyframes on the server";
   }
+  // The noise the graph states is the noise its factors have: the odometry's normalised error
+  // against truth is below 1 (not overconfident) and not far below (an odometry stated several
+  // times noisier than it is lets the graph bend to fit range noise).
+  const std::string check_cmd = std::string(COLRIO_BENCH) + " graph-check --server " + dir + "/server --gt " + dataset +
+                                "/ground_truth > " + dir + "/graph_check.json 2> " + dir + "/graph_check.log";
+  ASSERT_EQ(std::system(check_cmd.c_str()), 0) << read_file(dir + "/graph_check.log");
+  const auto check = nlohmann::json::parse(read_file(dir + "/graph_check.json"));
+  const double odometry_nees = check["factors"]["odometry"]["nees_per_dof_mean"].get<double>();
+  EXPECT_GT(check["factors"]["odometry"]["count"].get<long>(), 3 * 15);
+  EXPECT_LT(odometry_nees, 1.0);
+  EXPECT_GT(odometry_nees, 0.1);
 }

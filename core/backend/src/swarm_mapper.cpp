@@ -70,7 +70,8 @@ SwarmMapper::SwarmMapper(SwarmMapperConfig config)
       places_(place::ScanContextParams{}),
       verifier_(config_.verification) {
   if (config_.submap_neighbours < 0) throw std::invalid_argument("swarm mapper: submap_neighbours must be >= 0");
-  if (!(config_.loop_sigma_m > 0.0) || !(config_.loop_sigma_rad > 0.0) || !(config_.range_sigma > 0.0))
+  if (!(config_.loop_sigma_m > 0.0) || !(config_.loop_sigma_rad > 0.0) || !(config_.loop_gate_sigma_m > 0.0) ||
+      !(config_.loop_gate_sigma_rad > 0.0) || !(config_.range_sigma > 0.0))
     throw std::invalid_argument("swarm mapper: sigmas must be positive");
   if (config_.min_loops_to_align == 0) throw std::invalid_argument("swarm mapper: min_loops_to_align must be >= 1");
 }
@@ -207,8 +208,8 @@ void SwarmMapper::detect_loops(Key query, MapperUpdate& update) {
       // distance travelled in between allows.
       const std::size_t ia = qt.position.at(index_of_key(candidate)), ib = qt.position.at(index_of_key(query));
       const double d = std::abs(qt.travelled[ib] - qt.travelled[ia]);
-      const double st = std::hypot(config_.loop_sigma_m, config_.drift_per_metre * d);
-      const double sr = std::hypot(config_.loop_sigma_rad, 0.1 * config_.drift_per_metre * d);
+      const double st = std::hypot(config_.loop_gate_sigma_m, config_.drift_per_metre * d);
+      const double sr = std::hypot(config_.loop_gate_sigma_rad, 0.1 * config_.drift_per_metre * d);
       const Vector6d e = geometry::se3_log((graph_.pose(candidate).inverse() * graph_.pose(query)).inverse() * loop->a_T_b);
       const double m2 = e.head<3>().squaredNorm() / (sr * sr) + e.tail<3>().squaredNorm() / (st * st);
       if (m2 > chi2_gate) {
@@ -269,8 +270,8 @@ void SwarmMapper::try_align(Trajectory& joining, MapperUpdate& update) {
     for (std::size_t j = i + 1; j < hyps.size(); ++j) {
       const double d = std::abs(hyps[i].along_joining - hyps[j].along_joining) +
                        (hyps[i].other == hyps[j].other ? std::abs(hyps[i].along_other - hyps[j].along_other) : 0.0);
-      const double st = std::hypot(std::sqrt(2.0) * config_.loop_sigma_m, config_.drift_per_metre * d);
-      const double sr = std::hypot(std::sqrt(2.0) * config_.loop_sigma_rad, 0.1 * config_.drift_per_metre * d);
+      const double st = std::hypot(std::sqrt(2.0) * config_.loop_gate_sigma_m, config_.drift_per_metre * d);
+      const double sr = std::hypot(std::sqrt(2.0) * config_.loop_gate_sigma_rad, 0.1 * config_.drift_per_metre * d);
       const Vector6d e = geometry::se3_log(hyps[i].world_T_odom.inverse() * hyps[j].world_T_odom);
       const double m2 = e.head<3>().squaredNorm() / (sr * sr) + e.tail<3>().squaredNorm() / (st * st);
       if (m2 < gate) {

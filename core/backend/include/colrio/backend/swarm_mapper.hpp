@@ -76,8 +76,16 @@ struct SwarmMapperConfig {
   int submap_neighbours = 3;
   LoopVerifierSettings verification;
   /// Added to every verified loop's covariance, metres and radians: the verifier treats points
-  /// as independent and is optimistic, and the keyframe poses it joins are estimates too.
-  double loop_sigma_m = 0.1, loop_sigma_rad = 0.01;
+  /// as independent and is optimistic. Measured on the whole ugv3_campus mission (colrio_bench
+  /// graph-check): accepted loops are off the true relative pose by 3.5 mm / 0.33 mrad (median),
+  /// 7.6 mm at the 90th percentile. A floor far above that (it was 0.1 m) makes loops weaker than
+  /// the odometry and the ranges, and the graph bends to fit range noise (swarm ATE 0.136 m, and
+  /// 0.037 m with the loops' true weight).
+  double loop_sigma_m = 0.01, loop_sigma_rad = 0.001;
+  /// The tolerance with which a loop is compared with the current estimate (intra-robot gate,
+  /// PCM between inter-robot loops), on top of the drift below: it covers the estimate's own
+  /// error where the loop's noise is small.
+  double loop_gate_sigma_m = 0.1, loop_gate_sigma_rad = 0.01;
   /// Inter-robot loops in one consistent set needed before a robot's frame is fixed by them.
   std::size_t min_loops_to_align = 2;
   /// PCM gate for pairs of inter-robot loops, with odometry drift added per metre travelled.

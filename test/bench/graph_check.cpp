@@ -1,0 +1,223 @@
+// colrio_bench graph-check: a mission's final pose graph held against ground truth. For each class
+// of factor (odometry, intra-robot loop, inter-robot loop, UWB range) it asks whether the stated
+// information matches the error the measurement really has (normalised error at the true poses:
+// 1 when consistent, above 1 when the factor is overconfident), and it re-solves the graph with
+// the classes re-weighted, so that a back-end that degrades its odometry can be diagnosed from one
+// recorded run instead of by re-running missions.
+//
+// Input: the server's output directory (graph.g2o, keyframes.csv, ranges.csv) and the dataset's
+// ground_truth directory (robot_N.tum).
+#include <CLI/CLI.hpp>
+#include <cmath>
+#include <fstream>
+#include <iostream>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <set>
+#include <sstream>
+#include <stdexcept>
+
+#include "bench_command.hpp"
+#include "colrio/backend/levenberg_marquardt.hpp"
+#include "colrio/backend/pose_graph.hpp"
+#include "colrio/eval/alignment.hpp"
+#include "colrio/geometry/so3.hpp"
+#include "colrio/io/g2o.hpp"
+#include "colrio/io/trajectory.hpp"
+
+namespace {
+
+using namespace colrio;
+using backend::Key;
+
+struct KeyframeRef {
+  std::uint16_t robot = 0;
+  double stamp = 0.0;
+};
+
+std::vector<std::string> split_csv(const std::string& line) {
+  std::vector<std::string> out;
+  std::stringstream ss(line);
+  for (std::string field; std::getline(ss, field, ',');) out.push_back(field);
+  return out;
+}
+
+// Trajectory ids are handed out in the order robots' first keyframes reach the mapper, which is
+// the order of keyframes.csv; the key packs trajectory << 32 | index.
+std::map<Key, KeyframeRef> read_keyframes(const std::string& path, std::map<std::uint16_t, std::size_t>& trajectory_of) {
+  std::ifstream in(path);
+  if (!in) throw std::runtime_error("cannot read '" + path + "'");
+  std::string line;
+  std::getline(in, line);
+  std::map<std::pair<std::uint16_t, std::uint64_t>, std::size_t> ids;
+  std::map<Key, KeyframeRef> out;
+  for (std::size_t n = 2; std::getline(in, line); ++n) {
+    const auto f = split_csv(line);
+    if (f.size() < 4) throw std::runtime_error(path + ":" + std::to_string(n) + ": fewer than 4 fields");
+    const auto robot = static_cast<std::uint16_t>(std::stoul(f[0]));
+    const auto session = std::stoull(f[1]);
+    const auto it = ids.emplace(std::make_pair(robot, session), ids.size()).first;
+    if (trajectory_of.count(robot) && trajectory_of[robot] != it->second)
+      throw std::runtime_error(path + ": robot " + f[0] + " has several sessions; graph-check takes one per robot");
+    trajectory_of[robot] = it->second;
+    out[(static_cast<Key>(it->second) << 32) | std::stoul(f[2])] = {robot, std::stod(f[3])};
+  }
+  return out;
+}
+
+// Truth at `stamp`, interpolated between the bracketing samples.
+Eigen::Isometry3d truth_at(const io::Trajectory& gt, double stamp) {
+  const auto it = std::lower_bound(gt.stamps.begin(), gt.stamps.end(), stamp);
+  if (it == gt.stamps.end() || it == gt.stamps.begin()) {
+    if (it != gt.stamps.end() && std::abs(*it - stamp) < 1e-6) return gt.poses.front();
+    throw std::runtime_error("no ground truth around t = " + std::to_string(stamp));
+  }
+  const std::size_t k = static_cast<std::size_t>(it - gt.stamps.begin());
+  const double w = (stamp - gt.stamps[k - 1]) / (gt.stamps[k] - gt.stamps[k - 1]);
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() = Eigen::Quaterniond(gt.poses[k - 1].linear())
+                   .slerp(w, Eigen::Quaterniond(gt.poses[k].linear()))
+                   .toRotationMatrix();
+  T.translation() = (1 - w) * gt.poses[k - 1].translation() + w * gt.poses[k].translation();
+  return T;
+}
+
+// Joint ATE: one SE(3) alignment of every keyframe estimate onto truth.
+double joint_ate(const backend::PoseGraph& graph, const std::map<Key, Eigen::Isometry3d>& truth) {
+  Eigen::Matrix3Xd est(3, truth.size()), gt(3, truth.size());
+  std::size_t i = 0;
+  for (const auto& [key, T] : truth) {
+    est.col(i) = graph.pose(key).translation();
+    gt.col(i++) = T.translation();
+  }
+  const eval::Similarity3 S = eval::umeyama(est, gt, false);
+  double sse = 0.0;
+  for (std::size_t c = 0; c < i; ++c)
+    sse += (S.rotation * est.col(static_cast<Eigen::Index>(c)) + S.translation - gt.col(static_cast<Eigen::Index>(c)))
+               .squaredNorm();
+  return std::sqrt(sse / static_cast<double>(i));
+}
+
+struct ClassStats {
+  std::vector<double> nees, translation_error, rotation_error_deg, stated_sigma_m;
+  nlohmann::json json() const {
+    double mean = 0.0;
+    for (const double v : nees) mean += v;
+    return {{"count", nees.size()},
+            {"nees_per_dof_mean", nees.empty() ? 0.0 : mean / static_cast<double>(nees.size())},
+            {"nees_per_dof_median", bench::median(nees)},
+            {"translation_error_m_median", bench::median(translation_error)},
+            {"translation_error_m_p90", bench::quantile(translation_error, 0.9)},
+            {"rotation_error_deg_median", bench::median(rotation_error_deg)},
+            {"stated_sigma_m_median", bench::median(stated_sigma_m)}};
+  }
+};
+
+int run_graph_check(int argc, char** argv) {
+  CLI::App app{"A mission's final pose graph against ground truth: factor consistency and re-weighted solves"};
+  std::string server, gt_dir;
+  double loop_scale = 1.0, odometry_scale = 1.0, range_scale = 1.0;
+  bool no_ranges = false, no_inter = false;
+  app.add_option("--server", server, "central_server output directory (graph.g2o, keyframes.csv, ranges.csv)")
+      ->required();
+  app.add_option("--gt", gt_dir, "ground-truth directory with robot_N.tum")->required();
+  app.add_option("--loop-scale", loop_scale, "multiply every loop closure's information by this in the re-solve")
+      ->check(CLI::PositiveNumber);
+  app.add_option("--odometry-scale", odometry_scale, "multiply every odometry factor's information by this")
+      ->check(CLI::PositiveNumber);
+  app.add_option("--range-scale", range_scale, "multiply every range factor's information by this")
+      ->check(CLI::PositiveNumber);
+  app.add_flag("--no-ranges", no_ranges, "re-solve without the range factors");
+  app.add_flag("--no-inter", no_inter, "re-solve without the inter-robot loops");
+  CLI11_PARSE(app, argc, argv);
+
+  return bench::run_and_print("graph-check", [&]() -> nlohmann::json {
+    std::map<std::uint16_t, std::size_t> trajectory_of;
+    const auto keyframes = read_keyframes(server + "/keyframes.csv", trajectory_of);
+    std::map<std::uint16_t, io::Trajectory> gt;
+    for (const auto& [robot, id] : trajectory_of) gt[robot] = io::read_tum(gt_dir + "/robot_" + std::to_string(robot) + ".tum");
+    const io::G2oGraph g2o = io::read_g2o(server + "/graph.g2o");
+
+    backend::PoseGraph graph;
+    std::map<Key, Eigen::Isometry3d> truth;
+    for (const auto& v : g2o.vertices) {
+      const auto it = keyframes.find(v.id);
+      if (it == keyframes.end()) throw std::runtime_error("vertex " + std::to_string(v.id) + " is not in keyframes.csv");
+      graph.insert(v.id, v.pose);
+      truth[v.id] = truth_at(gt.at(it->second.robot), it->second.stamp);
+    }
+    for (const Key k : g2o.fixed) graph.fix(k);
+    const double ate_file = joint_ate(graph, truth);
+
+    // Each factor's error at the true poses, by class.
+    std::map<std::string, ClassStats> stats;
+    std::map<std::set<Key>, bool> consecutive;  // (a, b) adjacent in one trajectory
+    for (auto it = truth.begin(); it != truth.end(); ++it) {
+      const auto next = std::next(it);
+      if (next != truth.end() && (next->first >> 32) == (it->first >> 32)) consecutive[{it->first, next->first}] = true;
+    }
+    for (const auto& e : g2o.edges) {
+      const bool same = (e.from >> 32) == (e.to >> 32);
+      const std::string cls = consecutive.count({e.from, e.to}) ? "odometry" : same ? "intra_loop" : "inter_loop";
+      backend::BetweenFactor f{e.from, e.to, e.measurement, e.information};
+      const geometry::Vector6d err = f.error(truth.at(e.from), truth.at(e.to));
+      ClassStats& s = stats[cls];
+      s.nees.push_back(err.dot(e.information * err) / 6.0);
+      s.translation_error.push_back(err.tail<3>().norm());
+      s.rotation_error_deg.push_back(err.head<3>().norm() * 180.0 / M_PI);
+      const geometry::Matrix6d cov = e.information.inverse();
+      s.stated_sigma_m.push_back(std::sqrt(cov.bottomRightCorner<3, 3>().trace() / 3.0));
+      const double scale = cls == "odometry" ? odometry_scale : loop_scale;
+      if (cls == "inter_loop" && no_inter) continue;
+      graph.add(backend::BetweenFactor{e.from, e.to, e.measurement, scale * e.information}, cls != "inter_loop");
+    }
+
+    // Ranges: residual at the true poses, per robot pair (a constant per pair is a bias).
+    std::map<std::string, std::vector<double>> by_pair;
+    ClassStats& rs = stats["range"];
+    std::ifstream rin(server + "/ranges.csv");
+    std::string line;
+    std::getline(rin, line);
+    const double range_variance = 0.15 * 0.15;  // SwarmMapperConfig::range_sigma, not in the file
+    while (std::getline(rin, line)) {
+      const auto f = split_csv(line);
+      if (f.size() < 13 || std::stod(f[12]) <= 0.0) continue;
+      const auto ra = static_cast<std::uint16_t>(std::stoul(f[0])), rb = static_cast<std::uint16_t>(std::stoul(f[2]));
+      const Key a = (static_cast<Key>(trajectory_of.at(ra)) << 32) | std::stoul(f[1]);
+      const Key b = (static_cast<Key>(trajectory_of.at(rb)) << 32) | std::stoul(f[3]);
+      backend::RangeFactor r{a, b, std::stod(f[4]), range_variance / range_scale,
+                             Eigen::Vector3d(std::stod(f[5]), std::stod(f[6]), std::stod(f[7])),
+                             Eigen::Vector3d(std::stod(f[8]), std::stod(f[9]), std::stod(f[10]))};
+      const double e = r.error(truth.at(a), truth.at(b));
+      rs.nees.push_back(e * e / range_variance);
+      rs.translation_error.push_back(std::abs(e));
+      by_pair[std::to_string(std::min(ra, rb)) + "-" + std::to_string(std::max(ra, rb))].push_back(e);
+      if (!no_ranges) graph.add(r);
+    }
+    nlohmann::json pairs;
+    for (const auto& [pair, v] : by_pair) {
+      double mean = 0.0, sq = 0.0;
+      for (const double e : v) mean += e;
+      mean /= static_cast<double>(v.size());
+      for (const double e : v) sq += (e - mean) * (e - mean);
+      pairs[pair] = {{"count", v.size()}, {"mean_m", mean}, {"std_m", std::sqrt(sq / static_cast<double>(v.size()))}};
+    }
+
+    const backend::OptimizationSummary s = backend::optimize(graph);
+    const double ate_resolved = joint_ate(graph, truth);
+
+    nlohmann::json out;
+    for (const auto& [cls, st] : stats) out["factors"][cls] = st.json();
+    out["range_residual_at_truth_by_pair"] = pairs;
+    out["ate_file_m"] = ate_file;
+    out["ate_resolved_m"] = ate_resolved;
+    out["resolve"] = {{"loop_scale", loop_scale}, {"odometry_scale", odometry_scale}, {"range_scale", range_scale},
+                      {"ranges", !no_ranges}, {"inter_loops", !no_inter}, {"message", s.message}};
+    return out;
+  });
+}
+
+}  // namespace
+
+COLRIO_BENCH_COMMAND("graph-check", "a mission's pose graph against truth (--server DIR --gt DIR [--loop-scale S])",
+                     run_graph_check);
