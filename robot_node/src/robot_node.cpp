@@ -13,6 +13,7 @@
 #include <colrio/codec/cloud_codec.hpp>
 #include <colrio/io/dataset.hpp>
 #include <colrio/io/trajectory.hpp>
+#include <colrio/lidar/voxel_grid.hpp>
 #include <colrio/msgs/convert.hpp>
 #include <colrio/odometry/lidar_inertial_odometry.hpp>
 #include <colrio/place/descriptor_message.hpp>
@@ -53,6 +54,12 @@ RobotNode::RobotNode(RobotConfig config) : config_(std::move(config)), session_i
     odometry_ = std::make_unique<odometry::LidarInertialOdometry>(odometry, robot, dataset_->metadata().gravity);
   }
   config_.dds.name = "robot_node_" + std::to_string(config_.robot_id);
+  CloudRateOptions rate;
+  rate.budget_bytes_per_s = qos::keyframe_flow_limited(config_.dds) ? 1000.0 * config_.dds.keyframe_rate_kBps : 0.0;
+  rate.base_voxel = config_.dataset.scan_voxel;
+  rate.max_voxel = std::max(rate.max_voxel, rate.base_voxel);
+  cloud_rate_ = CloudRateControl(rate);
+  logged_voxel_ = rate.base_voxel;
   participant_ = qos::create_participant(config_.dds);
   publisher_ = participant_->create_publisher(dds::PUBLISHER_QOS_DEFAULT);
   subscriber_ = participant_->create_subscriber(dds::SUBSCRIBER_QOS_DEFAULT);
@@ -230,10 +237,20 @@ void RobotNode::publish_keyframe(const odometry::OdometryFrame& frame) {
   codec::EncodeOptions options;
   options.codec = config_.dataset.cloud_step_m > 0.0 ? codec::Codec::kQuantized : codec::Codec::kLossless;
   options.step_m = config_.dataset.cloud_step_m > 0.0 ? static_cast<float>(config_.dataset.cloud_step_m) : 0.01f;
-  kf.cloud(codec::encode_cloud(frame.cloud, options));
+  // The odometry's cloud, or a coarser one when the stream would not fit the keyframe budget.
+  const double voxel = cloud_rate_.voxel();
+  if (std::abs(voxel - logged_voxel_) > 0.1 * logged_voxel_) {
+    spdlog::info("robot {}: keyframe clouds at {:.2f} m voxels to fit the {} kB/s keyframe budget", config_.robot_id,
+                 voxel, config_.dds.keyframe_rate_kBps);
+    logged_voxel_ = voxel;
+  }
+  geometry::PointCloud coarse;
+  if (voxel > 1.01 * config_.dataset.scan_voxel) coarse = lidar::voxel_downsample(frame.cloud, voxel);
+  const geometry::PointCloud& cloud = coarse.empty() ? frame.cloud : coarse;
+  kf.cloud(codec::encode_cloud(cloud, options));
   kf.cloud_codec(static_cast<std::uint8_t>(options.codec));
   kf.cloud_step_m(options.codec == codec::Codec::kQuantized ? options.step_m : 0.0f);
-  kf.cloud_point_count(static_cast<std::uint32_t>(frame.cloud.size()));
+  kf.cloud_point_count(static_cast<std::uint32_t>(cloud.size()));
   if (config_.dataset.send_descriptor) {
     const codec::QuantizedDescriptor d =
         place::to_message(place::ScanContext::from_cloud(frame.cloud, place::ScanContextParams{}));
@@ -244,12 +261,24 @@ void RobotNode::publish_keyframe(const odometry::OdometryFrame& frame) {
   }
   if (keyframes_->write(kf)) {
     ++keyframes_sent_;
+    const std::size_t bytes = qos::serialized_size<msgs::KeyframePubSubType>(kf);
+    cloud_rate_.sent(frame.t, kf.cloud().size(), bytes - std::min(bytes, kf.cloud().size()), wire_overhead());
   } else {
     ++write_failures_;
     spdlog::error("robot {}: keyframe {} could not be written", config_.robot_id, frame.keyframe_id);
   }
   has_previous_keyframe_ = true;
   previous_keyframe_pose_ = frame.world_T_body;
+}
+
+double RobotNode::wire_overhead() const {
+  // Bytes on the wire per payload byte, from the link counters when the participant has them;
+  // otherwise the ratio measured on a clean link (docs/QOS.md: 1.24).
+  const auto link = qos::participant_link(participant_);
+  std::uint64_t payload = 0;
+  for (const auto& t : traffic_.snapshot()) payload += t.bytes_sent;
+  if (!link || payload == 0) return 1.25;
+  return static_cast<double>(link->counters().bytes_sent) / static_cast<double>(payload);
 }
 
 void RobotNode::publish_dataset(const std::atomic<bool>& stop) {

@@ -18,6 +18,7 @@
 #include <colrio/qos/endpoint.hpp>
 #include <colrio/qos/process_stats.hpp>
 
+#include "cloud_rate_control.hpp"
 #include "robot_config.hpp"
 
 namespace colrio::io {
@@ -45,6 +46,7 @@ class RobotNode {
   void publish_keyframe(const odometry::OdometryFrame& frame);
   void correction_worker();
   void publish_status();
+  double wire_overhead() const;
 
   RobotConfig config_;
   std::uint32_t session_id_;
@@ -70,6 +72,8 @@ class RobotNode {
   std::unique_ptr<io::DatasetReader> dataset_;
   std::unique_ptr<odometry::LidarInertialOdometry> odometry_;
   bool has_previous_keyframe_ = false;
+  CloudRateControl cloud_rate_;
+  double logged_voxel_ = 0.0;  // the keyframe cloud voxel last reported in the log
   Eigen::Isometry3d previous_keyframe_pose_ = Eigen::Isometry3d::Identity();
 
   std::mutex correction_mutex_;  // guards the applied correction

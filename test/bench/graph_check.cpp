@@ -1,9 +1,10 @@
 // colrio_bench graph-check: a mission's final pose graph held against ground truth. For each class
 // of factor (odometry, intra-robot loop, inter-robot loop, UWB range) it asks whether the stated
 // information matches the error the measurement really has (normalised error at the true poses:
-// 1 when consistent, above 1 when the factor is overconfident), and it re-solves the graph with
-// the classes re-weighted, so that a back-end that degrades its odometry can be diagnosed from one
-// recorded run instead of by re-running missions.
+// 1 when consistent, above 1 when the factor is overconfident) and counts false loops (far from
+// the true relative pose); it re-solves the graph with the classes re-weighted, so that a back-end
+// that degrades its odometry can be diagnosed from one recorded run instead of by re-running
+// missions. Only factors of positive weight are in the file: GNC's outliers are not checked.
 //
 // Input: the server's output directory (graph.g2o, keyframes.csv, ranges.csv) and the dataset's
 // ground_truth directory (robot_N.tum).
@@ -98,8 +99,12 @@ double joint_ate(const backend::PoseGraph& graph, const std::map<Key, Eigen::Iso
   return std::sqrt(sse / static_cast<double>(i));
 }
 
+// A loop this far from the true relative pose joins the wrong places: a false loop.
+constexpr double kFalseLoopMetres = 0.5, kFalseLoopDegrees = 5.0;
+
 struct ClassStats {
   std::vector<double> nees, translation_error, rotation_error_deg, stated_sigma_m;
+  std::size_t false_loops = 0;
   nlohmann::json json() const {
     double mean = 0.0;
     for (const double v : nees) mean += v;
@@ -109,7 +114,8 @@ struct ClassStats {
             {"translation_error_m_median", bench::median(translation_error)},
             {"translation_error_m_p90", bench::quantile(translation_error, 0.9)},
             {"rotation_error_deg_median", bench::median(rotation_error_deg)},
-            {"stated_sigma_m_median", bench::median(stated_sigma_m)}};
+            {"stated_sigma_m_median", bench::median(stated_sigma_m)},
+            {"false", false_loops}};
   }
 };
 
@@ -165,6 +171,7 @@ int run_graph_check(int argc, char** argv) {
       s.nees.push_back(err.dot(e.information * err) / 6.0);
       s.translation_error.push_back(err.tail<3>().norm());
       s.rotation_error_deg.push_back(err.head<3>().norm() * 180.0 / M_PI);
+      if (err.tail<3>().norm() > kFalseLoopMetres || s.rotation_error_deg.back() > kFalseLoopDegrees) ++s.false_loops;
       const geometry::Matrix6d cov = e.information.inverse();
       s.stated_sigma_m.push_back(std::sqrt(cov.bottomRightCorner<3, 3>().trace() / 3.0));
       const double scale = cls == "odometry" ? odometry_scale : loop_scale;

@@ -6,6 +6,7 @@
 #include <colrio/codec/cloud_codec.hpp>
 #include <colrio/qos/config.hpp>
 
+#include "cloud_rate_control.hpp"
 #include "keyframe_generator.hpp"
 #include "range_tagger.hpp"
 #include "robot_config.hpp"
@@ -129,4 +130,49 @@ TEST(RangeTagger, TiesRangesToTheLatestKeyframeWithTheInterpolatedOffset) {
   ASSERT_EQ(out.size(), 1u);
   EXPECT_EQ(out[0].keyframe_index, 0u);
   EXPECT_NEAR(out[0].keyframe_T_body.translation().x(), 1.5, 1e-9);
+}
+
+// A stream whose cloud bytes fall with the square of the voxel, as on surfaces.
+std::size_t cloud_bytes_at(double voxel) { return static_cast<std::size_t>(16000.0 * 0.25 / (voxel * voxel)); }
+
+TEST(CloudRateControl, WithinBudgetTheCloudIsSentAsIs) {
+  robot::CloudRateOptions o;
+  o.budget_bytes_per_s = 60000.0;
+  robot::CloudRateControl c(o);
+  for (int i = 0; i < 100; ++i) {
+    c.sent(0.8 * i, cloud_bytes_at(c.voxel()), 1500, 1.25);  // 21.9 kB/s x 1.25 < 0.8 x 60 kB/s
+    EXPECT_DOUBLE_EQ(c.voxel(), o.base_voxel);
+  }
+}
+
+TEST(CloudRateControl, OverBudgetTheStreamSettlesAtTheBudgetAndRecovers) {
+  robot::CloudRateOptions o;
+  o.budget_bytes_per_s = 28000.0;
+  robot::CloudRateControl c(o);
+  const double overhead = 1.8, interval = 0.8;
+  double t = 0.0;
+  for (int i = 0; i < 200; ++i, t += interval) c.sent(t, cloud_bytes_at(c.voxel()), 1500, overhead);
+  // Payload x overhead fills `fill` of the budget: the voxel that solves it for this stream.
+  const double allowed = o.fill * o.budget_bytes_per_s * interval / overhead;
+  EXPECT_NEAR(c.voxel(), 0.5 * std::sqrt(16000.0 / (allowed - 1500.0)), 1e-3);
+  EXPECT_GT(c.voxel(), 0.6);
+  EXPECT_LE((cloud_bytes_at(c.voxel()) + 1500) * overhead / interval, o.fill * o.budget_bytes_per_s * 1.001);
+  // A faster link (overhead back to clean): the base cloud again.
+  for (int i = 0; i < 200; ++i, t += interval) c.sent(t, cloud_bytes_at(c.voxel()), 1500, 1.0);
+  EXPECT_DOUBLE_EQ(c.voxel(), o.base_voxel);
+}
+
+TEST(CloudRateControl, ABudgetBelowTheRestOfTheKeyframeGivesTheCoarsestCloudAndBadOptionsThrow) {
+  robot::CloudRateOptions o;
+  o.budget_bytes_per_s = 1000.0;
+  robot::CloudRateControl c(o);
+  for (int i = 0; i < 10; ++i) c.sent(0.8 * i, cloud_bytes_at(c.voxel()), 1500, 1.0);
+  EXPECT_DOUBLE_EQ(c.voxel(), o.max_voxel);
+  c.sent(std::nan(""), 1, 1, 1.0);  // ignored
+  EXPECT_DOUBLE_EQ(c.voxel(), o.max_voxel);
+  o.fill = 0.0;
+  EXPECT_THROW(robot::CloudRateControl{o}, std::invalid_argument);
+  o.fill = 0.8;
+  o.max_voxel = 0.1;
+  EXPECT_THROW(robot::CloudRateControl{o}, std::invalid_argument);
 }
