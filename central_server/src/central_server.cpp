@@ -204,7 +204,7 @@ void CentralServer::backend_worker() {
   auto next = std::chrono::steady_clock::now();
   std::deque<backend::MapperKeyframe> keyframes;
   std::deque<backend::MapperRange> ranges;
-  std::size_t logged_loops = 0, logged_attempts = 0;
+  std::size_t logged_loops = 0, logged_attempts = 0, logged_alignments = 0;
   while (!workers_stop_) {
     std::this_thread::sleep_for(20ms);
     if (std::chrono::steady_clock::now() < next) continue;
@@ -220,6 +220,10 @@ void CentralServer::backend_worker() {
     const backend::MapperUpdate u = mapper_->update();
     for (const auto robot : u.newly_aligned) spdlog::info("back-end: robot {} joined the world frame", robot);
     const auto& c = mapper_->counters();
+    if (c.alignments + c.alignments_vetoed_by_ranges != logged_alignments) {
+      spdlog::info("back-end: loop alignment {}", c.last_alignment);
+      logged_alignments = c.alignments + c.alignments_vetoed_by_ranges;
+    }
     if (c.range_alignment_attempts != logged_attempts) {
       spdlog::info("back-end: range alignment {}", c.last_range_alignment);
       logged_attempts = c.range_alignment_attempts;
@@ -227,9 +231,9 @@ void CentralServer::backend_worker() {
     const std::size_t loops = c.intra_accepted + c.inter_accepted;
     if (loops != logged_loops || u.solve_ms > 500.0) {
       spdlog::info("back-end: {} keyframes, loops intra {} / inter {} accepted, {} / {} rejected, {} GNC outliers, "
-                   "{} ranges, solve {:.0f} ms, loops {:.0f} ms",
-                   c.keyframes, c.intra_accepted, c.inter_accepted, c.intra_rejected, c.inter_rejected, c.gnc_outliers,
-                   c.ranges_added, u.solve_ms, u.loops_ms);
+                   "{} ranges ({} GNC outliers), solve {:.0f} ms, loops {:.0f} ms",
+                   c.keyframes, c.intra_accepted, c.inter_accepted, c.intra_rejected, c.inter_rejected,
+                   c.gnc_loop_outliers, c.ranges_added, c.gnc_range_outliers, u.solve_ms, u.loops_ms);
       logged_loops = loops;
     }
     auto estimates = mapper_->estimates();
@@ -398,7 +402,7 @@ void CentralServer::write_outputs() {
                           {"inter_accepted", mc.inter_accepted},
                           {"inter_rejected", mc.inter_rejected},
                           {"inter_waiting", mc.inter_waiting},
-                          {"gnc_outliers", mc.gnc_outliers}}},
+                          {"gnc_outliers", mc.gnc_loop_outliers}}},
                         {"ranges",
                          {{"received", mc.ranges_received},
                           {"added", mc.ranges_added},
@@ -409,10 +413,12 @@ void CentralServer::write_outputs() {
                           {"thinned", mc.ranges_thinned},
                           {"between_keyframes", mc.ranges_between_keyframes},
                           {"unplaceable", mc.ranges_unplaceable},
-                          {"waiting", mc.ranges_waiting}}},
+                          {"waiting", mc.ranges_waiting},
+                          {"gnc_outliers", mc.gnc_range_outliers}}},
                         {"keyframes_without_descriptor", mc.keyframes_without_descriptor},
                         {"alignments", mc.alignments},
                         {"range_alignments", mc.range_alignments},
+                        {"alignments_vetoed_by_ranges", mc.alignments_vetoed_by_ranges},
                         {"range_alignment_attempts", mc.range_alignment_attempts},
                         {"solves", mc.solves}};
   summary["robots"] = nlohmann::json::object();

@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <fstream>
+#include <functional>
 #include <stdexcept>
 #include <string>
 
@@ -244,6 +245,7 @@ void SwarmMapper::try_align(Trajectory& joining, MapperUpdate& update) {
     Eigen::Isometry3d world_T_odom;
     double along_joining, along_other;  // metres travelled at the two ends (for the drift)
     std::size_t other;
+    Eigen::Vector3d joining_position;  // the joining end in its odometry frame
   };
   std::vector<Hypothesis> hyps;
   for (std::size_t i = 0; i < waiting_loops_.size(); ++i) {
@@ -258,7 +260,8 @@ void SwarmMapper::try_align(Trajectory& joining, MapperUpdate& update) {
     const Eigen::Isometry3d other_T_joining = joining_is_b ? l.a_T_b : l.a_T_b.inverse();
     hyps.push_back({i, graph_.pose(ko) * other_T_joining * odom_pose(kj).inverse(),
                     joining.travelled[joining.position.at(index_of_key(kj))],
-                    other.travelled[other.position.at(index_of_key(ko))], other.id});
+                    other.travelled[other.position.at(index_of_key(ko))], other.id,
+                    odom_pose(kj).translation()});
   }
   if (hyps.size() < config_.min_loops_to_align) return;
 
@@ -282,12 +285,51 @@ void SwarmMapper::try_align(Trajectory& joining, MapperUpdate& update) {
   }
   const std::vector<std::size_t> clique = maximum_clique(adjacency, hyps.size() <= 64);
   if (clique.size() < config_.min_loops_to_align) return;
+  // Loops along one straight stretch cannot tell a place from its repetition further along (a
+  // tunnel, a corridor): such a set waits until it spreads in two directions or the UWB ranges
+  // confirm it.
+  Eigen::Vector3d centre = Eigen::Vector3d::Zero();
+  for (const std::size_t c : clique) centre += hyps[c].joining_position;
+  centre /= static_cast<double>(clique.size());
+  Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
+  for (const std::size_t c : clique)
+    scatter += (hyps[c].joining_position - centre) * (hyps[c].joining_position - centre).transpose();
+  const Eigen::Vector3d spread = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(scatter / static_cast<double>(clique.size()))
+                                     .eigenvalues().cwiseMax(0.0).cwiseSqrt();  // ascending
+  const bool along_one_stretch = spread(1) < config_.min_loop_spread_m;
+  if (along_one_stretch && !config_.ranges) return;  // waits for a turn
 
   // The frame: mean of the consistent estimates in the tangent space of the first.
   const Eigen::Isometry3d T0 = hyps[clique.front()].world_T_odom;
   Vector6d mean = Vector6d::Zero();
   for (const std::size_t c : clique) mean += geometry::se3_log(T0.inverse() * hyps[c].world_T_odom);
   const Eigen::Isometry3d world_T_odom = T0 * geometry::se3_exp(mean / static_cast<double>(clique.size()));
+
+  // Repeated structure (a straight tunnel looks the same everywhere) gives sets of false loops
+  // that agree with each other; the UWB ranges to the aligned robots are independent evidence.
+  std::vector<double> clique_along;
+  for (const std::size_t c : clique) clique_along.push_back(hyps[c].along_joining);
+  const RangeCheck check = config_.ranges ? check_ranges(joining, world_T_odom, clique_along) : RangeCheck{};
+  if (along_one_stretch && !check.confirms(config_.min_ranges_to_veto)) return;  // waits for a turn or ranges
+  counters_.last_alignment = "robot " + std::to_string(joining.robot) + ": " + std::to_string(clique.size()) +
+                             " consistent loops with robot " + std::to_string(trajectories_[hyps[clique.front()].other]->robot) +
+                             ", " + std::to_string(check.disagree) + " of " + std::to_string(check.used) +
+                             " ranges disagree (median |residual| " + std::to_string(check.median_residual) + " m)";
+  if (!check.agrees(config_.min_ranges_to_veto)) {
+    counters_.last_alignment += ": refused";
+    std::vector<std::unique_ptr<Loop>> keep;
+    std::vector<bool> in_clique(waiting_loops_.size(), false);
+    for (const std::size_t c : clique) in_clique[hyps[c].loop] = true;
+    for (std::size_t i = 0; i < waiting_loops_.size(); ++i) {
+      if (in_clique[i]) ++counters_.inter_rejected;
+      else keep.push_back(std::move(waiting_loops_[i]));
+    }
+    counters_.inter_waiting = keep.size();
+    waiting_loops_ = std::move(keep);
+    ++counters_.alignments_vetoed_by_ranges;
+    return;
+  }
+  counters_.last_alignment += ": accepted";
 
   for (std::size_t i = 0; i < joining.indices.size(); ++i) {
     const Key k = joining.key_at(i);
@@ -317,6 +359,72 @@ void SwarmMapper::try_align(Trajectory& joining, MapperUpdate& update) {
   ++counters_.alignments;
   update.newly_aligned.push_back(joining.robot);
   graph_changed_ = new_robust_factors_ = true;
+}
+
+Eigen::Vector3d SwarmMapper::antenna(std::uint16_t robot) const {
+  const auto it = config_.antennas.find(robot);
+  return it != config_.antennas.end() ? it->second : Eigen::Vector3d::Zero();
+}
+
+std::optional<std::size_t> SwarmMapper::near_keyframe(const Trajectory& t, double stamp) const {
+  const auto k = std::lower_bound(t.stamps.begin(), t.stamps.end(), stamp);
+  std::optional<std::size_t> best;
+  double best_dt = config_.max_keyframe_offset_s;
+  if (k != t.stamps.end() && *k - stamp <= best_dt) {
+    best = static_cast<std::size_t>(k - t.stamps.begin());
+    best_dt = *k - stamp;
+  }
+  if (k != t.stamps.begin() && stamp - *(k - 1) <= best_dt) best = static_cast<std::size_t>(k - t.stamps.begin()) - 1;
+  return best;
+}
+
+SwarmMapper::RangeCheck SwarmMapper::check_ranges(const Trajectory& joining, const Eigen::Isometry3d& world_T_odom,
+                                                   const std::vector<double>& along) const {
+  // Each range between `joining` (placed by the proposed frame) and an aligned robot (placed by
+  // the graph), both ends interpolated between their bracketing keyframes (off by decimetres on a
+  // curve: small against the tolerance); the tolerance is the range gate plus the joining robot's
+  // drift over the distance to the nearest loop of the set.
+  auto place = [](const Trajectory& t, double stamp, const std::function<Eigen::Isometry3d(std::size_t)>& pose,
+                  std::size_t* nearest) -> std::optional<Eigen::Isometry3d> {
+    if (t.stamps.empty() || stamp < t.stamps.front() || stamp > t.stamps.back()) return std::nullopt;
+    const std::size_t k1 = std::min<std::size_t>(
+        t.stamps.size() - 1,
+        static_cast<std::size_t>(std::upper_bound(t.stamps.begin(), t.stamps.end(), stamp) - t.stamps.begin()));
+    const std::size_t k0 = k1 > 0 ? k1 - 1 : 0;
+    const double span = t.stamps[k1] - t.stamps[k0];
+    const double w = span > 0.0 ? (stamp - t.stamps[k0]) / span : 0.0;
+    *nearest = w < 0.5 ? k0 : k1;
+    return interpolate(pose(k0), pose(k1), w);
+  };
+  RangeCheck check;
+  std::vector<double> residuals;
+  for (const MapperRange& r : pending_ranges_) {
+    const auto it = trajectory_ids_.find({r.robot, r.session});
+    if (it == trajectory_ids_.end()) continue;
+    const Trajectory* measuring = trajectories_[it->second].get();
+    const Trajectory* peer = peer_trajectory(r);
+    if (!peer) continue;
+    const Trajectory* other = measuring == &joining ? peer : peer == &joining ? measuring : nullptr;
+    if (!other || other == &joining || !other->aligned) continue;
+    std::size_t kj = 0, ko = 0;
+    const auto Tj = place(joining, r.stamp, [&](std::size_t k) { return world_T_odom * joining.odom[k]; }, &kj);
+    const auto To = place(*other, r.stamp, [&](std::size_t k) { return graph_.pose(other->key_at(k)); }, &ko);
+    if (!Tj || !To) continue;
+    const Eigen::Vector3d pj = *Tj * antenna(joining.robot), po = *To * antenna(other->robot);
+    double d = 1e300;
+    for (const double a : along) d = std::min(d, std::abs(joining.travelled[kj] - a));
+    const double tolerance = 3.0 * std::sqrt(config_.range_sigma * config_.range_sigma +
+                                             config_.range_gate_sigma * config_.range_gate_sigma +
+                                             std::pow(config_.drift_per_metre * d, 2));
+    residuals.push_back(std::abs((pj - po).norm() - r.distance));
+    if (residuals.back() > tolerance) ++check.disagree;
+  }
+  check.used = residuals.size();
+  if (!residuals.empty()) {
+    std::nth_element(residuals.begin(), residuals.begin() + residuals.size() / 2, residuals.end());
+    check.median_residual = residuals[residuals.size() / 2];
+  }
+  return check;
 }
 
 void SwarmMapper::place_ranges(MapperUpdate& update) {
@@ -360,8 +468,8 @@ void SwarmMapper::place_ranges(MapperUpdate& update) {
       ++counters_.ranges_between_keyframes;
       continue;
     }
-    const Eigen::Vector3d arm_from = r.keyframe_T_body * config_.antennas[r.robot];
-    const Eigen::Vector3d arm_to = (peer->odom[kb].inverse() * peer_body) * config_.antennas[r.peer];
+    const Eigen::Vector3d arm_from = r.keyframe_T_body * antenna(r.robot);
+    const Eigen::Vector3d arm_to = (peer->odom[kb].inverse() * peer_body) * antenna(r.peer);
     RangeFactor f{make_key(from.id, r.keyframe_index), peer->key_at(kb), r.distance,
                   config_.range_sigma * config_.range_sigma, arm_from, arm_to};
     const double e = f.error(graph_.pose(f.from), graph_.pose(f.to));
@@ -410,19 +518,13 @@ void SwarmMapper::try_align_by_ranges(Trajectory& joining, MapperUpdate& update)
     if (!b) continue;
     const Trajectory* reference = a == &joining ? b : b == &joining ? a : nullptr;
     if (!reference || !reference->aligned) continue;
-    auto near_keyframe = [&](const Trajectory& t) {
-      const auto k = std::lower_bound(t.stamps.begin(), t.stamps.end(), r.stamp);
-      const double after = k != t.stamps.end() ? *k - r.stamp : 1e300;
-      const double before = k != t.stamps.begin() ? r.stamp - *(k - 1) : 1e300;
-      return std::min(after, before) <= config_.max_keyframe_offset_s;
-    };
-    if (!near_keyframe(*a) || !near_keyframe(*b)) continue;  // both ends interpolated by align_from_ranges
+    if (!near_keyframe(*a, r.stamp) || !near_keyframe(*b, r.stamp)) continue;  // both ends interpolated by align_from_ranges
     UwbRange u;
     u.time = r.stamp;
     u.range = r.distance;
     u.variance = config_.range_sigma * config_.range_sigma;
-    u.arm_reference = config_.antennas[reference->robot];
-    u.arm_peer = config_.antennas[joining.robot];
+    u.arm_reference = antenna(reference->robot);
+    u.arm_peer = antenna(joining.robot);
     by_reference[reference->id].push_back(u);
   }
   const auto best = std::max_element(by_reference.begin(), by_reference.end(),
@@ -482,7 +584,10 @@ MapperUpdate SwarmMapper::update() {
       GncOptions options = config_.gnc;
       options.warm_start = true;
       const GncSummary s = gnc_tls(graph_, options);
-      counters_.gnc_outliers = s.outliers.size();
+      counters_.gnc_loop_outliers = counters_.gnc_range_outliers = 0;
+      for (const FactorId id : s.outliers)
+        ++(std::holds_alternative<RangeFactor>(graph_.factor(id)) ? counters_.gnc_range_outliers
+                                                                   : counters_.gnc_loop_outliers);
     } else {
       optimize(graph_, config_.gnc.lm);
     }

@@ -8,7 +8,8 @@
 //   update:       for each queued keyframe, Scan Context++ candidates, each verified by GICP
 //                 against a submap around the candidate; intra-robot loops that agree with the
 //                 odometry become known inliers; inter-robot loops between robots not yet in one
-//                 frame wait until a pairwise-consistent set of them (PCM) fixes the joining
+//                 frame wait until a pairwise-consistent set of them (PCM), spread beyond one
+//                 straight stretch and not contradicted by the UWB ranges, fixes the joining
 //                 robot's frame; after that every new loop and range goes to GNC-TLS with the
 //                 rest. Ranges are gated (minimum range, signal quality, chi-square against the
 //                 current estimate) and thinned to one per robot pair and keyframe.
@@ -88,6 +89,14 @@ struct SwarmMapperConfig {
   double loop_gate_sigma_m = 0.1, loop_gate_sigma_rad = 0.01;
   /// Inter-robot loops in one consistent set needed before a robot's frame is fixed by them.
   std::size_t min_loops_to_align = 2;
+  /// Metres: a set of loops spread less than this across its main direction (standard deviation
+  /// of their positions on the joining robot's path) lies along one straight stretch, where
+  /// repeated structure aliases: it waits until a turn or the UWB ranges confirm it.
+  double min_loop_spread_m = 2.0;
+  /// A consistent set of loops is refused when most of at least this many UWB ranges between the
+  /// joining robot and aligned robots disagree with the frame it gives, and confirmed when most
+  /// of them agree.
+  std::size_t min_ranges_to_veto = 5;
   /// PCM gate for pairs of inter-robot loops, with odometry drift added per metre travelled.
   double pcm_probability = 0.99;
   double drift_per_metre = 0.02;
@@ -119,12 +128,14 @@ struct MapperCounters {
   std::map<std::string, std::size_t> verification_rejections;  ///< by LoopDecision
   std::size_t intra_accepted = 0, intra_rejected = 0, inter_accepted = 0, inter_rejected = 0;
   std::size_t inter_waiting = 0;  ///< inter-robot loops kept until their robots share a frame
-  std::size_t gnc_outliers = 0;   ///< loops and ranges GNC weighted zero in the last solve
+  std::size_t gnc_loop_outliers = 0, gnc_range_outliers = 0;  ///< weighted zero by GNC in the last robust solve
   std::size_t ranges_received = 0, ranges_added = 0, ranges_low_quality = 0, ranges_too_short = 0,
               ranges_gated = 0, ranges_thinned = 0, ranges_unplaceable = 0, ranges_waiting = 0,
               ranges_between_keyframes = 0, ranges_invalid = 0;
   std::size_t alignments = 0, range_alignments = 0, range_alignment_attempts = 0;
+  std::size_t alignments_vetoed_by_ranges = 0;  ///< consistent loop sets the ranges contradicted
   std::string last_range_alignment;  ///< outcome of the last attempt, with its figures
+  std::string last_alignment;        ///< the last consistent loop set found, its range check and outcome
   std::size_t solves = 0;
 };
 
@@ -179,6 +190,19 @@ class SwarmMapper {
   void try_align_by_ranges(Trajectory& joining, MapperUpdate& update);
   StampedTrajectory stamped(const Trajectory& t, bool world) const;
   const Trajectory* peer_trajectory(const MapperRange& range) const;
+  Eigen::Vector3d antenna(std::uint16_t robot) const;  ///< lever arm, zero when not configured
+  /// Position of t's keyframe within max_keyframe_offset_s of `stamp`, the nearer if two.
+  std::optional<std::size_t> near_keyframe(const Trajectory& t, double stamp) const;
+  /// The UWB ranges between `joining` and aligned robots against its frame `world_T_odom`;
+  /// `along` are the metres travelled by `joining` at the loops that gave it.
+  struct RangeCheck {
+    std::size_t used = 0, disagree = 0;
+    double median_residual = 0.0;
+    bool agrees(std::size_t min_ranges) const { return used < min_ranges || 2 * disagree <= used; }
+    bool confirms(std::size_t min_ranges) const { return used >= min_ranges && 2 * disagree <= used; }
+  };
+  RangeCheck check_ranges(const Trajectory& joining, const Eigen::Isometry3d& world_T_odom,
+                          const std::vector<double>& along) const;
   Eigen::Isometry3d odom_pose(Key key) const;
 
   SwarmMapperConfig config_;
