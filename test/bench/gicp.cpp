@@ -77,6 +77,8 @@ int run_gicp(int argc, char** argv) {
   app.add_option("--intensity-weight", settings.intensity_weight,
                  "metres equivalent to the full normalised intensity range")
       ->check(CLI::NonNegativeNumber);
+  app.add_option("--covariance-neighbours", settings.covariance_neighbours, "neighbours per point covariance")
+      ->check(CLI::Range(5, reg::KdTree::kMaxK));
   app.add_option("--runs", runs, "timed runs")->check(CLI::Range(1, 10000));
   app.add_flag("--perturb", perturb, "start 0.5 m and 10 deg away from the reference instead of at identity");
   app.add_flag("--no-intensity", no_intensity, "turn the intensity stage off");

@@ -20,8 +20,8 @@ Eigen::Matrix3d plane_regularised(const Eigen::Matrix3d& sample_covariance) {
 
 namespace {
 // Covariances of queries[order[o]] from their k nearest among `support`. Any order is correct; in
-// a spatially coherent one each query is a neighbour of the previous one, whose k-th neighbour
-// distance r then bounds this search: all k lie within r + |q - q_prev|.
+// a spatially coherent one each query is a neighbour of the previous one, whose k neighbours
+// then bound this search: q's k-th nearest is no farther than the farthest of them.
 void covariances_in_order(const std::vector<Eigen::Vector3f>& queries, const std::vector<Eigen::Vector3f>& support,
                           const KdTree& tree, int k, ThreadPool& pool, const std::int32_t* order,
                           std::vector<Eigen::Matrix3d>& covariances) {
@@ -35,20 +35,22 @@ void covariances_in_order(const std::vector<Eigen::Vector3f>& queries, const std
   pool.run(chunks, [&](int chunk) {
     int idx[KdTree::kMaxK];
     float d2[KdTree::kMaxK];
-    float previous_radius = -1.f;
-    Eigen::Vector3f previous_query = Eigen::Vector3f::Zero();
+    bool have_previous = false;
     const std::size_t end = std::min(n, (static_cast<std::size_t>(chunk) + 1) * kChunkSize);
     for (std::size_t o = static_cast<std::size_t>(chunk) * kChunkSize; o < end; ++o) {
       const auto i = order ? static_cast<std::size_t>(order[o]) : o;
       const Eigen::Vector3f& q = queries[i];
       float bound = std::numeric_limits<float>::infinity();
-      if (previous_radius >= 0.f) {
-        const float r = previous_radius + (q - previous_query).norm();
-        bound = r * r * (1.f + 1e-5f) + 1e-12f;  // margin for rounding: the bound must hold
+      if (have_previous) {
+        // The previous query's k neighbours are k points, so the farthest of them from q
+        // bounds q's k-th nearest distance.
+        float farthest = 0.f;
+        for (int j = 0; j < k; ++j)
+          farthest = std::max(farthest, (support[static_cast<std::size_t>(idx[j])] - q).squaredNorm());
+        bound = farthest * (1.f + 1e-5f) + 1e-12f;  // margin for rounding: the bound must hold
       }
-      const int found = tree.knn(q, k, idx, d2, bound);
-      previous_radius = found == k ? std::sqrt(d2[k - 1]) : -1.f;
-      previous_query = q;
+      const int found = tree.knn_unordered(q, k, idx, d2, bound);
+      have_previous = found == k;
       if (found < 5) {
         covariances[i].setIdentity();
         continue;

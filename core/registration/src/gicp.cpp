@@ -39,7 +39,7 @@ Gicp::Gicp(const GicpSettings& settings)
       voxel_grid_(settings.voxel_size > 0.0 ? settings.voxel_size : 1.0) {}
 
 void Gicp::compute_covariances(GicpCloud& cloud) {
-  source_tree_.build(cloud.points);
+  source_tree_.build(cloud.points, pool_);
   estimate_covariances(cloud.points, source_tree_, settings_.covariance_neighbours, pool_,
                        cloud.covariances);
 }

@@ -73,6 +73,50 @@ TEST(KdTree, EmptyAndDuplicatePoints) {
   EXPECT_THROW(tree.knn(Eigen::Vector3f::Zero(), KdTree::kMaxK + 1, idx, d2), std::invalid_argument);
 }
 
+TEST(KdTree, UnorderedKnnFindsTheSameSet) {
+  const auto pts = random_points(3000, 4);
+  const KdTree tree(pts);
+  for (int k : {1, 5, 20, KdTree::kMaxK}) {
+    for (float max_sq : {std::numeric_limits<float>::infinity(), 0.25f}) {
+      for (const auto& q : random_points(100, 5)) {
+        int idx[KdTree::kMaxK], unordered_idx[KdTree::kMaxK];
+        float d2[KdTree::kMaxK], unordered_d2[KdTree::kMaxK];
+        const int found = tree.knn(q, k, idx, d2, max_sq);
+        ASSERT_EQ(tree.knn_unordered(q, k, unordered_idx, unordered_d2, max_sq), found);
+        std::vector<int> sorted(idx, idx + found), unordered(unordered_idx, unordered_idx + found);
+        std::sort(sorted.begin(), sorted.end());
+        std::sort(unordered.begin(), unordered.end());
+        EXPECT_EQ(unordered, sorted);
+        for (int j = 0; j < found; ++j)
+          EXPECT_FLOAT_EQ((pts[static_cast<std::size_t>(unordered_idx[j])] - q).squaredNorm(), unordered_d2[j]);
+      }
+    }
+  }
+}
+
+TEST(KdTree, ParallelBuildGivesTheSameTree) {
+  for (std::size_t n : {std::size_t{5}, std::size_t{100}, std::size_t{5001}}) {
+    const auto pts = random_points(n, 6);
+    const KdTree serial(pts);
+    for (int threads : {2, 3}) {
+      ThreadPool pool(threads);
+      KdTree parallel;
+      parallel.build(pts, pool);
+      EXPECT_EQ(parallel.leaf_order(), serial.leaf_order());
+      for (const auto& q : random_points(50, 7)) {
+        int a[8], b[8];
+        float da[8], db[8];
+        const int found = serial.knn(q, 8, a, da);
+        ASSERT_EQ(parallel.knn(q, 8, b, db), found);
+        for (int j = 0; j < found; ++j) {
+          EXPECT_EQ(a[j], b[j]);
+          EXPECT_EQ(da[j], db[j]);
+        }
+      }
+    }
+  }
+}
+
 TEST(ThreadPool, ReductionIsExactAndThreadCountIndependent) {
   std::vector<double> values(10007);
   std::mt19937 rng(3);
@@ -91,6 +135,32 @@ TEST(ThreadPool, ReductionIsExactAndThreadCountIndependent) {
   EXPECT_EQ(results[0], results[2]);
   EXPECT_NEAR(results[0], std::accumulate(values.begin(), values.end(), 0.0), 1e-3);
   EXPECT_THROW(ThreadPool(0), std::invalid_argument);
+}
+
+TEST(Covariance, MatchesBruteForceNeighbours) {
+  // The search is bounded by the previous query's neighbours and returns them unordered; the
+  // covariances must still be those of the exact k nearest.
+  const auto pts = random_points(1500, 8);
+  const KdTree tree(pts);
+  ThreadPool pool(2);
+  std::vector<Eigen::Matrix3d> covs;
+  const int k = 20;
+  estimate_covariances(pts, tree, k, pool, covs);
+  ASSERT_EQ(covs.size(), pts.size());
+  for (std::size_t i = 0; i < pts.size(); i += 7) {
+    std::vector<std::pair<float, std::size_t>> brute;
+    for (std::size_t j = 0; j < pts.size(); ++j) brute.emplace_back((pts[j] - pts[i]).squaredNorm(), j);
+    std::partial_sort(brute.begin(), brute.begin() + k, brute.end());
+    Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+    for (int j = 0; j < k; ++j) mean += pts[brute[static_cast<std::size_t>(j)].second].cast<double>();
+    mean /= k;
+    Eigen::Matrix3d sample = Eigen::Matrix3d::Zero();
+    for (int j = 0; j < k; ++j) {
+      const Eigen::Vector3d d = pts[brute[static_cast<std::size_t>(j)].second].cast<double>() - mean;
+      sample += d * d.transpose();
+    }
+    EXPECT_LT((covs[i] - plane_regularised(sample / k)).norm(), 1e-6) << "point " << i;
+  }
 }
 
 TEST(Covariance, PlaneRegularisationKeepsTheNormal) {
