@@ -6,7 +6,7 @@
 #
 # Usage: deploy/bench.sh SCENARIO [--no-uwb] [--no-loops] [--robots N] [--duration S]
 #                        [--profile udp|shm_udp] [--link SPEC] [--rate-factor F] [--ablation]
-#                        [--profiles XML] [--keyframe-rate KBPS] [--cloud-step M] [--netns PREFIX]
+#                        [--profiles XML] [--keyframe-rate KBPS] [--uplink KBPS] [--cloud-step M] [--netns PREFIX]
 #                        [--data DIR] [--out DIR]
 #   SCENARIO      name under deploy/scenarios (ugv3_campus, uav10_rings, tunnel3, archway3) or a YAML path
 #   --robots N    only the first N robots of the scenario
@@ -14,6 +14,7 @@
 #   --link SPEC   link impairment for every process (robot_node --help lists the syntax)
 #   --ablation    three runs side by side: front end only, with loop closures, full system with UWB
 #   --profiles, --keyframe-rate, --cloud-step   passed to the processes (see their --help)
+#   --uplink KBPS the robots' radio rate: keyframe clouds are coarsened to fit it (robot_node --uplink-kBps)
 #   --netns P     run the server in network namespace Psrv and robot i in Pr<i> (deploy/netns/run.sh)
 #   --data DIR    where datasets live (default: $COLRIO_DATA or <repo>/out/data)
 set -euo pipefail
@@ -23,7 +24,7 @@ usage() { sed -n '2,18p' "$0" | sed 's/^# \{0,1\}//'; }
 [ $# -ge 1 ] || { usage >&2; exit 2; }
 case "$1" in -h|--help) usage; exit 0 ;; esac
 SCENARIO="$1"; shift
-LOOPS=1 UWB=1 ROBOTS=0 DURATION=0 PROFILE=udp LINK="" RATE=0 ABLATION=0 PROFILES="" KF_RATE="" STEP="" NETNS=""
+LOOPS=1 UWB=1 ROBOTS=0 DURATION=0 PROFILE=udp LINK="" RATE=0 ABLATION=0 PROFILES="" KF_RATE="" UPLINK="" STEP="" NETNS=""
 DATA="${COLRIO_DATA:-$ROOT/out/data}" OUT=""
 while [ $# -gt 0 ]; do
   case "$1" in
@@ -38,6 +39,7 @@ while [ $# -gt 0 ]; do
     --profiles) PROFILES="$2"; shift 2 ;;
     --keyframe-rate) KF_RATE="$2"; shift 2 ;;
     --cloud-step) STEP="$2"; shift 2 ;;
+    --uplink) UPLINK="$2"; shift 2 ;;
     --netns) NETNS="$2"; shift 2 ;;
     --data) DATA="$2"; shift 2 ;;
     --out) OUT="$2"; shift 2 ;;
@@ -107,6 +109,7 @@ run_mission() {
     [ "$DURATION" != 0 ] && robot_args+=(--duration "$DURATION")
     [ -n "$KF_RATE" ] && robot_args+=(--keyframe-rate-kBps "$KF_RATE")
     [ -n "$STEP" ] && robot_args+=(--cloud-step "$STEP")
+    [ -n "$UPLINK" ] && robot_args+=(--uplink-kBps "$UPLINK")
     [ -n "$NETNS" ] && in_robot=(ip netns exec "${NETNS}r$r")
     "${in_robot[@]}" "$BUILD/robot_node/robot_node" "${robot_args[@]}" 2> "$dir/robot$r.log" &
     pids+=($!)

@@ -73,7 +73,7 @@ declare -A VARIANT=(
   [noflow]="--keyframe-rate 0"         # keyframe writer without its flow controller
   [flow30]="--keyframe-rate 30"        # flow controller at 30 kB/s instead of the shipped 60
   [flow24]="--keyframe-rate 24"        # budget below a 256 kbit/s (32 kB/s) link, its overhead included
-  [radio28]="--keyframe-rate 28"       # the robots told their 256 kbit/s radio: budget 28 kB/s, clouds fitted to it
+  [uplink32]="--uplink 32"             # the robots told their 256 kbit/s radio: clouds fitted to it
 )
 for run in ${RUNS//,/ }; do
   l="${run%%.*}" v="${run#*.}"

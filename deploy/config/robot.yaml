@@ -12,4 +12,5 @@ generator:
   rate_hz: 10
   robots: 3                         # swarm size, for ranges to peers
 status_period_s: 1.0
+# uplink_kBps: 32                     # the radio's rate for this robot: keyframe clouds are coarsened to fit it (0 = unknown)
 # out_dir: robot0_out               # corrections.csv is written here when set

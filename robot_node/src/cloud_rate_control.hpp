@@ -1,22 +1,21 @@
 #pragma once
-// Fits the keyframe stream into the keyframe writer's byte budget by sending coarser clouds.
+// Fits the keyframe stream into the robot's uplink (its radio's rate) by sending coarser clouds.
 //
 // A keyframe's cloud is most of its bytes, and its size falls with the square of the voxel edge
 // (points on surfaces). The controller keeps running means of the bytes per keyframe, with the
 // cloud's share scaled back to the base voxel, and of the mission time between keyframes; before
 // each keyframe it picks the smallest voxel whose predicted rate, times the wire overhead (RTPS
-// headers and repairs: bytes on the wire per payload byte), fills at most `fill` of the budget.
+// headers and repairs: bytes on the wire per payload byte), fills at most `fill` of the uplink.
 // Rates are per second of mission time, so a dataset replayed faster than real time is measured
-// as if it ran in real time. Within budget it sends the base cloud unchanged: on a radio that
-// cannot carry the stream (a budget below payload x overhead leaves the writer's queue to grow
-// without end, and Fast DDS then finishes almost no fragmented sample), it sends fewer points
-// instead of sending keyframes late.
+// as if it ran in real time. Within the uplink it sends the base cloud unchanged. The keyframe
+// flow controller is not the place for this: at a budget near the stream's rate Fast DDS 2.9
+// interleaves the waiting samples' fragments and finishes almost none (docs/QOS.md).
 #include <cstddef>
 
 namespace colrio::robot {
 
 struct CloudRateOptions {
-  double budget_bytes_per_s = 0.0;  ///< the keyframe writer's flow-controller budget; 0: no control
+  double budget_bytes_per_s = 0.0;  ///< the uplink, bytes per second; 0: unknown, no control
   double base_voxel = 0.5;          ///< metres: the cloud as the odometry keeps it
   double max_voxel = 2.0;           ///< metres: coarser clouds no longer verify loops
   double fill = 0.8;                ///< share of the budget the stream may use (bursts, status, acks)

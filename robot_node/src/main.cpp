@@ -23,7 +23,7 @@ int main(int argc, char** argv) {
                "and publishes NodeStatus at 1 Hz. Stops cleanly on SIGINT/SIGTERM."};
   std::string config_path, source, transport, discovery_server, profiles, out_dir, link, log_level = "info";
   int robot_id = -1, domain = -1, keyframes = -1, points = -1, robots = -1;
-  double rate = -1.0, keyframe_rate_kBps = -1.0, rate_factor = -1.0, duration = -1.0, cloud_step = -1.0;
+  double rate = -1.0, keyframe_rate_kBps = -1.0, uplink_kBps = -1.0, rate_factor = -1.0, duration = -1.0, cloud_step = -1.0;
   std::string dataset_dir;
   bool no_intensity = false;
   app.add_option("-c,--config", config_path, "YAML configuration file (see deploy/config/robot.yaml)")
@@ -54,6 +54,9 @@ int main(int argc, char** argv) {
   app.add_option("--profiles", profiles, "Fast DDS XML QoS profiles (default: qos/colrio_profiles.xml)")
       ->check(CLI::ExistingFile);
   app.add_option("--keyframe-rate-kBps", keyframe_rate_kBps, "flow-controller budget for keyframes in kB/s, 0 = unlimited (default 60)")
+      ->check(CLI::Range(0.0, 1e7));
+  app.add_option("--uplink-kBps", uplink_kBps, "kB/s this robot's radio carries, 0 = unknown (default): keyframe "
+                 "clouds are coarsened to fit it")
       ->check(CLI::Range(0.0, 1e7));
   app.add_option("-o,--out", out_dir, "directory for corrections.csv and, with a dataset, odometry.csv, "
                  "odometry.tum and done.json (default: none)");
@@ -86,6 +89,7 @@ int main(int argc, char** argv) {
     if (!link.empty()) config.dds.impairment = colrio::qos::parse_link_impairment(link);
     if (!profiles.empty()) config.dds.profiles_file = profiles;
     if (keyframe_rate_kBps >= 0.0) config.dds.keyframe_rate_kBps = keyframe_rate_kBps;
+    if (uplink_kBps >= 0.0) config.uplink_kBps = uplink_kBps;
     if (!out_dir.empty()) config.out_dir = out_dir;
     colrio::robot::check_robot_config(config);
     spdlog::set_pattern("[%H:%M:%S.%e] [robot " + std::to_string(config.robot_id) + "] [%l] %v");

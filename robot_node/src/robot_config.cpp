@@ -25,6 +25,7 @@ RobotConfig load_robot_config(const std::string& path) {
   ds.read("cloud_step_m", config.dataset.cloud_step_m);
   ds.read("send_descriptor", config.dataset.send_descriptor);
   ds.reject_unknown_keys();
+  root.read("uplink_kBps", config.uplink_kBps);
   root.read("out_dir", config.out_dir);
   root.read("status_period_s", config.status_period_s);
   root.reject_unknown_keys();
@@ -38,6 +39,7 @@ RobotConfig load_robot_config(const std::string& path) {
 
 void check_robot_config(const RobotConfig& c) {
   if (c.robot_id >= 65535) throw qos::ConfigError("key 'robot_id': 65535 is reserved for the server");
+  if (!(c.uplink_kBps >= 0.0) || c.uplink_kBps > 1e7) throw qos::ConfigError("key 'uplink_kBps': must be in [0, 1e7] kB/s");
   if (c.source != "generator" && c.source != "dataset")
     throw qos::ConfigError("key 'source': '" + c.source + "' is not a known source (generator, dataset)");
   if (c.source == "dataset") {

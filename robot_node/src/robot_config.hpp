@@ -33,6 +33,9 @@ struct RobotConfig {
   std::string source = "generator";  ///< generator (synthetic keyframes) or dataset
   GeneratorConfig generator;
   DatasetSourceConfig dataset;
+  /// kB/s the robot's radio carries for it, 0 = unknown. When set, keyframe clouds are coarsened
+  /// so that the stream, with its measured wire overhead, fits it (cloud_rate_control.hpp).
+  double uplink_kBps = 0.0;
   std::string out_dir;               ///< when set, corrections.csv is written here
   double status_period_s = 1.0;
 };

@@ -55,7 +55,7 @@ RobotNode::RobotNode(RobotConfig config) : config_(std::move(config)), session_i
   }
   config_.dds.name = "robot_node_" + std::to_string(config_.robot_id);
   CloudRateOptions rate;
-  rate.budget_bytes_per_s = qos::keyframe_flow_limited(config_.dds) ? 1000.0 * config_.dds.keyframe_rate_kBps : 0.0;
+  rate.budget_bytes_per_s = 1000.0 * config_.uplink_kBps;
   rate.base_voxel = config_.dataset.scan_voxel;
   rate.max_voxel = std::max(rate.max_voxel, rate.base_voxel);
   cloud_rate_ = CloudRateControl(rate);
@@ -240,8 +240,8 @@ void RobotNode::publish_keyframe(const odometry::OdometryFrame& frame) {
   // The odometry's cloud, or a coarser one when the stream would not fit the keyframe budget.
   const double voxel = cloud_rate_.voxel();
   if (std::abs(voxel - logged_voxel_) > 0.1 * logged_voxel_) {
-    spdlog::info("robot {}: keyframe clouds at {:.2f} m voxels to fit the {} kB/s keyframe budget", config_.robot_id,
-                 voxel, config_.dds.keyframe_rate_kBps);
+    spdlog::info("robot {}: keyframe clouds at {:.2f} m voxels to fit the {} kB/s uplink", config_.robot_id, voxel,
+                 config_.uplink_kBps);
     logged_voxel_ = voxel;
   }
   geometry::PointCloud coarse;

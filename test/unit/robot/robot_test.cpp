@@ -32,7 +32,8 @@ std::string error_of(const std::string& yaml) {
 TEST(RobotConfig, ReadsEveryKey) {
   const auto c = robot::load_robot_config(write_temp(
       "robot_id: 2\ndds: {domain: 9}\nsource: generator\n"
-      "generator: {keyframes: 5, points: 100, rate_hz: 2.5, robots: 4}\nout_dir: o\nstatus_period_s: 2\n"));
+      "generator: {keyframes: 5, points: 100, rate_hz: 2.5, robots: 4}\nout_dir: o\nstatus_period_s: 2\n"
+      "uplink_kBps: 32\n"));
   EXPECT_EQ(c.robot_id, 2);
   EXPECT_EQ(c.dds.domain_id, 9);
   EXPECT_EQ(c.generator.keyframes, 5u);
@@ -41,12 +42,14 @@ TEST(RobotConfig, ReadsEveryKey) {
   EXPECT_EQ(c.generator.robots, 4);
   EXPECT_EQ(c.out_dir, "o");
   EXPECT_DOUBLE_EQ(c.status_period_s, 2.0);
+  EXPECT_DOUBLE_EQ(c.uplink_kBps, 32.0);
 }
 
 TEST(RobotConfig, ErrorsNameTheKey) {
   EXPECT_NE(error_of("robot_id: -1\n").find("key 'robot_id'"), std::string::npos) << error_of("robot_id: -1\n");
   EXPECT_NE(error_of("robot_id: 65535\n").find("reserved for the server"), std::string::npos);
   EXPECT_NE(error_of("source: lidar\n").find("key 'source'"), std::string::npos);
+  EXPECT_NE(error_of("uplink_kBps: -1\n").find("key 'uplink_kBps'"), std::string::npos);
   EXPECT_NE(error_of("generator: {rate_hz: 0}\n").find("generator.rate_hz"), std::string::npos);
   EXPECT_NE(error_of("generator: {points: 0}\n").find("generator.points"), std::string::npos);
   EXPECT_NE(error_of("robot_id: 3\ngenerator: {robots: 3}\n").find("generator.robots"), std::string::npos);
