@@ -74,6 +74,7 @@ declare -A VARIANT=(
   [flow30]="--keyframe-rate 30"        # flow controller at 30 kB/s instead of the shipped 60
   [flow24]="--keyframe-rate 24"        # budget below a 256 kbit/s (32 kB/s) link, its overhead included
   [uplink32]="--uplink 32"             # the robots told their 256 kbit/s radio: clouds fitted to it
+  [uplink24]="--uplink 24"             # the same with a quarter of the radio kept free
 )
 for run in ${RUNS//,/ }; do
   l="${run%%.*}" v="${run#*.}"
