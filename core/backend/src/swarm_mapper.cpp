@@ -176,19 +176,21 @@ std::optional<SwarmMapper::Loop> SwarmMapper::verify(Key query, Key candidate, d
     ++counters_.verification_rejections[to_string(v.decision)];
     return std::nullopt;
   }
-  Matrix6d covariance = v.covariance;
+  return Loop{candidate, query, v.candidate_T_query, loop_information(v.covariance)};
+}
+
+Matrix6d SwarmMapper::loop_information(const Matrix6d& verifier_covariance) const {
+  Matrix6d covariance = verifier_covariance;
   covariance.diagonal().head<3>().array() += config_.loop_sigma_rad * config_.loop_sigma_rad;
   covariance.diagonal().tail<3>().array() += config_.loop_sigma_m * config_.loop_sigma_m;
-  Matrix6d information = covariance.inverse();
-  information = 0.5 * (information + information.transpose()).eval();
-  return Loop{candidate, query, v.candidate_T_query, information};
+  const Matrix6d information = covariance.inverse();
+  return 0.5 * (information + information.transpose());
 }
 
 void SwarmMapper::detect_loops(Key query, MapperUpdate& update) {
   const Trajectory& qt = *trajectories_[trajectory_of_key(query)];
   const auto candidates = places_.query(place::KeyframeKey{static_cast<std::uint32_t>(qt.id), index_of_key(query)},
                                         config_.place);
-  const double chi2_gate = chi_square_quantile(config_.pcm_probability, 6);
   for (const place::PlaceCandidate& c : candidates) {
     ++counters_.candidates;
     const Key candidate = make_key(c.key.robot, c.key.index);
@@ -199,43 +201,67 @@ void SwarmMapper::detect_loops(Key query, MapperUpdate& update) {
       ++counters_.skipped_near_loop;
       continue;
     }
-    std::optional<Loop> loop = verify(query, candidate, c.yaw, c.lateral_offset);
+    const std::optional<Loop> loop = verify(query, candidate, c.yaw, c.lateral_offset);
     if (!loop) {
       ++(intra ? counters_.intra_rejected : counters_.inter_rejected);
       continue;
     }
-    if (intra) {
-      // Against the odometry between the two ends: the loop's own sigma plus the drift that the
-      // distance travelled in between allows.
-      const std::size_t ia = qt.position.at(index_of_key(candidate)), ib = qt.position.at(index_of_key(query));
-      const double d = std::abs(qt.travelled[ib] - qt.travelled[ia]);
-      const double st = std::hypot(config_.loop_gate_sigma_m, config_.drift_per_metre * d);
-      const double sr = std::hypot(config_.loop_gate_sigma_rad, 0.1 * config_.drift_per_metre * d);
-      const Vector6d e = geometry::se3_log((graph_.pose(candidate).inverse() * graph_.pose(query)).inverse() * loop->a_T_b);
-      const double m2 = e.head<3>().squaredNorm() / (sr * sr) + e.tail<3>().squaredNorm() / (st * st);
-      if (m2 > chi2_gate) {
-        ++counters_.intra_rejected;
-        continue;
-      }
-      graph_.add(BetweenFactor{loop->a, loop->b, loop->a_T_b, loop->information}, /*known_inlier=*/true);
-      last_loop_query_[pair] = index_of_key(query);
-      ++counters_.intra_accepted;
-      ++update.new_loops;
-      graph_changed_ = true;
-      continue;
-    }
-    const Trajectory& ct = *trajectories_[c.key.robot];
-    last_loop_query_[pair] = index_of_key(query);
-    if (qt.aligned && ct.aligned) {
-      graph_.add(BetweenFactor{loop->a, loop->b, loop->a_T_b, loop->information});  // GNC decides
-      ++counters_.inter_accepted;
-      ++update.new_loops;
-      graph_changed_ = new_robust_factors_ = true;
-    } else {
-      waiting_loops_.push_back(std::make_unique<Loop>(*loop));
-      ++counters_.inter_waiting;
-    }
+    accept_loop(*loop, update);
   }
+}
+
+void SwarmMapper::accept_loop(const Loop& loop, MapperUpdate& update) {
+  const Trajectory& qt = *trajectories_[trajectory_of_key(loop.b)];
+  const Trajectory& ct = *trajectories_[trajectory_of_key(loop.a)];
+  const auto pair = std::make_pair(qt.id, ct.id);
+  if (qt.id == ct.id) {
+    // Against the odometry between the two ends: the gate's tolerance plus the drift that the
+    // distance travelled in between allows.
+    const double chi2_gate = chi_square_quantile(config_.pcm_probability, 6);
+    const std::size_t ia = qt.position.at(index_of_key(loop.a)), ib = qt.position.at(index_of_key(loop.b));
+    const double d = std::abs(qt.travelled[ib] - qt.travelled[ia]);
+    const double st = std::hypot(config_.loop_gate_sigma_m, config_.drift_per_metre * d);
+    const double sr = std::hypot(config_.loop_gate_sigma_rad, 0.1 * config_.drift_per_metre * d);
+    const Vector6d e = geometry::se3_log((graph_.pose(loop.a).inverse() * graph_.pose(loop.b)).inverse() * loop.a_T_b);
+    const double m2 = e.head<3>().squaredNorm() / (sr * sr) + e.tail<3>().squaredNorm() / (st * st);
+    if (m2 > chi2_gate) {
+      ++counters_.intra_rejected;
+      return;
+    }
+    graph_.add(BetweenFactor{loop.a, loop.b, loop.a_T_b, loop.information}, /*known_inlier=*/true);
+    last_loop_query_[pair] = index_of_key(loop.b);
+    ++counters_.intra_accepted;
+    ++update.new_loops;
+    graph_changed_ = true;
+    return;
+  }
+  last_loop_query_[pair] = index_of_key(loop.b);
+  if (qt.aligned && ct.aligned) {
+    graph_.add(BetweenFactor{loop.a, loop.b, loop.a_T_b, loop.information});  // GNC decides
+    ++counters_.inter_accepted;
+    ++update.new_loops;
+    graph_changed_ = new_robust_factors_ = true;
+  } else {
+    waiting_loops_.push_back(std::make_unique<Loop>(loop));
+    ++counters_.inter_waiting;
+  }
+}
+
+void SwarmMapper::add_loop(const MapperLoop& l) {
+  auto key_of = [&](std::uint16_t robot, std::uint32_t session, std::uint32_t index) {
+    const auto it = trajectory_ids_.find({robot, session});
+    if (it == trajectory_ids_.end() || !trajectories_[it->second]->position.count(index))
+      throw std::invalid_argument("swarm mapper: loop to unknown keyframe " + std::to_string(index) + " of robot " +
+                                  std::to_string(robot) + " session " + std::to_string(session));
+    return make_key(it->second, index);
+  };
+  const Key a = key_of(l.robot_a, l.session_a, l.index_a), b = key_of(l.robot_b, l.session_b, l.index_b);
+  if (a == b) throw std::invalid_argument("swarm mapper: loop from a keyframe to itself");
+  if (!l.a_T_b.matrix().allFinite()) throw std::invalid_argument("swarm mapper: loop pose is not finite");
+  const Matrix6d symmetric = 0.5 * (l.covariance + l.covariance.transpose());
+  if (!symmetric.allFinite() || Eigen::SelfAdjointEigenSolver<Matrix6d>(symmetric).eigenvalues().minCoeff() <= 0.0)
+    throw std::invalid_argument("swarm mapper: loop covariance is not positive definite");
+  pending_loops_.push_back(Loop{a, b, l.a_T_b, loop_information(symmetric)});
 }
 
 void SwarmMapper::try_align(Trajectory& joining, MapperUpdate& update) {
@@ -566,6 +592,8 @@ MapperUpdate SwarmMapper::update() {
   const auto t0 = Clock::now();
   for (const Key q : pending_queries_) detect_loops(q, update);
   pending_queries_.clear();
+  for (const Loop& l : pending_loops_) accept_loop(l, update);
+  pending_loops_.clear();
   for (bool progress = true; progress;) {  // a robot that joins may let another join through it
     const std::size_t before = update.newly_aligned.size();
     for (auto& t : trajectories_)

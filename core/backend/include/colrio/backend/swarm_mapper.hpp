@@ -59,6 +59,18 @@ struct MapperRange {
   Eigen::Isometry3d keyframe_T_body = Eigen::Isometry3d::Identity();
 };
 
+/// A loop closure verified outside the mapper (another detector, a replayed log, a test):
+/// candidate keyframe a, query keyframe b, the measured a_T_b and its covariance as a verifier
+/// reports it, in (rotation, translation) order. The mapper treats it like one it verified itself.
+struct MapperLoop {
+  std::uint16_t robot_a = 0;
+  std::uint32_t session_a = 0, index_a = 0;
+  std::uint16_t robot_b = 0;
+  std::uint32_t session_b = 0, index_b = 0;
+  Eigen::Isometry3d a_T_b = Eigen::Isometry3d::Identity();
+  Matrix6d covariance = Matrix6d::Identity() * 1e-4;
+};
+
 struct SwarmMapperConfig {
   bool loops = true;   ///< place recognition and loop closures
   bool ranges = true;  ///< UWB range factors
@@ -166,6 +178,11 @@ class SwarmMapper {
   /// Throws std::invalid_argument for a non-finite pose or an index not after the trajectory's last.
   void add_keyframe(MapperKeyframe keyframe);
   void add_range(const MapperRange& range);
+  /// Queued for the next update(), where it meets the same tests as a detected loop (intra-robot:
+  /// against the odometry; inter-robot: the alignment checks while the robots are not in one
+  /// frame, then GNC). Throws std::invalid_argument for an unknown keyframe, a non-finite pose or
+  /// a covariance that is not positive definite.
+  void add_loop(const MapperLoop& loop);
   MapperUpdate update();
 
   std::vector<TrajectoryEstimate> estimates() const;
@@ -184,6 +201,8 @@ class SwarmMapper {
   struct Loop;
   Trajectory& trajectory_of(std::uint16_t robot, std::uint32_t session);
   void detect_loops(Key query, MapperUpdate& update);
+  void accept_loop(const Loop& loop, MapperUpdate& update);
+  Matrix6d loop_information(const Matrix6d& verifier_covariance) const;
   std::optional<Loop> verify(Key query, Key candidate, double yaw, float lateral);
   void try_align(Trajectory& joining, MapperUpdate& update);
   void place_ranges(MapperUpdate& update);
@@ -212,6 +231,7 @@ class SwarmMapper {
   std::vector<std::unique_ptr<Trajectory>> trajectories_;
   std::map<std::pair<std::uint16_t, std::uint32_t>, std::size_t> trajectory_ids_;
   std::vector<Key> pending_queries_;
+  std::vector<Loop> pending_loops_;  // from add_loop
   std::vector<MapperRange> pending_ranges_;
   std::vector<std::unique_ptr<Loop>> waiting_loops_;  // inter-robot, robots not yet in one frame
   std::map<std::tuple<std::size_t, std::size_t, std::uint32_t>, bool> range_slots_;  // thinning
