@@ -223,8 +223,9 @@ void RobotNode::publish_keyframe(const odometry::OdometryFrame& frame) {
   // Measured on the whole ugv3_campus mission (colrio_bench graph-check): keyframe-to-keyframe
   // errors against truth are 3.0 mm and 0.33 mrad RMS per axis for steps of 1 to 2 m and turns up
   // to 0.2 rad, nearly independent of both; the model states about 1.7x that (5 mm and 0.6 mrad
-  // for a 1 m step turning 0.1 rad) so that harder scenes stay covered. Overstating it (it was
-  // 15 mm and 3 mrad) lets the server bend the odometry to fit range noise.
+  // for a 1 m step turning 0.1 rad). It does not cover the tunnel (11 mm there: docs/BENCHMARKS.md);
+  // overstating it everywhere (it was 15 mm and 3 mrad) let the server bend the odometry to fit
+  // range noise.
   const double distance = prev_T_body.translation().norm();
   const double angle = Eigen::AngleAxisd(prev_T_body.linear()).angle();
   Eigen::Matrix<double, 6, 6> cov = Eigen::Matrix<double, 6, 6>::Zero();
@@ -237,7 +238,7 @@ void RobotNode::publish_keyframe(const odometry::OdometryFrame& frame) {
   codec::EncodeOptions options;
   options.codec = config_.dataset.cloud_step_m > 0.0 ? codec::Codec::kQuantized : codec::Codec::kLossless;
   options.step_m = config_.dataset.cloud_step_m > 0.0 ? static_cast<float>(config_.dataset.cloud_step_m) : 0.01f;
-  // The odometry's cloud, or a coarser one when the stream would not fit the keyframe budget.
+  // The odometry's cloud, or a coarser one when the stream would not fit the uplink.
   const double voxel = cloud_rate_.voxel();
   if (std::abs(voxel - logged_voxel_) > 0.1 * logged_voxel_) {
     spdlog::info("robot {}: keyframe clouds at {:.2f} m voxels to fit the {} kB/s uplink", config_.robot_id, voxel,
