@@ -19,12 +19,11 @@ void CloudRateControl::sent(double t, std::size_t cloud_bytes, std::size_t other
   auto mix = [a](double mean, double sample) { return (1.0 - a) * mean + a * sample; };
   const double shrink = voxel_ / options_.base_voxel;
   const double base_cloud = static_cast<double>(cloud_bytes) * shrink * shrink;
-  cloud_bytes_ = have_sizes_ ? mix(cloud_bytes_, base_cloud) : base_cloud;
-  other_bytes_ = have_sizes_ ? mix(other_bytes_, static_cast<double>(other_bytes)) : static_cast<double>(other_bytes);
-  have_sizes_ = true;
-  if (have_time_ && t > last_t_) interval_s_ = interval_s_ > 0.0 ? mix(interval_s_, t - last_t_) : t - last_t_;
-  have_time_ = true;
-  last_t_ = std::max(last_t_, t);
+  cloud_bytes_ = started_ ? mix(cloud_bytes_, base_cloud) : base_cloud;
+  other_bytes_ = started_ ? mix(other_bytes_, static_cast<double>(other_bytes)) : static_cast<double>(other_bytes);
+  if (started_ && t > last_t_) interval_s_ = interval_s_ > 0.0 ? mix(interval_s_, t - last_t_) : t - last_t_;
+  last_t_ = started_ ? std::max(last_t_, t) : t;
+  started_ = true;
   if (!(interval_s_ > 0.0)) return;  // the rate needs two keyframes
 
   // Bytes one keyframe may take: other + cloud * (base / voxel)^2 <= allowed.

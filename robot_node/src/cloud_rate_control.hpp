@@ -35,7 +35,7 @@ class CloudRateControl {
  private:
   CloudRateOptions options_;
   double voxel_;
-  bool have_time_ = false, have_sizes_ = false;
+  bool started_ = false;      // a keyframe has been seen
   double last_t_ = 0.0;
   double interval_s_ = 0.0;   // running mean of the time between keyframes
   double cloud_bytes_ = 0.0;  // running mean of the cloud bytes at base_voxel

@@ -21,6 +21,8 @@
 #include "bench_command.hpp"
 #include "colrio/backend/levenberg_marquardt.hpp"
 #include "colrio/backend/pose_graph.hpp"
+#include "colrio/backend/range_alignment.hpp"
+#include "colrio/backend/swarm_mapper.hpp"
 #include "colrio/eval/alignment.hpp"
 #include "colrio/geometry/so3.hpp"
 #include "colrio/io/g2o.hpp"
@@ -67,20 +69,10 @@ std::map<Key, KeyframeRef> read_keyframes(const std::string& path, std::map<std:
 }
 
 // Truth at `stamp`, interpolated between the bracketing samples.
-Eigen::Isometry3d truth_at(const io::Trajectory& gt, double stamp) {
-  const auto it = std::lower_bound(gt.stamps.begin(), gt.stamps.end(), stamp);
-  if (it == gt.stamps.end() || it == gt.stamps.begin()) {
-    if (it != gt.stamps.end() && std::abs(*it - stamp) < 1e-6) return gt.poses.front();
-    throw std::runtime_error("no ground truth around t = " + std::to_string(stamp));
-  }
-  const std::size_t k = static_cast<std::size_t>(it - gt.stamps.begin());
-  const double w = (stamp - gt.stamps[k - 1]) / (gt.stamps[k] - gt.stamps[k - 1]);
-  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-  T.linear() = Eigen::Quaterniond(gt.poses[k - 1].linear())
-                   .slerp(w, Eigen::Quaterniond(gt.poses[k].linear()))
-                   .toRotationMatrix();
-  T.translation() = (1 - w) * gt.poses[k - 1].translation() + w * gt.poses[k].translation();
-  return T;
+Eigen::Isometry3d truth_at(const backend::StampedTrajectory& gt, double stamp) {
+  const auto T = backend::interpolate_pose(gt, stamp);
+  if (!T) throw std::runtime_error("no ground truth around t = " + std::to_string(stamp));
+  return *T;
 }
 
 // Joint ATE: one SE(3) alignment of every keyframe estimate onto truth.
@@ -140,8 +132,11 @@ int run_graph_check(int argc, char** argv) {
   return bench::run_and_print("graph-check", [&]() -> nlohmann::json {
     std::map<std::uint16_t, std::size_t> trajectory_of;
     const auto keyframes = read_keyframes(server + "/keyframes.csv", trajectory_of);
-    std::map<std::uint16_t, io::Trajectory> gt;
-    for (const auto& [robot, id] : trajectory_of) gt[robot] = io::read_tum(gt_dir + "/robot_" + std::to_string(robot) + ".tum");
+    std::map<std::uint16_t, backend::StampedTrajectory> gt;
+    for (const auto& [robot, id] : trajectory_of) {
+      const io::Trajectory t = io::read_tum(gt_dir + "/robot_" + std::to_string(robot) + ".tum");
+      for (std::size_t i = 0; i < t.size(); ++i) gt[robot].push_back({t.stamps[i], t.poses[i]});
+    }
     const io::G2oGraph g2o = io::read_g2o(server + "/graph.g2o");
 
     backend::PoseGraph graph;
@@ -185,7 +180,8 @@ int run_graph_check(int argc, char** argv) {
     std::ifstream rin(server + "/ranges.csv");
     std::string line;
     std::getline(rin, line);
-    const double range_variance = 0.15 * 0.15;  // SwarmMapperConfig::range_sigma, not in the file
+    const double range_sigma = backend::SwarmMapperConfig{}.range_sigma;  // not in the file
+    const double range_variance = range_sigma * range_sigma;
     while (std::getline(rin, line)) {
       const auto f = split_csv(line);
       if (f.size() < 13 || std::stod(f[12]) <= 0.0) continue;

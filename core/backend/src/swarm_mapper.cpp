@@ -4,7 +4,6 @@
 #include <chrono>
 #include <cmath>
 #include <fstream>
-#include <functional>
 #include <stdexcept>
 #include <string>
 
@@ -410,18 +409,9 @@ SwarmMapper::RangeCheck SwarmMapper::check_ranges(const Trajectory& joining, con
   // the graph), both ends interpolated between their bracketing keyframes (off by decimetres on a
   // curve: small against the tolerance); the tolerance is the range gate plus the joining robot's
   // drift over the distance to the nearest loop of the set.
-  auto place = [](const Trajectory& t, double stamp, const std::function<Eigen::Isometry3d(std::size_t)>& pose,
-                  std::size_t* nearest) -> std::optional<Eigen::Isometry3d> {
-    if (t.stamps.empty() || stamp < t.stamps.front() || stamp > t.stamps.back()) return std::nullopt;
-    const std::size_t k1 = std::min<std::size_t>(
-        t.stamps.size() - 1,
-        static_cast<std::size_t>(std::upper_bound(t.stamps.begin(), t.stamps.end(), stamp) - t.stamps.begin()));
-    const std::size_t k0 = k1 > 0 ? k1 - 1 : 0;
-    const double span = t.stamps[k1] - t.stamps[k0];
-    const double w = span > 0.0 ? (stamp - t.stamps[k0]) / span : 0.0;
-    *nearest = w < 0.5 ? k0 : k1;
-    return interpolate(pose(k0), pose(k1), w);
-  };
+  StampedTrajectory joining_world = stamped(joining, false);
+  for (StampedPose& p : joining_world) p.pose = world_T_odom * p.pose;
+  std::map<std::size_t, StampedTrajectory> others;  // aligned robots in the world, built once each
   RangeCheck check;
   std::vector<double> residuals;
   for (const MapperRange& r : pending_ranges_) {
@@ -432,17 +422,17 @@ SwarmMapper::RangeCheck SwarmMapper::check_ranges(const Trajectory& joining, con
     if (!peer) continue;
     const Trajectory* other = measuring == &joining ? peer : peer == &joining ? measuring : nullptr;
     if (!other || other == &joining || !other->aligned) continue;
-    std::size_t kj = 0, ko = 0;
-    const auto Tj = place(joining, r.stamp, [&](std::size_t k) { return world_T_odom * joining.odom[k]; }, &kj);
-    const auto To = place(*other, r.stamp, [&](std::size_t k) { return graph_.pose(other->key_at(k)); }, &ko);
+    auto o = others.find(other->id);
+    if (o == others.end()) o = others.emplace(other->id, stamped(*other, true)).first;
+    const auto Tj = interpolate_pose(joining_world, r.stamp), To = interpolate_pose(o->second, r.stamp);
     if (!Tj || !To) continue;
-    const Eigen::Vector3d pj = *Tj * antenna(joining.robot), po = *To * antenna(other->robot);
+    const std::size_t kj = *nearest_pose(joining_world, r.stamp);
     double d = 1e300;
     for (const double a : along) d = std::min(d, std::abs(joining.travelled[kj] - a));
     const double tolerance = 3.0 * std::sqrt(config_.range_sigma * config_.range_sigma +
                                              config_.range_gate_sigma * config_.range_gate_sigma +
                                              std::pow(config_.drift_per_metre * d, 2));
-    residuals.push_back(std::abs((pj - po).norm() - r.distance));
+    residuals.push_back(std::abs((*Tj * antenna(joining.robot) - *To * antenna(other->robot)).norm() - r.distance));
     if (residuals.back() > tolerance) ++check.disagree;
   }
   check.used = residuals.size();
