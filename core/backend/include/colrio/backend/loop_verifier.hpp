@@ -118,6 +118,7 @@ struct LoopVerifierSettings {
     registration::GicpSettings s;
     s.use_intensity = false;
     s.max_iterations = 40;
+    s.covariance_neighbours = 20;  // the loop figures in docs/BENCHMARKS.md were measured with 20
     return s;
   }
   /// Throws std::invalid_argument naming the first bad field.

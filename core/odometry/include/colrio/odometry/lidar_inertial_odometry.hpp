@@ -54,7 +54,6 @@ struct OdometryConfig {
   /// partners over the whole ball (0.6 d^2), still far above.
   registration::GicpSettings gicp = [] {
     registration::GicpSettings s;
-    s.covariance_neighbours = 10;
     s.max_fitness_ratio = 0.3;
     return s;
   }();

@@ -40,7 +40,10 @@ struct GicpSettings {
   double voxel_size = 0.2;   ///< metres; <= 0 keeps every point
   double min_range = 0.0;    ///< metres; points nearer than this are dropped
   double max_range = std::numeric_limits<double>::infinity();
-  int covariance_neighbours = 20;
+  /// Neighbours per point covariance. 10, as small_gicp: on the real pair 20 cost 3.4 ms more
+  /// per frame and two more passes, for 5 mm closer to relative.txt and 0.27 deg farther
+  /// (docs/BENCHMARKS.md); the odometry measured no gain from 20 either.
+  int covariance_neighbours = 10;
 
   // Correspondences.
   double max_correspondence_distance = 1.0;  ///< metres

@@ -35,7 +35,8 @@ class RegistrationTarget {
   virtual ~RegistrationTarget() = default;
   /// Points, covariances and intensities; the search results index into these.
   virtual const GicpCloud& cloud() const = 0;
-  /// Up to k nearest points within max_sq_dist, nearest first (as KdTree::knn).
+  /// Up to k nearest points within max_sq_dist, in no particular order (as KdTree::knn_unordered):
+  /// the intensity stage ranks them by its own combined distance.
   virtual int knn(const Eigen::Vector3f& query, int k, float max_sq_dist, int* indices,
                   float* sq_dists) const = 0;
   virtual bool nearest(const Eigen::Vector3f& query, float max_sq_dist, int* index,
@@ -58,7 +59,7 @@ class KdTreeTarget final : public RegistrationTarget {
 
   int knn(const Eigen::Vector3f& query, int k, float max_sq_dist, int* indices,
           float* sq_dists) const override {
-    return tree_.knn(query, k, indices, sq_dists, max_sq_dist);
+    return tree_.knn_unordered(query, k, indices, sq_dists, max_sq_dist);
   }
   bool nearest(const Eigen::Vector3f& query, float max_sq_dist, int* index,
                float* sq_dist) const override {
