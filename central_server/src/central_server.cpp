@@ -411,7 +411,7 @@ void CentralServer::write_outputs() {
                           {"invalid", mc.ranges_invalid},
                           {"gated", mc.ranges_gated},
                           {"thinned", mc.ranges_thinned},
-                          {"between_keyframes", mc.ranges_between_keyframes},
+                          {"unsampled", mc.ranges_unsampled},
                           {"unplaceable", mc.ranges_unplaceable},
                           {"waiting", mc.ranges_waiting},
                           {"gnc_outliers", mc.gnc_range_outliers}}},

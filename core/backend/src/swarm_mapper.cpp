@@ -35,6 +35,14 @@ Matrix6d diagonal_information(double sigma_rad, double sigma_m) {
   return info;
 }
 
+/// Position of the keyframe nearest in time (stamps ascending, not empty).
+std::size_t nearest_keyframe(const std::vector<double>& stamps, double stamp) {
+  const auto k = std::lower_bound(stamps.begin(), stamps.end(), stamp);
+  if (k == stamps.end()) return stamps.size() - 1;
+  if (k != stamps.begin() && stamp - *(k - 1) < *k - stamp) return static_cast<std::size_t>(k - stamps.begin()) - 1;
+  return static_cast<std::size_t>(k - stamps.begin());
+}
+
 Eigen::Isometry3d interpolate(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b, double w) {
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
   T.linear() = Eigen::Quaterniond(a.linear()).slerp(w, Eigen::Quaterniond(b.linear())).toRotationMatrix();
@@ -55,6 +63,12 @@ struct SwarmMapper::Trajectory {
   std::vector<double> travelled;        // metres along the odometry up to each keyframe
   std::vector<geometry::PointCloud> clouds;
   std::map<std::uint32_t, std::size_t> position;  // index -> position in the vectors above
+  // Body poses by time: each keyframe, and each range this robot measured (SwarmMapperConfig::max_sample_gap_s).
+  struct Sample {
+    std::size_t position;  // of the keyframe the pose is given from
+    Eigen::Isometry3d keyframe_T_body;
+  };
+  std::map<double, Sample> samples;
 
   Key key_at(std::size_t i) const { return make_key(id, indices[i]); }
 };
@@ -119,6 +133,7 @@ void SwarmMapper::add_keyframe(MapperKeyframe kf) {
     t.travelled.push_back(t.travelled.back() + prev_T_body.translation().norm());
   }
   t.position[kf.index] = t.indices.size();
+  t.samples[kf.stamp] = {t.indices.size(), Eigen::Isometry3d::Identity()};
   t.indices.push_back(kf.index);
   t.stamps.push_back(kf.stamp);
   t.odom.push_back(kf.odom_T_body);
@@ -146,6 +161,8 @@ void SwarmMapper::add_range(const MapperRange& range) {
     ++counters_.ranges_invalid;
     return;
   }
+  // The pose sample is good whatever the range's quality.
+  if (!sample(range)) unsampled_ranges_.push_back(range);
   if (range.quality >= 0.0f && range.quality < config_.min_quality) {
     ++counters_.ranges_low_quality;
     return;
@@ -355,13 +372,7 @@ void SwarmMapper::try_align(Trajectory& joining, MapperUpdate& update) {
     return;
   }
   counters_.last_alignment += ": accepted";
-
-  for (std::size_t i = 0; i < joining.indices.size(); ++i) {
-    const Key k = joining.key_at(i);
-    graph_.set_pose(k, world_T_odom * graph_.pose(k));
-  }
-  graph_.unfix(joining.key_at(0));
-  joining.aligned = true;
+  join_world(joining, world_T_odom, update);
   std::vector<bool> used(waiting_loops_.size(), false);
   for (const std::size_t c : clique) {
     const Loop& l = *waiting_loops_[hyps[c].loop];
@@ -382,8 +393,6 @@ void SwarmMapper::try_align(Trajectory& joining, MapperUpdate& update) {
   counters_.inter_waiting = keep.size();
   waiting_loops_ = std::move(keep);
   ++counters_.alignments;
-  update.newly_aligned.push_back(joining.robot);
-  graph_changed_ = new_robust_factors_ = true;
 }
 
 Eigen::Vector3d SwarmMapper::antenna(std::uint16_t robot) const {
@@ -391,27 +400,43 @@ Eigen::Vector3d SwarmMapper::antenna(std::uint16_t robot) const {
   return it != config_.antennas.end() ? it->second : Eigen::Vector3d::Zero();
 }
 
-std::optional<std::size_t> SwarmMapper::near_keyframe(const Trajectory& t, double stamp) const {
-  const auto k = std::lower_bound(t.stamps.begin(), t.stamps.end(), stamp);
-  std::optional<std::size_t> best;
-  double best_dt = config_.max_keyframe_offset_s;
-  if (k != t.stamps.end() && *k - stamp <= best_dt) {
-    best = static_cast<std::size_t>(k - t.stamps.begin());
-    best_dt = *k - stamp;
-  }
-  if (k != t.stamps.begin() && stamp - *(k - 1) <= best_dt) best = static_cast<std::size_t>(k - t.stamps.begin()) - 1;
-  return best;
+bool SwarmMapper::sample(const MapperRange& range) {
+  const auto it = trajectory_ids_.find({range.robot, range.session});
+  if (it == trajectory_ids_.end()) return false;
+  Trajectory& t = *trajectories_[it->second];
+  const auto k = t.position.find(range.keyframe_index);
+  if (k == t.position.end()) return false;
+  t.samples.emplace(range.stamp, Trajectory::Sample{k->second, range.keyframe_T_body});
+  return true;
+}
+
+std::optional<Eigen::Isometry3d> SwarmMapper::body_at(const Trajectory& t, double stamp, bool world) const {
+  const auto pose_of = [&](const Trajectory::Sample& s) {
+    return (world ? graph_.pose(t.key_at(s.position)) : t.odom[s.position]) * s.keyframe_T_body;
+  };
+  const auto hi = t.samples.lower_bound(stamp);
+  if (hi == t.samples.end()) return std::nullopt;
+  if (hi->first == stamp) return pose_of(hi->second);
+  if (hi == t.samples.begin()) return std::nullopt;
+  const auto lo = std::prev(hi);
+  const double gap = hi->first - lo->first;
+  if (gap > config_.max_sample_gap_s) return std::nullopt;
+  return interpolate(pose_of(lo->second), pose_of(hi->second), (stamp - lo->first) / gap);
+}
+
+StampedTrajectory SwarmMapper::sampled(const Trajectory& t, bool world) const {
+  StampedTrajectory out;
+  out.reserve(t.samples.size());
+  for (const auto& [stamp, s] : t.samples)
+    out.push_back({stamp, (world ? graph_.pose(t.key_at(s.position)) : t.odom[s.position]) * s.keyframe_T_body});
+  return out;
 }
 
 SwarmMapper::RangeCheck SwarmMapper::check_ranges(const Trajectory& joining, const Eigen::Isometry3d& world_T_odom,
                                                    const std::vector<double>& along) const {
   // Each range between `joining` (placed by the proposed frame) and an aligned robot (placed by
-  // the graph), both ends interpolated between their bracketing keyframes (off by decimetres on a
-  // curve: small against the tolerance); the tolerance is the range gate plus the joining robot's
-  // drift over the distance to the nearest loop of the set.
-  StampedTrajectory joining_world = stamped(joining, false);
-  for (StampedPose& p : joining_world) p.pose = world_T_odom * p.pose;
-  std::map<std::size_t, StampedTrajectory> others;  // aligned robots in the world, built once each
+  // the graph), both ends from their robots' samples; the tolerance is the range gate plus the
+  // joining robot's drift over the distance to the nearest loop of the set.
   RangeCheck check;
   std::vector<double> residuals;
   for (const MapperRange& r : pending_ranges_) {
@@ -422,17 +447,16 @@ SwarmMapper::RangeCheck SwarmMapper::check_ranges(const Trajectory& joining, con
     if (!peer) continue;
     const Trajectory* other = measuring == &joining ? peer : peer == &joining ? measuring : nullptr;
     if (!other || other == &joining || !other->aligned) continue;
-    auto o = others.find(other->id);
-    if (o == others.end()) o = others.emplace(other->id, stamped(*other, true)).first;
-    const auto Tj = interpolate_pose(joining_world, r.stamp), To = interpolate_pose(o->second, r.stamp);
+    const auto Tj = body_at(joining, r.stamp, false), To = body_at(*other, r.stamp, true);
     if (!Tj || !To) continue;
-    const std::size_t kj = *nearest_pose(joining_world, r.stamp);
+    const std::size_t kj = nearest_keyframe(joining.stamps, r.stamp);
     double d = 1e300;
     for (const double a : along) d = std::min(d, std::abs(joining.travelled[kj] - a));
     const double tolerance = 3.0 * std::sqrt(config_.range_sigma * config_.range_sigma +
                                              config_.range_gate_sigma * config_.range_gate_sigma +
                                              std::pow(config_.drift_per_metre * d, 2));
-    residuals.push_back(std::abs((*Tj * antenna(joining.robot) - *To * antenna(other->robot)).norm() - r.distance));
+    residuals.push_back(
+        std::abs((world_T_odom * *Tj * antenna(joining.robot) - *To * antenna(other->robot)).norm() - r.distance));
     if (residuals.back() > tolerance) ++check.disagree;
   }
   check.used = residuals.size();
@@ -471,21 +495,15 @@ void SwarmMapper::place_ranges(MapperUpdate& update) {
       ++counters_.ranges_thinned;
       continue;
     }
-    // Peer body pose at the range time, as an offset from its nearer bracketing keyframe.
-    const std::size_t k1 = static_cast<std::size_t>(
-        std::upper_bound(peer->stamps.begin(), peer->stamps.end(), r.stamp) - peer->stamps.begin());
-    const std::size_t k0 = k1 - 1;
-    const std::size_t kn = std::min(k1, peer->stamps.size() - 1);
-    const double span = peer->stamps[kn] - peer->stamps[k0];
-    const double w = span > 0.0 ? (r.stamp - peer->stamps[k0]) / span : 0.0;
-    const Eigen::Isometry3d peer_body = interpolate(peer->odom[k0], peer->odom[kn], w);
-    const std::size_t kb = w < 0.5 ? k0 : kn;
-    if (std::abs(r.stamp - peer->stamps[kb]) > config_.max_keyframe_offset_s) {
-      ++counters_.ranges_between_keyframes;
+    // Peer body pose at the range time from its samples, as an offset from its nearest keyframe.
+    const auto peer_body = body_at(*peer, r.stamp, false);
+    if (!peer_body) {
+      ++counters_.ranges_unsampled;
       continue;
     }
+    const std::size_t kb = nearest_keyframe(peer->stamps, r.stamp);
     const Eigen::Vector3d arm_from = r.keyframe_T_body * antenna(r.robot);
-    const Eigen::Vector3d arm_to = (peer->odom[kb].inverse() * peer_body) * antenna(r.peer);
+    const Eigen::Vector3d arm_to = (peer->odom[kb].inverse() * *peer_body) * antenna(r.peer);
     RangeFactor f{make_key(from.id, r.keyframe_index), peer->key_at(kb), r.distance,
                   config_.range_sigma * config_.range_sigma, arm_from, arm_to};
     const double e = f.error(graph_.pose(f.from), graph_.pose(f.to));
@@ -516,13 +534,6 @@ const SwarmMapper::Trajectory* SwarmMapper::peer_trajectory(const MapperRange& r
   return peer;
 }
 
-StampedTrajectory SwarmMapper::stamped(const Trajectory& t, bool world) const {
-  StampedTrajectory out;
-  for (std::size_t i = 0; i < t.indices.size(); ++i)
-    out.push_back({t.stamps[i], world ? graph_.pose(t.key_at(i)) : t.odom[i]});
-  return out;
-}
-
 void SwarmMapper::try_align_by_ranges(Trajectory& joining, MapperUpdate& update) {
   // The aligned robot with the most ranges to `joining` is the reference.
   std::map<std::size_t, std::vector<UwbRange>> by_reference;
@@ -534,7 +545,7 @@ void SwarmMapper::try_align_by_ranges(Trajectory& joining, MapperUpdate& update)
     if (!b) continue;
     const Trajectory* reference = a == &joining ? b : b == &joining ? a : nullptr;
     if (!reference || !reference->aligned) continue;
-    if (!near_keyframe(*a, r.stamp) || !near_keyframe(*b, r.stamp)) continue;  // both ends interpolated by align_from_ranges
+    if (!body_at(*a, r.stamp, false) || !body_at(*b, r.stamp, false)) continue;  // as align_from_ranges interpolates
     UwbRange u;
     u.time = r.stamp;
     u.range = r.distance;
@@ -551,28 +562,56 @@ void SwarmMapper::try_align_by_ranges(Trajectory& joining, MapperUpdate& update)
     return;
   tried = best->second.size();
   ++counters_.range_alignment_attempts;
+  std::vector<UwbRange> ranges = std::move(best->second);
+  if (ranges.size() > config_.max_alignment_ranges) {
+    std::sort(ranges.begin(), ranges.end(), [](const UwbRange& x, const UwbRange& y) { return x.time < y.time; });
+    std::vector<UwbRange> thinned;
+    for (std::size_t i = 0; i < config_.max_alignment_ranges; ++i)
+      thinned.push_back(ranges[i * ranges.size() / config_.max_alignment_ranges]);
+    ranges = std::move(thinned);
+  }
   const Trajectory& reference = *trajectories_[best->first];
+  const StampedTrajectory reference_world = sampled(reference, true), joining_odom = sampled(joining, false);
   // Robots moving at one height leave the z offset unobservable: then z = 0 (both odometry
   // frames start on the ground) is assumed, and loops or later ranges refine it in the graph.
-  RangeAlignment a = align_from_ranges(stamped(reference, true), stamped(joining, false), best->second,
-                                       config_.range_alignment);
+  RangeAlignment a = align_from_ranges(reference_world, joining_odom, ranges, config_.range_alignment);
   if (!a.accepted) {
     RangeAlignmentOptions planar = config_.range_alignment;
     planar.known_z = 0.0;
-    a = align_from_ranges(stamped(reference, true), stamped(joining, false), best->second, planar);
+    a = align_from_ranges(reference_world, joining_odom, ranges, planar);
   }
   counters_.last_range_alignment = "robot " + std::to_string(joining.robot) + " to robot " +
                                    std::to_string(reference.robot) + " from " + std::to_string(a.ranges_used) +
                                    " ranges: " + (a.accepted ? "accepted" : a.reason) + " (residual rms " +
                                    std::to_string(a.residual_rms_m) + " m, cost gap " + std::to_string(a.cost_gap) + ")";
   if (!a.accepted) return;
+  join_world(joining, a.world_T_odom, update);
+  ++counters_.range_alignments;
+}
+
+void SwarmMapper::join_world(Trajectory& joining, const Eigen::Isometry3d& world_T_odom, MapperUpdate& update) {
   for (std::size_t i = 0; i < joining.indices.size(); ++i) {
     const Key k = joining.key_at(i);
-    graph_.set_pose(k, a.world_T_odom * graph_.pose(k));
+    graph_.set_pose(k, world_T_odom * graph_.pose(k));
   }
-  graph_.unfix(joining.key_at(0));
+  const Key first = joining.key_at(0);
+  graph_.unfix(first);
+  // Gravity prior: the first keyframe's rotation as its odometry gives it (roll and pitch), turned
+  // by the yaw of world_T_odom. Information w on the two axes across the world's vertical, next
+  // to nothing on the vertical itself and on the position (positive definite, as priors must be).
+  const Eigen::Matrix3d R = world_T_odom.linear();
+  const Eigen::Matrix3d yaw = Eigen::AngleAxisd(std::atan2(R(1, 0), R(0, 0)), Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  PriorFactor gravity;
+  gravity.key = first;
+  gravity.measured.linear() = yaw * joining.odom[0].linear();
+  gravity.measured.translation() = graph_.pose(first).translation();
+  const Eigen::Vector3d up = gravity.measured.linear().transpose() * Eigen::Vector3d::UnitZ();  // in the body frame
+  constexpr double kFree = 1e-6;  // (1000 m or rad)^-2
+  const double w = 1.0 / (config_.gravity_sigma_rad * config_.gravity_sigma_rad);
+  gravity.information = kFree * Matrix6d::Identity();
+  gravity.information.topLeftCorner<3, 3>() = w * (Eigen::Matrix3d::Identity() - up * up.transpose()) + kFree * up * up.transpose();
+  graph_.add(gravity, /*known_inlier=*/true);
   joining.aligned = true;
-  ++counters_.range_alignments;
   update.newly_aligned.push_back(joining.robot);
   graph_changed_ = new_robust_factors_ = true;
 }
@@ -580,6 +619,17 @@ void SwarmMapper::try_align_by_ranges(Trajectory& joining, MapperUpdate& update)
 MapperUpdate SwarmMapper::update() {
   MapperUpdate update;
   const auto t0 = Clock::now();
+  // Ranges that came before their keyframe; a minute behind their robot's newest keyframe, that
+  // keyframe is lost.
+  std::vector<MapperRange> unsampled;
+  for (const MapperRange& r : unsampled_ranges_) {
+    if (sample(r)) continue;
+    const auto it = trajectory_ids_.find({r.robot, r.session});
+    const bool stale = it != trajectory_ids_.end() && !trajectories_[it->second]->stamps.empty() &&
+                       trajectories_[it->second]->stamps.back() - r.stamp > 60.0;
+    if (!stale && unsampled.size() < config_.max_waiting_ranges) unsampled.push_back(r);
+  }
+  unsampled_ranges_ = std::move(unsampled);
   for (const Key q : pending_queries_) detect_loops(q, update);
   pending_queries_.clear();
   for (const Loop& l : pending_loops_) accept_loop(l, update);
@@ -640,7 +690,7 @@ void SwarmMapper::write_g2o(const std::string& path) const {
     if (entry.weight <= 0.0) continue;  // rejected outliers are not part of the result
     if (const auto* b = std::get_if<BetweenFactor>(&entry.factor))
       g.edges.push_back({b->from, b->to, b->measured, b->information});
-    // Range factors have no g2o record; they are counted in the server's summary instead.
+    // Range factors and gravity priors have no g2o record (ranges are in ranges.csv).
   }
   g.fixed.assign(graph_.fixed().begin(), graph_.fixed().end());
   io::write_g2o(path, g);

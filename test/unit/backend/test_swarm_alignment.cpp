@@ -4,7 +4,9 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <algorithm>
 #include <functional>
+#include <random>
 #include <stdexcept>
 #include <string>
 
@@ -146,4 +148,104 @@ TEST(SwarmMapperAlignment, BadLoopsAreRefusedWithAReason) {
   singular.covariance.setZero();
   EXPECT_NE(message(singular).find("positive definite"), std::string::npos);
   EXPECT_EQ(message(s.loop(5, s.offset)), "");
+}
+
+namespace {
+
+// Two robots on circles (robot 1's odometry frame rotated and shifted against robot 0's, the
+// world), body x along the direction of travel, optionally over hills.
+struct TwoCircles {
+  bool hills = false;
+  Eigen::Vector3d arm = Eigen::Vector3d::Zero();  // antenna, both robots
+  int keyframes = 40;
+
+  Eigen::Isometry3d truth(int robot, double t) const {
+    const Eigen::Vector2d centre = robot == 0 ? Eigen::Vector2d(0.0, 0.0) : Eigen::Vector2d(15.0, 5.0);
+    const double radius = robot == 0 ? 10.0 : 8.0, rate = robot == 0 ? 0.1 : -0.12, a = rate * t;
+    Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+    T.translation() = Eigen::Vector3d(centre.x() + radius * std::cos(a), centre.y() + radius * std::sin(a), 0.0);
+    if (hills) T.translation().z() = robot == 0 ? 1.0 - std::cos(0.15 * t) : 1.5 * std::sin(0.2 * t);
+    T.linear() = Eigen::AngleAxisd(a + (rate > 0 ? M_PI / 2 : -M_PI / 2), Eigen::Vector3d::UnitZ()).toRotationMatrix();
+    return T;
+  }
+  Eigen::Isometry3d odom(int robot, double t) const { return truth(robot, 0.0).inverse() * truth(robot, t); }
+
+  // Keyframes once a second; ranges at 10 Hz, the two radios taking turns, none of them within
+  // 50 ms of a keyframe, each with its measuring robot's pose (keyframe plus odometry offset).
+  // An update every ten keyframes, as the server's periodic solve.
+  void feed(backend::SwarmMapper& m, double range_sigma) const {
+    std::mt19937 rng(7);
+    std::normal_distribution<double> noise(0.0, range_sigma);
+    for (int k = 0; k < keyframes; ++k) {
+      for (std::uint16_t robot = 0; robot < 2; ++robot) {
+        backend::MapperKeyframe kf;
+        kf.robot = robot;
+        kf.session = 1;
+        kf.index = static_cast<std::uint32_t>(k);
+        kf.stamp = k;
+        kf.odom_T_body = odom(robot, k);
+        m.add_keyframe(kf);
+      }
+      for (int j = 0; k + 1 < keyframes && j < 9; ++j) {
+        const double t = k + 0.06 + 0.1 * j;
+        backend::MapperRange r;
+        r.robot = static_cast<std::uint16_t>(j % 2), r.session = 1, r.peer = static_cast<std::uint16_t>(1 - j % 2);
+        r.stamp = t;
+        r.distance = (truth(0, t) * arm - truth(1, t) * arm).norm() + noise(rng);
+        r.quality = 1.0f;
+        r.keyframe_index = static_cast<std::uint32_t>(k);
+        r.keyframe_T_body = odom(r.robot, k).inverse() * odom(r.robot, t);
+        m.add_range(r);
+      }
+      if (k % 10 == 9) m.update();
+    }
+    m.update();
+  }
+};
+
+}  // namespace
+
+TEST(SwarmMapperAlignment, RangesBetweenKeyframesAlignARobotByTheirOwnPoseSamples) {
+  // No range is near a keyframe: the other end of each is interpolated between its robot's own
+  // range times, not between keyframes.
+  const TwoCircles s;
+  backend::SwarmMapper m;
+  s.feed(m, 0.0);
+  ASSERT_TRUE(robot1_aligned(m)) << m.counters().last_range_alignment;
+  EXPECT_EQ(m.counters().range_alignments, 1u);
+  const auto e = m.estimates();
+  const Eigen::Isometry3d world_T_truth = s.truth(0, 0.0).inverse();
+  for (std::size_t i = 0; i < e[1].world_T_body.size(); ++i)
+    EXPECT_LT((e[1].world_T_body[i].translation() - (world_T_truth * s.truth(1, e[1].stamps[i])).translation()).norm(),
+              0.02)
+        << "keyframe " << i;
+  EXPECT_GT(m.counters().ranges_added, 0u);  // then placed in the graph, peers from their samples
+  EXPECT_EQ(m.counters().ranges_unsampled, 0u);
+}
+
+TEST(SwarmMapperAlignment, ARobotJoinedByRangesKeepsItsOdometrysTilt) {
+  // Noisy ranges say little about the tilt of a joining trajectory (over hills, antennas half a
+  // metre up, they touch it and their noise pulls it); its gravity-aligned odometry says it. The
+  // gravity prior keeps roll and pitch.
+  TwoCircles s;
+  s.hills = true;
+  s.arm = Eigen::Vector3d(0.0, 0.0, 0.5);
+  const auto max_tilt_deg = [&](double gravity_sigma_rad) {
+    backend::SwarmMapperConfig config;
+    config.gravity_sigma_rad = gravity_sigma_rad;
+    config.antennas = {{0, s.arm}, {1, s.arm}};
+    backend::SwarmMapper m(config);
+    s.feed(m, 0.1);
+    double tilt = 0.0;
+    for (const auto& e : m.estimates()) {
+      if (e.robot != 1) continue;
+      EXPECT_TRUE(e.aligned) << m.counters().last_range_alignment;
+      for (const auto& T : e.world_T_body)
+        tilt = std::max(tilt, std::acos(std::clamp(T.linear()(2, 2), -1.0, 1.0)) * 180.0 / M_PI);
+    }
+    return tilt;
+  };
+  // Degrees of the largest tilt of robot 1: 0.2 with the prior, 42 with one of sigma 1000 rad.
+  EXPECT_LT(max_tilt_deg(backend::SwarmMapperConfig{}.gravity_sigma_rad), 0.5);
+  EXPECT_GT(max_tilt_deg(1e3), 5.0);  // the prior is what holds it
 }

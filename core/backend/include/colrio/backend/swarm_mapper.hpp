@@ -109,6 +109,12 @@ struct SwarmMapperConfig {
   /// joining robot and aligned robots disagree with the frame it gives, and confirmed when most
   /// of them agree.
   std::size_t min_ranges_to_veto = 5;
+  /// Radians. Every odometry frame is gravity-aligned, so a robot joining the world keeps the roll
+  /// and pitch its odometry gives: a prior on its first keyframe pins them at this sigma (the
+  /// tilt that an accelerometer bias of 0.02 m/s^2 fakes is 2 mrad) and leaves yaw and position
+  /// free. Without it nothing in a graph of odometry and ranges fixes a robot's tilt, and the
+  /// range noise tilted whole trajectories by 10-20 degrees on archway3.
+  double gravity_sigma_rad = 0.005;
   /// PCM gate for pairs of inter-robot loops, with odometry drift added per metre travelled.
   double pcm_probability = 0.99;
   double drift_per_metre = 0.02;
@@ -118,15 +124,19 @@ struct SwarmMapperConfig {
   double range_sigma = 0.15;      ///< metres, LOS noise plus bias per pair
   double range_gate_sigma = 0.5;  ///< metres: estimate uncertainty added for the chi-square gate
   double range_gate_probability = 0.999;
-  /// Seconds: a range is used only this close to a keyframe of the peer (and, for range-only
-  /// alignment, of both robots). Keyframes are a metre apart, so interpolating a body pose between
-  /// two of them is off by decimetres on a curve; ranges come at 20 Hz per pair, so waiting for
-  /// one next to a keyframe costs little.
-  double max_keyframe_offset_s = 0.05;
+  /// Seconds. Every range carries its measuring robot's body pose at the range time (keyframe
+  /// plus odometry offset), so a robot's ranges sample its trajectory at 10 Hz per peer. The
+  /// other end of a range is interpolated between its robot's samples, and only where two of
+  /// them are at most this far apart: over 0.25 s an acceleration of 2 m/s^2 bends the path by
+  /// 1.6 cm, while between keyframes a metre apart it bends by decimetres.
+  double max_sample_gap_s = 0.25;
   /// Frame alignment from ranges alone (range_alignment.hpp) for a robot that no loop has joined
   /// yet, retried whenever the ranges to an aligned robot have grown by this factor.
   RangeAlignmentOptions range_alignment;
   double range_alignment_growth = 1.5;
+  /// Ranges given to one alignment attempt at most, evenly spread over time: the per-pair bias
+  /// makes ranges of one pair correlated, so thousands say little more than hundreds.
+  std::size_t max_alignment_ranges = 400;
   /// Ranges kept while their robots are not in one frame yet (oldest dropped beyond).
   std::size_t max_waiting_ranges = 100000;
   /// UWB antenna in each robot's body frame (robot id -> lever arm); missing ids use zero.
@@ -143,7 +153,7 @@ struct MapperCounters {
   std::size_t gnc_loop_outliers = 0, gnc_range_outliers = 0;  ///< weighted zero by GNC in the last robust solve
   std::size_t ranges_received = 0, ranges_added = 0, ranges_low_quality = 0, ranges_too_short = 0,
               ranges_gated = 0, ranges_thinned = 0, ranges_unplaceable = 0, ranges_waiting = 0,
-              ranges_between_keyframes = 0, ranges_invalid = 0;
+              ranges_unsampled = 0, ranges_invalid = 0;
   std::size_t alignments = 0, range_alignments = 0, range_alignment_attempts = 0;
   std::size_t alignments_vetoed_by_ranges = 0;  ///< consistent loop sets the ranges contradicted
   std::string last_range_alignment;  ///< outcome of the last attempt, with its figures
@@ -205,13 +215,20 @@ class SwarmMapper {
   Matrix6d loop_information(const Matrix6d& verifier_covariance) const;
   std::optional<Loop> verify(Key query, Key candidate, double yaw, float lateral);
   void try_align(Trajectory& joining, MapperUpdate& update);
+  /// Moves `joining` into the world by world_T_odom and frees it there, under its gravity prior.
+  void join_world(Trajectory& joining, const Eigen::Isometry3d& world_T_odom, MapperUpdate& update);
   void place_ranges(MapperUpdate& update);
   void try_align_by_ranges(Trajectory& joining, MapperUpdate& update);
-  StampedTrajectory stamped(const Trajectory& t, bool world) const;
   const Trajectory* peer_trajectory(const MapperRange& range) const;
   Eigen::Vector3d antenna(std::uint16_t robot) const;  ///< lever arm, zero when not configured
-  /// Position of t's keyframe within max_keyframe_offset_s of `stamp`, the nearer if two.
-  std::optional<std::size_t> near_keyframe(const Trajectory& t, double stamp) const;
+  /// Keeps the measuring robot's body pose at the range time (see max_sample_gap_s); false
+  /// while its keyframe has not arrived.
+  bool sample(const MapperRange& range);
+  /// t's body pose at `stamp` from its samples (in its odometry frame, or in the world with the
+  /// current estimate); nullopt outside them or where they are more than max_sample_gap_s apart.
+  std::optional<Eigen::Isometry3d> body_at(const Trajectory& t, double stamp, bool world) const;
+  /// Every sample of t as a trajectory, for range alignment.
+  StampedTrajectory sampled(const Trajectory& t, bool world) const;
   /// The UWB ranges between `joining` and aligned robots against its frame `world_T_odom`;
   /// `along` are the metres travelled by `joining` at the loops that gave it.
   struct RangeCheck {
@@ -233,6 +250,7 @@ class SwarmMapper {
   std::vector<Key> pending_queries_;
   std::vector<Loop> pending_loops_;  // from add_loop
   std::vector<MapperRange> pending_ranges_;
+  std::vector<MapperRange> unsampled_ranges_;  // their keyframe had not arrived
   std::vector<std::unique_ptr<Loop>> waiting_loops_;  // inter-robot, robots not yet in one frame
   std::map<std::tuple<std::size_t, std::size_t, std::uint32_t>, bool> range_slots_;  // thinning
   std::map<std::pair<std::size_t, std::size_t>, std::uint32_t> last_loop_query_;      // spacing
