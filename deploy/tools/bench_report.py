@@ -124,10 +124,13 @@ def mission_report(args):
         series = traffic_series(os.path.join(run, "server", "nodes.csv"), r)
         # Per second of data: what the link must carry when the mission runs in real time (a run
         # faster than real time squeezes the same bytes into less wall time).
-        up = down = up_wall = down_wall = 0.0
+        # The totals come from the robot's own counters at shutdown (traffic.json), so a robot
+        # whose status messages never reached the server (best effort) still gets its rates.
+        payload_received = sum(t["bytes_received"] for t in traffic["traffic"])
+        up, down = payload_sent / 1e3 / max(data_s, 1e-9), payload_received / 1e3 / max(data_s, 1e-9)
+        up_wall = down_wall = None
         if series:
             _, s1, r1 = series[-1]
-            up, down = s1 / 1e3 / max(data_s, 1e-9), r1 / 1e3 / max(data_s, 1e-9)
             up_wall, down_wall = s1 / 1e3 / max(series[-1][0], 1e-9), r1 / 1e3 / max(series[-1][0], 1e-9)
         uplink[f"robot {r}"] = [(series[i][0], (series[i][1] - series[i - 1][1]) / 1e3 / max(series[i][0] - series[i - 1][0], 1e-9))
                                 for i in range(1, len(series))]

@@ -265,10 +265,14 @@ LoopVerification LoopVerifier::verify(const geometry::PointCloud& query, const L
     const Eigen::LDLT<Eigen::Matrix3d> rotation(Hrr);
     Eigen::Matrix3d S = Htt;
     if (rotation.info() == Eigen::Success && rotation.isPositive()) S -= Hrt.transpose() * rotation.solve(Hrt);
-    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(0.5 * (S + S.transpose()));
-    const Eigen::Vector3d lambda = eig.eigenvalues();  // ascending
-    v.translation_ratio = lambda(2) > 0.0 && lambda.allFinite() ? std::max(0.0, lambda(0)) / lambda(2) : 0.0;
-    v.weakest_direction = eig.eigenvectors().col(0);
+    // Of that, the horizontal part (the vertical marginalised out too): the ground or floor
+    // always pins the height, and aliasing runs along the way robots drive or fly.
+    Eigen::Matrix2d Sh = S.topLeftCorner<2, 2>();
+    if (S(2, 2) > 0.0) Sh -= S.topRightCorner<2, 1>() * S.bottomLeftCorner<1, 2>() / S(2, 2);
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> eig(0.5 * (Sh + Sh.transpose()));
+    const Eigen::Vector2d lambda = eig.eigenvalues();  // ascending
+    v.translation_ratio = lambda(1) > 0.0 && lambda.allFinite() ? std::max(0.0, lambda(0)) / lambda(1) : 0.0;
+    v.weakest_direction << eig.eigenvectors().col(0), 0.0;
     const Eigen::LDLT<geometry::Matrix6d> full(v.information);
     if (full.info() == Eigen::Success && full.isPositive())
       v.covariance = full.solve(geometry::Matrix6d::Identity());

@@ -249,6 +249,36 @@ TEST(LoopVerifier, TunnelAliasingAlongTheAxisIsRejectedAsDegenerate) {
   EXPECT_EQ(degenerate, static_cast<int>(starts.size()));
 }
 
+// archway3: open ground with a few trees, poles and archways. The ground pins the height far
+// better than the sparse objects pin the horizontal position (3-D information ratio 0.05-0.10,
+// within the tunnel's range), yet the horizontal position is known to millimetres: a crossing
+// of two robots' paths is a loop, and it is the only kind archway3 has.
+TEST(LoopVerifier, ArchwayCrossingsAreAcceptedThoughTheGroundOutweighsTheTrees) {
+  // rover0 crosses rover1's path near (0, -12) and rover2's near (-34, -10).
+  static const Keyframes k = render("archway3.yaml", {{0, 85.0, 150.0}, {1, 110.0, 160.0}, {2, 95.0, 140.0}}, 2.0);
+  LoopVerifierSettings settings;
+  settings.sensor_origin = {0.0, 0.0, 0.4};  // archway3 body_T_lidar
+  LoopVerifier verifier(settings);
+  const std::pair<std::uint32_t, Eigen::Vector3d> crossings[] = {{1, {0.0, -12.0, 0.0}}, {2, {-34.0, -10.0, 0.0}}};
+  for (const auto& [other, place] : crossings) {
+    const std::size_t c = nearest(k, 0, place);
+    const std::size_t q = nearest(k, other, position(k.frames[c]));
+    ASSERT_LT(c, k.frames.size());
+    ASSERT_LT(q, k.frames.size());
+    const Eigen::Isometry3d expected = truth(k.frames[c], k.frames[q]);
+    ASSERT_LT(expected.translation().norm(), 3.0);
+    const LoopSubmap submap = submap_around(verifier, k, c);
+    for (double dyaw : {0.0, 8.0 * kDeg}) {
+      const LoopVerification v = verifier.verify(k.frames[q].cloud, submap, perturbed(expected, {0.5, 0.3, 0.0}, dyaw));
+      print("archway crossing", v);
+      ASSERT_TRUE(v.accepted()) << v.reason;
+      EXPECT_LT(translation_error(v.candidate_T_query, expected), 0.1);
+      EXPECT_LT(rotation_error(v.candidate_T_query, expected), 1.0 * kDeg);
+      EXPECT_LT(v.covariance.diagonal().tail<3>().cwiseSqrt().maxCoeff(), 0.05);
+    }
+  }
+}
+
 TEST(LoopVerifier, NoFalseLoopSurvivesOnTunnel3) {
   // As on the server: keyframes arrive in time order, each is queried against the database of
   // those before it, the top Scan Context candidate is verified, then the keyframe is inserted.

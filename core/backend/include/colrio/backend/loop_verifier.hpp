@@ -10,9 +10,11 @@
 //   1. converged (GICP's own test);
 //   2. overlap: at least `min_inlier_ratio` of the query points have a submap point within the
 //      stage's correspondence distance;
-//   3. observability: the translation information (the GICP Hessian with the rotation
-//      marginalised out) must constrain its weakest direction at least `min_translation_ratio`
-//      times as well as its strongest. In a straight tunnel or corridor only the few surfaces
+//   3. observability: the horizontal translation information (the GICP Hessian with the
+//      rotation and the height marginalised out) must constrain its weakest direction at least
+//      `min_translation_ratio` times as well as its strongest. The height is left out because the
+//      ground always pins it: measured against it, open ground with a few trees looked as weak as
+//      a tunnel. In a straight tunnel or corridor only the few surfaces
 //      facing along the axis (ribs, doors, the far end) constrain the axial position, so the
 //      ratio is small; such a loop cannot fix the position along the axis, and it is exactly
 //      there that repeated segments make place recognition alias (the aligned pose "agrees"
@@ -69,12 +71,14 @@ struct LoopVerifierSettings {
   /// (RMS 0.1-0.18 m). 0.04 (RMS 0.2 m) leaves a margin above that and stays below a uniform
   /// spread over the 0.5 m ball (0.15 m^2). The overlap test does most of the separating.
   double max_fitness = 0.04;
-  /// Smallest over largest eigenvalue of the marginal translation information (rotation
-  /// marginalised out, so a lever-arm coupling cannot hide a weak direction). Measured: straight
-  /// tunnel3 segments 0.021-0.059 (ribs are the only surfaces facing along the axis; the high end
-  /// within 50 m of the closed tunnel end), ugv3_campus street revisits 0.37-0.64. 0.15 is about
-  /// their geometric mean: a weakest direction with less than 15% of the strongest's information
-  /// is one a repeated structure can fool.
+  /// Smallest over largest eigenvalue of the marginal horizontal translation information
+  /// (rotation and height marginalised out, so a lever-arm coupling cannot hide a weak
+  /// direction), in the candidate's body frame. Measured (LoopVerifier tests): tunnel3 aliases
+  /// along the axis 0.008-0.024 (ribs are the only surfaces facing along it), true tunnel3 loops
+  /// 0.24-0.66, ugv3_campus street revisits 0.69, archway3 crossings 0.66-0.72 (0.05-0.10 with
+  /// the height kept in: the ground outweighed the trees). 0.15 sits between: a weakest
+  /// direction with less than 15% of the strongest's information is one a repeated structure
+  /// can fool.
   double min_translation_ratio = 0.15;
   /// Free-space consistency (after the tests above): an aligned point of one cloud that lies
   /// more than `free_space_margin` in front of everything the other keyframe's sensor saw around
@@ -172,8 +176,8 @@ struct LoopVerification {
   double fitness = 0.0;              ///< m^2
   double free_space_conflicts = 0.0;  ///< fraction of tested points, both directions
   double point_sigma = 0.0;          ///< m, the sigma_n used for the scale
-  double translation_ratio = 0.0;    ///< smallest / largest marginal translation eigenvalue
-  Eigen::Vector3d weakest_direction = Eigen::Vector3d::Zero();  ///< unit, candidate frame
+  double translation_ratio = 0.0;    ///< smallest / largest marginal horizontal translation eigenvalue
+  Eigen::Vector3d weakest_direction = Eigen::Vector3d::Zero();  ///< unit, horizontal, candidate frame
   int starts_tried = 0;
   int iterations = 0;                ///< GICP passes over all stages and starts
 };
