@@ -271,9 +271,26 @@ RangeAlignment align_from_ranges(const StampedTrajectory& reference_world, const
   }
   result.starts = static_cast<int>(starts.size());
 
+  // Coarse to fine: every start on at most coarse_ranges ranges evenly over the set, then each
+  // different coarse end point refined on all of them.
   std::vector<Minimum> minima;
   minima.reserve(starts.size());
-  for (const Eigen::Vector4d& p : starts) minima.push_back(solve_from(problem, p, options.max_iterations));
+  if (terms.size() > options.coarse_ranges) {
+    std::vector<RangeTerm> subset;
+    for (std::size_t i = 0; i < options.coarse_ranges; ++i) subset.push_back(terms[i * terms.size() / options.coarse_ranges]);
+    const AlignmentProblem coarse(subset, options);
+    std::vector<Eigen::Vector4d> ends;
+    for (const Eigen::Vector4d& p : starts) {
+      const Eigen::Vector4d q = solve_from(coarse, p, options.max_iterations).p;
+      const bool seen = std::any_of(ends.begin(), ends.end(), [&](const Eigen::Vector4d& e) {
+        return (q.head<3>() - e.head<3>()).norm() < 1e-3 && std::abs(wrap_angle(q[3] - e[3])) < 1e-4;
+      });
+      if (!seen) ends.push_back(q);
+    }
+    for (const Eigen::Vector4d& p : ends) minima.push_back(solve_from(problem, p, options.max_iterations));
+  } else {
+    for (const Eigen::Vector4d& p : starts) minima.push_back(solve_from(problem, p, options.max_iterations));
+  }
   std::sort(minima.begin(), minima.end(), [](const Minimum& a, const Minimum& b) { return a.cost < b.cost; });
   const Minimum& best = minima.front();
 

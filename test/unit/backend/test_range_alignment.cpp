@@ -152,6 +152,21 @@ TEST(RangeAlignment, RecoversFourDofOffsetFromNoisyRanges) {
   EXPECT_GE(a.min_information_eigenvalue, RangeAlignmentOptions{}.min_information_eigenvalue);
 }
 
+TEST(RangeAlignment, CoarseStartsFindTheSameMinimumAsStartsOnEveryRange) {
+  std::mt19937 rng(7);
+  const Scenario s = curved_scenario(400, 0.05, rng);
+  RangeAlignmentOptions every_range;
+  every_range.coarse_ranges = 400;  // no coarse stage
+  const RangeAlignment fine = align_from_ranges(s.reference_world, s.peer_odom, s.ranges, every_range);
+  const RangeAlignment coarse = align_from_ranges(s.reference_world, s.peer_odom, s.ranges);
+  ASSERT_TRUE(fine.accepted) << fine.reason;
+  ASSERT_TRUE(coarse.accepted) << coarse.reason;
+  EXPECT_LT((coarse.xyz_yaw.head<3>() - fine.xyz_yaw.head<3>()).norm(), 1e-6);
+  EXPECT_LT(std::abs(yaw_difference(coarse.xyz_yaw[3], fine.xyz_yaw[3])), 1e-7);
+  EXPECT_NEAR(coarse.cost, fine.cost, 1e-9 * fine.cost);
+  EXPECT_EQ(coarse.starts, fine.starts);
+}
+
 TEST(RangeAlignment, RecoversPlanarOffsetWithKnownZAndNlosOutliers) {
   std::mt19937 rng(11);
   const double sigma = 0.05;

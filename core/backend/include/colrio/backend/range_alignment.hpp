@@ -63,6 +63,11 @@ struct RangeAlignmentOptions {
   /// large positive NLOS errors of UWB almost nothing, Gaussian noise is barely touched.
   double cauchy_scale = 3.0;
   int max_iterations = 100;
+  /// Ranges that the starts are first solved on (evenly spread over the set) before their end
+  /// points are refined on every range: the basins are tens of degrees and metres wide, which a
+  /// few dozen ranges show as well as hundreds, and hundreds of starts on hundreds of ranges
+  /// held the server for minutes.
+  std::size_t coarse_ranges = 60;
   /// At least this many usable ranges: the covariance is scaled by the reduced chi2, whose own
   /// relative error is sqrt(2 / (n - dof)), about 26% at 30 ranges; fewer gives a guess, not a test.
   std::size_t min_ranges = 30;
