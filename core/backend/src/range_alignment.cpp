@@ -198,8 +198,11 @@ RangeAlignment align_from_ranges(const StampedTrajectory& reference_world, const
                                  const std::optional<Eigen::Vector4d>& previous) {
   check_trajectory(reference_world, "align_from_ranges: reference trajectory");
   check_trajectory(peer_odom, "align_from_ranges: peer trajectory");
-  if (options.yaw_starts < 1 || options.translation_starts < 1 || options.max_iterations < 1)
-    throw std::invalid_argument("align_from_ranges: yaw_starts, translation_starts and max_iterations must be >= 1");
+  if (options.yaw_starts < 1 || options.translation_starts < 1 || options.max_iterations < 1 ||
+      options.refined_starts < 1)
+    throw std::invalid_argument(
+        "align_from_ranges: yaw_starts, translation_starts, max_iterations and refined_starts must be >= 1");
+  if (options.coarse_ranges < 10) throw std::invalid_argument("align_from_ranges: coarse_ranges must be >= 10");
   if (!(options.cauchy_scale > 0.0) || !(options.distinct_probability > 0.0 && options.distinct_probability < 1.0) ||
       !(options.min_information_eigenvalue >= 0.0) || !(options.min_cost_gap >= 0.0))
     throw std::invalid_argument(
@@ -271,21 +274,24 @@ RangeAlignment align_from_ranges(const StampedTrajectory& reference_world, const
   }
   result.starts = static_cast<int>(starts.size());
 
-  // Coarse to fine: every start on at most coarse_ranges ranges evenly over the set, then each
-  // different coarse end point refined on all of them.
+  // Coarse to fine: every start on at most coarse_ranges ranges evenly over the set, then the
+  // refined_starts cheapest different coarse end points refined on all of them.
   std::vector<Minimum> minima;
   minima.reserve(starts.size());
   if (terms.size() > options.coarse_ranges) {
     std::vector<RangeTerm> subset;
     for (std::size_t i = 0; i < options.coarse_ranges; ++i) subset.push_back(terms[i * terms.size() / options.coarse_ranges]);
     const AlignmentProblem coarse(subset, options);
+    std::vector<Minimum> rough;
+    for (const Eigen::Vector4d& p : starts) rough.push_back(solve_from(coarse, p, options.max_iterations));
+    std::sort(rough.begin(), rough.end(), [](const Minimum& a, const Minimum& b) { return a.cost < b.cost; });
     std::vector<Eigen::Vector4d> ends;
-    for (const Eigen::Vector4d& p : starts) {
-      const Eigen::Vector4d q = solve_from(coarse, p, options.max_iterations).p;
+    for (const Minimum& m : rough) {
+      if (ends.size() == options.refined_starts) break;
       const bool seen = std::any_of(ends.begin(), ends.end(), [&](const Eigen::Vector4d& e) {
-        return (q.head<3>() - e.head<3>()).norm() < 1e-3 && std::abs(wrap_angle(q[3] - e[3])) < 1e-4;
+        return (m.p.head<3>() - e.head<3>()).norm() < 1e-2 && std::abs(wrap_angle(m.p[3] - e[3])) < 1e-3;
       });
-      if (!seen) ends.push_back(q);
+      if (!seen) ends.push_back(m.p);
     }
     for (const Eigen::Vector4d& p : ends) minima.push_back(solve_from(problem, p, options.max_iterations));
   } else {

@@ -319,6 +319,14 @@ TEST(RangeAlignment, BadTrajectoriesAndOptionsThrowNamingTheProblem) {
   RangeAlignmentOptions options;
   options.yaw_starts = 0;
   EXPECT_THROW(align_from_ranges(s.reference_world, s.peer_odom, s.ranges, options), std::invalid_argument);
+  RangeAlignmentOptions no_coarse;
+  no_coarse.coarse_ranges = 3;
+  try {
+    align_from_ranges(s.reference_world, s.peer_odom, s.ranges, no_coarse);
+    FAIL() << "no exception";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("coarse_ranges"), std::string::npos) << e.what();
+  }
 }
 
 colrio::io::PyfgGraph parse(const std::string& text) {

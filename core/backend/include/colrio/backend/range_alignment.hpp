@@ -68,6 +68,9 @@ struct RangeAlignmentOptions {
   /// few dozen ranges show as well as hundreds, and hundreds of starts on hundreds of ranges
   /// held the server for minutes.
   std::size_t coarse_ranges = 60;
+  /// Coarse end points refined on every range, the cheapest first (1 cm / 0.06 deg apart at
+  /// least): the best minimum and its strongest rivals, which the ambiguity test compares.
+  std::size_t refined_starts = 12;
   /// At least this many usable ranges: the covariance is scaled by the reduced chi2, whose own
   /// relative error is sqrt(2 / (n - dof)), about 26% at 30 ranges; fewer gives a guess, not a test.
   std::size_t min_ranges = 30;
