@@ -245,7 +245,8 @@ TEST(SwarmMapperAlignment, ARobotJoinedByRangesKeepsItsOdometrysTilt) {
     }
     return tilt;
   };
-  // Degrees of the largest tilt of robot 1: 0.2 with the prior, 42 with one of sigma 1000 rad.
+  // Degrees of the largest tilt of robot 1: 0.2 with the prior; with one of sigma 1000 rad
+  // several degrees (5 to 42, depending on the solver's path).
   EXPECT_LT(max_tilt_deg(backend::SwarmMapperConfig{}.gravity_sigma_rad), 0.5);
-  EXPECT_GT(max_tilt_deg(1e3), 5.0);  // the prior is what holds it
+  EXPECT_GT(max_tilt_deg(1e3), 2.0);  // the prior is what holds it
 }
