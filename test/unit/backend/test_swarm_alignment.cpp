@@ -1,10 +1,11 @@
 // SwarmMapper's checks before a set of inter-robot loops fixes a robot's frame: a set along one
 // straight stretch (where repeated structure aliases) waits for a turn or for the UWB ranges to
 // confirm it, and a set the ranges contradict is refused. Loops come pre-verified (add_loop).
+// Then a robot joined by ranges alone: the ranges' own pose samples, and its gravity prior.
 #include <gtest/gtest.h>
 
-#include <cmath>
 #include <algorithm>
+#include <cmath>
 #include <functional>
 #include <random>
 #include <stdexcept>
