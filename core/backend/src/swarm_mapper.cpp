@@ -424,14 +424,6 @@ std::optional<Eigen::Isometry3d> SwarmMapper::body_at(const Trajectory& t, doubl
   return interpolate(pose_of(lo->second), pose_of(hi->second), (stamp - lo->first) / gap);
 }
 
-StampedTrajectory SwarmMapper::sampled(const Trajectory& t, bool world) const {
-  StampedTrajectory out;
-  out.reserve(t.samples.size());
-  for (const auto& [stamp, s] : t.samples)
-    out.push_back({stamp, (world ? graph_.pose(t.key_at(s.position)) : t.odom[s.position]) * s.keyframe_T_body});
-  return out;
-}
-
 SwarmMapper::RangeCheck SwarmMapper::check_ranges(const Trajectory& joining, const Eigen::Isometry3d& world_T_odom,
                                                    const std::vector<double>& along) const {
   // Each range between `joining` (placed by the proposed frame) and an aligned robot (placed by
@@ -545,7 +537,7 @@ void SwarmMapper::try_align_by_ranges(Trajectory& joining, MapperUpdate& update)
     if (!b) continue;
     const Trajectory* reference = a == &joining ? b : b == &joining ? a : nullptr;
     if (!reference || !reference->aligned) continue;
-    if (!body_at(*a, r.stamp, false) || !body_at(*b, r.stamp, false)) continue;  // as align_from_ranges interpolates
+    if (!body_at(*a, r.stamp, false) || !body_at(*b, r.stamp, false)) continue;  // both ends sampled
     UwbRange u;
     u.time = r.stamp;
     u.range = r.distance;
@@ -563,15 +555,20 @@ void SwarmMapper::try_align_by_ranges(Trajectory& joining, MapperUpdate& update)
   tried = best->second.size();
   ++counters_.range_alignment_attempts;
   std::vector<UwbRange> ranges = std::move(best->second);
+  std::sort(ranges.begin(), ranges.end(), [](const UwbRange& x, const UwbRange& y) { return x.time < y.time; });
   if (ranges.size() > config_.max_alignment_ranges) {
-    std::sort(ranges.begin(), ranges.end(), [](const UwbRange& x, const UwbRange& y) { return x.time < y.time; });
     std::vector<UwbRange> thinned;
     for (std::size_t i = 0; i < config_.max_alignment_ranges; ++i)
       thinned.push_back(ranges[i * ranges.size() / config_.max_alignment_ranges]);
     ranges = std::move(thinned);
   }
+  // Both robots' poses at exactly the range times (all exist: the ranges were chosen for that).
   const Trajectory& reference = *trajectories_[best->first];
-  const StampedTrajectory reference_world = sampled(reference, true), joining_odom = sampled(joining, false);
+  StampedTrajectory reference_world, joining_odom;
+  for (const UwbRange& u : ranges) {
+    reference_world.push_back({u.time, *body_at(reference, u.time, true)});
+    joining_odom.push_back({u.time, *body_at(joining, u.time, false)});
+  }
   // Robots moving at one height leave the z offset unobservable: then z = 0 (both odometry
   // frames start on the ground) is assumed, and loops or later ranges refine it in the graph.
   RangeAlignment a = align_from_ranges(reference_world, joining_odom, ranges, config_.range_alignment);

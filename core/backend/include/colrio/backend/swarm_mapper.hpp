@@ -227,8 +227,6 @@ class SwarmMapper {
   /// t's body pose at `stamp` from its samples (in its odometry frame, or in the world with the
   /// current estimate); nullopt outside them or where they are more than max_sample_gap_s apart.
   std::optional<Eigen::Isometry3d> body_at(const Trajectory& t, double stamp, bool world) const;
-  /// Every sample of t as a trajectory, for range alignment.
-  StampedTrajectory sampled(const Trajectory& t, bool world) const;
   /// The UWB ranges between `joining` and aligned robots against its frame `world_T_odom`;
   /// `along` are the metres travelled by `joining` at the loops that gave it.
   struct RangeCheck {
