@@ -4,11 +4,12 @@
 //   archway3:    UWB alignment joins the robots before any inter-robot loop.
 //
 // What a robot sends (robot_node.cpp) is modelled from the simulator:
-// - Keyframes 1 m apart (the odometry's keyframe distance; its 0.2 rad turn rule rarely fires
-//   first at these speeds). The cloud is the sweep in the body frame at the odometry's 0.5 m scan
-//   voxel (robot_node's default scan_voxel), quantised at 1 cm (cloud_step_m) and decoded as the
-//   server decodes it; the Scan Context descriptor is computed from that same cloud (robot_node
-//   takes it from the odometry's cloud) and travels quantised. The sweep is not deskewed, so the
+// - Keyframes 1 m apart (the odometry's keyframe distance; its 0.2 rad turn rule would add a few
+//   only at tunnel3's U-turn and junction: the largest turn between two keyframes is printed).
+//   The cloud is the sweep in the body frame at the odometry's 0.5 m scan voxel (robot_node's
+//   default scan_voxel), quantised at 1 cm (cloud_step_m) and decoded as the server decodes it;
+//   the Scan Context descriptor is computed from that same cloud (robot_node takes it from the
+//   odometry's cloud) and travels quantised. The sweep is not deskewed, so the
 //   keyframe's time and true pose are those of mid-sweep; it arrives at the end of the sweep.
 // - Odometry in the robot's own frame: gravity-aligned, at its first pose with its heading (what
 //   the LiDAR-inertial odometry starts in; nothing tells the server the world frame). Each
@@ -110,6 +111,8 @@ struct RobotRun {
   std::vector<double> stamps;
   std::vector<Eigen::Isometry3d> truth, odometry;
   double path_m = 0.0;
+  double scale_error = 0.0;
+  double max_turn_rad = 0.0;  ///< largest true rotation between consecutive keyframes
 };
 
 struct UpdateRecord {
@@ -150,7 +153,7 @@ class Mission {
     return c;
   }
 
-  /// Feeds everything in arrival order, an update every kUpdatePeriod, and one at the end.
+  /// Every kUpdatePeriod: adds what has arrived (keyframes first), then update(); until all is in.
   std::vector<UpdateRecord> run(SwarmMapper& mapper) {
     const auto t0 = std::chrono::steady_clock::now();
     const std::clock_t c0 = std::clock();
@@ -169,13 +172,11 @@ class Mission {
     return records;
   }
 
-  const sim::Simulation& sim() const { return sim_; }
   const RobotRun& robot(std::uint16_t id) const {
     for (const RobotRun& r : robots_)
       if (r.id == id) return r;
     throw std::out_of_range("no robot " + std::to_string(id));
   }
-  const std::vector<RobotRun>& robots() const { return robots_; }
 
   void print_costs(const char* name) const {
     std::size_t keyframes = 0;
@@ -186,8 +187,17 @@ class Mission {
     for (const RobotRun& r : robots_) {
       const Eigen::Isometry3d origin = odometry_origin(r.truth.front());
       const double end_error = ((origin * r.odometry.back()).translation() - r.truth.back().translation()).norm();
-      std::printf("  robot %u: %zu keyframes over %.0f m, odometry off by %.2f m at the end (%.2f %% of the path)\n",
-                  r.id, r.stamps.size(), r.path_m, end_error, 100.0 * end_error / std::max(r.path_m, 1.0));
+      // The front end alone: the odometry rigidly fitted to its own truth.
+      Eigen::Matrix3Xd source(3, r.stamps.size()), target(3, r.stamps.size());
+      for (std::size_t i = 0; i < r.stamps.size(); ++i)
+        source.col(i) = r.odometry[i].translation(), target.col(i) = r.truth[i].translation();
+      const eval::Similarity3 fit = eval::umeyama(source, target, /*with_scale=*/false);
+      double sum = 0.0;
+      for (std::size_t i = 0; i < r.stamps.size(); ++i) sum += (fit.apply(Eigen::Vector3d(source.col(i))) - target.col(i)).squaredNorm();
+      std::printf("  robot %u: %zu keyframes over %.0f m (largest turn between two %.3f rad), odometry scale error "
+                  "%+.2f %%, off by %.2f m at the end (%.2f %% of the path), rmse %.3f m fitted to its own truth\n",
+                  r.id, r.stamps.size(), r.path_m, r.max_turn_rad, 100.0 * r.scale_error, end_error,
+                  100.0 * end_error / std::max(r.path_m, 1.0), std::sqrt(sum / static_cast<double>(r.stamps.size())));
     }
   }
 
@@ -195,11 +205,13 @@ class Mission {
   void render_robot(std::size_t r, const OdometryNoise& noise, std::uint32_t seed) {
     const auto& spec = sim_.scenario().robots[r];
     const double half_sweep = 0.5 * sim_.lidar(r).period();
-    std::mt19937 rng(seed * 1000u + spec.id);
+    std::seed_seq seeds{seed, spec.id};
+    std::mt19937 rng(seeds);
     std::normal_distribution<double> unit(0.0, 1.0);
     const double scale = 1.0 + std::uniform_real_distribution<double>(-noise.max_scale_error, noise.max_scale_error)(rng);
     RobotRun run;
     run.id = static_cast<std::uint16_t>(spec.id);
+    run.scale_error = scale - 1.0;
     const place::ScanContextParams params;
     codec::EncodeOptions codec;
     codec.codec = codec::Codec::kQuantized;
@@ -218,6 +230,7 @@ class Mission {
                                Eigen::AngleAxisd(noise.yaw_sigma_rad * unit(rng), Eigen::Vector3d::UnitZ()).toRotationMatrix();
         odom = run.odometry.back() * prev_T_body;
         run.path_m += step.translation().norm();
+        run.max_turn_rad = std::max(run.max_turn_rad, Eigen::AngleAxisd(step.linear()).angle());
       }
       SentKeyframe sent;
       sent.arrival = kf.stamp;
@@ -283,6 +296,7 @@ struct JointError {
   std::size_t keyframes = 0;
   double rmse_m = 0.0, max_m = 0.0;
   std::map<std::uint16_t, double> rmse_by_robot;
+  std::map<std::uint16_t, double> mean_height_error_by_robot;  ///< m, estimate minus truth
 };
 
 JointError joint_error(const Mission& mission, const std::vector<TrajectoryEstimate>& estimates) {
@@ -304,16 +318,21 @@ JointError joint_error(const Mission& mission, const std::vector<TrajectoryEstim
   for (std::size_t i = 0; i < est.size(); ++i) source.col(i) = est[i], target.col(i) = truth[i];
   const eval::Similarity3 fit = eval::umeyama(source, target, /*with_scale=*/false);
   std::map<std::uint16_t, std::pair<double, std::size_t>> by_robot;
+  std::map<std::uint16_t, double> height_sum;
   double sum = 0.0;
   for (std::size_t i = 0; i < est.size(); ++i) {
     const double e = (fit.apply(est[i]) - truth[i]).norm();
     sum += e * e;
     out.max_m = std::max(out.max_m, e);
     by_robot[robot[i]].first += e * e;
+    height_sum[robot[i]] += (fit.apply(est[i]) - truth[i]).z();
     ++by_robot[robot[i]].second;
   }
   out.rmse_m = std::sqrt(sum / static_cast<double>(est.size()));
-  for (const auto& [id, s] : by_robot) out.rmse_by_robot[id] = std::sqrt(s.first / static_cast<double>(s.second));
+  for (const auto& [id, s] : by_robot) {
+    out.rmse_by_robot[id] = std::sqrt(s.first / static_cast<double>(s.second));
+    out.mean_height_error_by_robot[id] = height_sum[id] / static_cast<double>(s.second);
+  }
   return out;
 }
 
@@ -328,7 +347,7 @@ LoopCheck check_loops(const Mission& mission, const SwarmMapper& mapper, double 
   LoopCheck out;
   for (const auto& [id, entry] : mapper.graph().factors()) {
     const auto* b = std::get_if<BetweenFactor>(&entry.factor);
-    if (!b || entry.weight <= 0.0) continue;
+    if (!b) continue;
     const std::size_t ta = static_cast<std::size_t>(b->from >> 32), tb = static_cast<std::size_t>(b->to >> 32);
     const auto ia = static_cast<std::uint32_t>(b->from & 0xffffffffu), ib = static_cast<std::uint32_t>(b->to & 0xffffffffu);
     const bool inter = ta != tb;
@@ -338,6 +357,13 @@ LoopCheck check_loops(const Mission& mission, const SwarmMapper& mapper, double 
     const Eigen::Isometry3d truth = ra.truth.at(ia).inverse() * rb.truth.at(ib);
     const double error = (truth.translation() - b->measured.translation()).norm();
     const bool wrong = error > false_beyond_m;
+    if (entry.weight <= 0.0) {  // GNC's outliers are not part of the result; shown for the record
+      std::printf("  loop weighted zero by GNC: robot %u keyframe %u (true position %.1f %.1f) to robot %u keyframe %u "
+                  "(%.1f %.1f): %.3f m from the truth\n",
+                  ra.id, ia, ra.truth.at(ia).translation().x(), ra.truth.at(ia).translation().y(), rb.id, ib,
+                  rb.truth.at(ib).translation().x(), rb.truth.at(ib).translation().y(), error);
+      continue;
+    }
     if (inter) {
       ++out.inter;
       out.inter_false += wrong;
@@ -353,6 +379,31 @@ LoopCheck check_loops(const Mission& mission, const SwarmMapper& mapper, double 
                   ra.truth.at(ia).translation().y(), rb.id, ib, error, entry.weight);
   }
   return out;
+}
+
+/// Range factors held against the truth (a range is frame-free): the error at the true poses of
+/// those GNC kept and of those it weighted zero.
+void print_range_factors(const Mission& mission, const SwarmMapper& mapper) {
+  const std::vector<TrajectoryEstimate> estimates = mapper.estimates();
+  const auto truth_of = [&](Key key) {
+    return mission.robot(estimates.at(static_cast<std::size_t>(key >> 32)).robot)
+        .truth.at(static_cast<std::uint32_t>(key & 0xffffffffu));
+  };
+  std::vector<double> kept, dropped;
+  for (const auto& [id, entry] : mapper.graph().factors()) {
+    const auto* f = std::get_if<RangeFactor>(&entry.factor);
+    if (!f) continue;
+    (entry.weight > 0.5 ? kept : dropped).push_back(std::abs(f->error(truth_of(f->from), truth_of(f->to))));
+  }
+  const auto describe = [](std::vector<double> v) {
+    if (v.empty()) return std::string("none");
+    std::sort(v.begin(), v.end());
+    char text[96];
+    std::snprintf(text, sizeof text, "%zu, |error at truth| median %.3f m, p90 %.3f m, max %.3f m", v.size(),
+                  v[v.size() / 2], v[v.size() * 9 / 10], v.back());
+    return std::string(text);
+  };
+  std::printf("  range factors kept by GNC: %s; weighted zero: %s\n", describe(kept).c_str(), describe(dropped).c_str());
 }
 
 void print_counters(const MapperCounters& c) {
@@ -412,13 +463,15 @@ Outcome run_mission(const char* name, const std::string& scenario, double durati
   o.mission->print_costs(name);
   print_joins(o.records);
   print_counters(o.mapper->counters());
+  print_range_factors(*o.mission, *o.mapper);
   o.loops = check_loops(*o.mission, *o.mapper, kFalseLoopM);
   o.error = joint_error(*o.mission, o.mapper->estimates());
   std::printf("  loops in the graph (weight > 0): %zu inter-robot (%zu false, largest error %.3f m), %zu intra (%zu "
               "false); %zu aligned keyframes against the truth under one rigid transform: rmse %.3f m, max %.3f m\n",
               o.loops.inter, o.loops.inter_false, o.loops.inter_max_error_m, o.loops.intra, o.loops.intra_false,
               o.error.keyframes, o.error.rmse_m, o.error.max_m);
-  for (const auto& [id, e] : o.error.rmse_by_robot) std::printf("  robot %u: rmse %.3f m\n", id, e);
+  for (const auto& [id, e] : o.error.rmse_by_robot)
+    std::printf("  robot %u: rmse %.3f m, mean height error %+.3f m\n", id, e, o.error.mean_height_error_by_robot.at(id));
   return o;
 }
 
