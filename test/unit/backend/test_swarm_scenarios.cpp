@@ -178,7 +178,7 @@ class Mission {
     throw std::out_of_range("no robot " + std::to_string(id));
   }
 
-  void print_costs(const char* name) const {
+  void print_summary(const char* name) const {
     std::size_t keyframes = 0;
     for (const RobotRun& r : robots_) keyframes += r.stamps.size();
     std::printf("%s: %.0f s simulated, %zu keyframes, %zu ranges sent; rendering %.1f s (CPU %.1f s), mapper %.1f s "
@@ -336,7 +336,8 @@ JointError joint_error(const Mission& mission, const std::vector<TrajectoryEstim
   return out;
 }
 
-/// Every loop factor of the graph with a positive weight, held against the truth.
+/// The loop factors of the graph that GNC kept (weight > 0), held against the truth; those it
+/// weighted zero are printed.
 struct LoopCheck {
   std::size_t inter = 0, intra = 0, inter_false = 0, intra_false = 0;
   double inter_max_error_m = 0.0;
@@ -398,7 +399,7 @@ void print_range_factors(const Mission& mission, const SwarmMapper& mapper) {
   const auto describe = [](std::vector<double> v) {
     if (v.empty()) return std::string("none");
     std::sort(v.begin(), v.end());
-    char text[96];
+    char text[128];
     std::snprintf(text, sizeof text, "%zu, |error at truth| median %.3f m, p90 %.3f m, max %.3f m", v.size(),
                   v[v.size() / 2], v[v.size() * 9 / 10], v.back());
     return std::string(text);
@@ -436,12 +437,6 @@ void print_joins(const std::vector<UpdateRecord>& records) {
   }
 }
 
-}  // namespace
-}  // namespace colrio::backend
-
-namespace colrio::backend {
-namespace {
-
 /// A mission run through the server's mapper, with what the tests judge.
 struct Outcome {
   std::unique_ptr<Mission> mission;
@@ -460,7 +455,7 @@ Outcome run_mission(const char* name, const std::string& scenario, double durati
   o.mission = std::make_unique<Mission>(scenario, duration, first);
   o.mapper = std::make_unique<SwarmMapper>(o.mission->server_config());
   o.records = o.mission->run(*o.mapper);
-  o.mission->print_costs(name);
+  o.mission->print_summary(name);
   print_joins(o.records);
   print_counters(o.mapper->counters());
   print_range_factors(*o.mission, *o.mapper);
@@ -493,9 +488,9 @@ constexpr double kJointRmseM = 0.4, kJointMaxM = 1.0;
 // segment alike: Scan Context aliases everywhere), and passes crawler0 at t = 126 s. UWB: crawler0
 // and crawler1 in line of sight along the east tunnel for t < 17 s, crawler0 and crawler2 from
 // t = 90 s; crawler1 and crawler2 only around the junction (elsewhere NLOS, dropped by quality).
-// crawler1 gives the world frame: with crawler0 first, nothing can join it in this window
-// (it shares only the straight east tunnel with the others, docs/BENCHMARKS.md), and no
-// inter-robot loop would be accepted at all.
+// crawler1 gives the world frame: with crawler0 first, nothing joins it in this window (it shares
+// only the straight east tunnel with the others, docs/BENCHMARKS.md; measured: 17 consistent loops
+// between crawler1 and crawler2 wait, since neither is in the world) and no loop is accepted at all.
 TEST(SwarmScenarios, Tunnel3NoFalseInterRobotLoopSurvives) {
   const auto t0 = std::chrono::steady_clock::now();
   const Outcome o = run_mission("tunnel3", "tunnel3.yaml", 140.0, 1);
