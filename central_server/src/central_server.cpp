@@ -371,9 +371,9 @@ void CentralServer::run(const std::atomic<bool>& stop) {
   keyframe_thread_.join();
   range_thread_.join();
   backend_thread_.join();
-  // The last keyframes and ranges the workers took in, then one final update.
+  // The last keyframes and ranges the workers took in, then the final update and whole-graph solve.
   feed_mapper(backend_keyframes_, backend_ranges_);
-  mapper_->update();
+  mapper_->finish();
   write_outputs();
 }
 
@@ -420,7 +420,8 @@ void CentralServer::write_outputs() {
                         {"range_alignments", mc.range_alignments},
                         {"alignments_vetoed_by_ranges", mc.alignments_vetoed_by_ranges},
                         {"range_alignment_attempts", mc.range_alignment_attempts},
-                        {"solves", mc.solves}};
+                        {"solves", mc.solves},
+                        {"whole_graph_solves", mc.whole_graph_solves}};
   summary["robots"] = nlohmann::json::object();
   for (const auto id : store_.robots()) {
     // One TUM file per robot: the back-end's estimate of every keyframe of every session, in the

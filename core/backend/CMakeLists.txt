@@ -8,3 +8,6 @@ find_path(COLRIO_CHOLMOD_INCLUDE_DIR cholmod.h PATH_SUFFIXES suitesparse REQUIRE
 find_library(COLRIO_CHOLMOD_LIBRARY cholmod REQUIRED)
 target_include_directories(colrio_backend PRIVATE ${COLRIO_CHOLMOD_INCLUDE_DIR})
 target_link_libraries(colrio_backend PRIVATE ${COLRIO_CHOLMOD_LIBRARY})
+# OpenMP only to hold CHOLMOD's parallel regions at one thread (levenberg_marquardt.cpp).
+find_package(OpenMP REQUIRED)
+target_link_libraries(colrio_backend PRIVATE OpenMP::OpenMP_CXX)

@@ -1,5 +1,6 @@
 #include "colrio/backend/levenberg_marquardt.hpp"
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstdio>
@@ -7,6 +8,7 @@
 #include <unordered_map>
 
 #include <ceres/ceres.h>
+#include <omp.h>
 
 #include <Eigen/Cholesky>
 
@@ -154,6 +156,22 @@ class StderrProgress final : public ceres::IterationCallback {
   }
 };
 
+// Debian's CHOLMOD runs OpenMP parallel regions inside every factorisation. On pose graphs their
+// supernodes are small, and waking and parking the team costs more than it saves (a profile of
+// `colrio_bench backend`: a third of the time in futex calls and libgomp spinning); on a loaded
+// machine the main thread waits for team members that are not scheduled. Solves run with a team
+// of one, and the caller's setting is restored afterwards.
+class SingleThreadedOpenMp {
+ public:
+  SingleThreadedOpenMp() : saved_(omp_get_max_threads()) { omp_set_num_threads(1); }
+  ~SingleThreadedOpenMp() { omp_set_num_threads(saved_); }
+  SingleThreadedOpenMp(const SingleThreadedOpenMp&) = delete;
+  SingleThreadedOpenMp& operator=(const SingleThreadedOpenMp&) = delete;
+
+ private:
+  int saved_;
+};
+
 }  // namespace
 
 struct LevenbergMarquardt::Problem {
@@ -179,16 +197,20 @@ struct LevenbergMarquardt::Problem {
     return it->second.data();
   }
 
-  // Built from the same poses and the same factors of positive weight? Factors of weight zero are
-  // left out of the problem, so rejected outliers add no fill-in to the sparse factorisation.
+  // Still good for the graph: the same poses, every factor of positive weight in it, and few of
+  // its factors now weighted zero? A factor whose weight drops to zero stays in the problem with
+  // a zero residual, so GNC's re-weighting costs no rebuild (and no new symbolic analysis); once
+  // more than a tenth of the problem weighs zero it is rebuilt without them, so that rejected
+  // outliers (half of a graph's loop closures in the outlier benchmarks) add no fill-in.
   bool matches(const PoseGraph& graph) const {
-    std::size_t active = 0;
+    std::size_t present = 0, zero = 0;
     for (const auto& [id, entry] : graph.factors()) {
-      if (entry.weight <= 0.0) continue;
-      ++active;
-      if (!set_weight.count(id)) return false;
+      const bool in_problem = set_weight.count(id) != 0;
+      if (entry.weight > 0.0 && !in_problem) return false;
+      present += in_problem;
+      zero += in_problem && entry.weight <= 0.0;
     }
-    if (active != set_weight.size() || graph.poses().size() != blocks.size()) return false;
+    if (present != set_weight.size() || 10 * zero > present || graph.poses().size() != blocks.size()) return false;
     for (const auto& [key, pose] : graph.poses())
       if (!blocks.count(key)) return false;
     return true;
@@ -230,8 +252,10 @@ OptimizationSummary LevenbergMarquardt::optimize() {
   }
   Problem& p = *problem_;
   for (auto& [key, block] : p.blocks) block = to_block(graph_.pose(key));
-  for (const auto& [id, entry] : graph_.factors())
-    if (entry.weight > 0.0) p.set_weight.at(id)(entry.weight);
+  for (const auto& [id, entry] : graph_.factors()) {
+    const auto it = p.set_weight.find(id);
+    if (it != p.set_weight.end()) it->second(std::max(entry.weight, 0.0));
+  }
 
   ceres::Solver::Options o;
   o.minimizer_type = ceres::TRUST_REGION;
@@ -249,7 +273,10 @@ OptimizationSummary LevenbergMarquardt::optimize() {
   StderrProgress progress;
   if (options_.verbose) o.callbacks.push_back(&progress);
   ceres::Solver::Summary s;
-  ceres::Solve(o, &p.problem, &s);
+  {
+    const SingleThreadedOpenMp one_thread;
+    ceres::Solve(o, &p.problem, &s);
+  }
 
   for (const auto& [key, block] : p.blocks) graph_.set_pose(key, from_block(block.data()));
   OptimizationSummary out;

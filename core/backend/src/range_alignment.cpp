@@ -198,6 +198,24 @@ RangeAlignment align_from_ranges(const StampedTrajectory& reference_world, const
                                  const std::optional<Eigen::Vector4d>& previous) {
   check_trajectory(reference_world, "align_from_ranges: reference trajectory");
   check_trajectory(peer_odom, "align_from_ranges: peer trajectory");
+  std::vector<PosedRange> posed;
+  std::size_t outside_time = 0;
+  for (const UwbRange& r : ranges) {
+    const auto reference = std::isfinite(r.time) ? interpolate_pose(reference_world, r.time) : std::nullopt;
+    const auto peer = std::isfinite(r.time) ? interpolate_pose(peer_odom, r.time) : std::nullopt;
+    if (std::isfinite(r.time) && (!reference || !peer)) {
+      ++outside_time;
+      continue;
+    }
+    posed.push_back({r, reference.value_or(Eigen::Isometry3d::Identity()), peer.value_or(Eigen::Isometry3d::Identity())});
+  }
+  RangeAlignment result = align_from_ranges(posed, options, previous);
+  result.skipped_outside_time = outside_time;
+  return result;
+}
+
+RangeAlignment align_from_ranges(const std::vector<PosedRange>& ranges, const RangeAlignmentOptions& options,
+                                 const std::optional<Eigen::Vector4d>& previous) {
   if (options.yaw_starts < 1 || options.translation_starts < 1 || options.max_iterations < 1 ||
       options.refined_starts < 1)
     throw std::invalid_argument(
@@ -214,19 +232,15 @@ RangeAlignment align_from_ranges(const StampedTrajectory& reference_world, const
   RangeAlignment result;
   std::vector<RangeTerm> terms;
   std::vector<double> times;
-  for (const UwbRange& r : ranges) {
+  for (const PosedRange& p : ranges) {
+    const UwbRange& r = p.range;
     if (!std::isfinite(r.time) || !std::isfinite(r.range) || !std::isfinite(r.variance) || r.range < 0.0 ||
-        r.variance <= 0.0 || !finite(r.arm_reference) || !finite(r.arm_peer)) {
+        r.variance <= 0.0 || !finite(r.arm_reference) || !finite(r.arm_peer) ||
+        !p.reference_world.matrix().allFinite() || !p.peer_odom.matrix().allFinite()) {
       ++result.skipped_invalid;
       continue;
     }
-    const auto reference = interpolate_pose(reference_world, r.time);
-    const auto peer = interpolate_pose(peer_odom, r.time);
-    if (!reference || !peer) {
-      ++result.skipped_outside_time;
-      continue;
-    }
-    terms.push_back({*reference * r.arm_reference, *peer * r.arm_peer, r.range, 1.0 / std::sqrt(r.variance)});
+    terms.push_back({p.reference_world * r.arm_reference, p.peer_odom * r.arm_peer, r.range, 1.0 / std::sqrt(r.variance)});
     times.push_back(r.time);
   }
   result.ranges_used = terms.size();

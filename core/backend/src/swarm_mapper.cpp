@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <fstream>
+#include <set>
 #include <stdexcept>
 #include <string>
 
@@ -82,7 +83,8 @@ struct SwarmMapper::Loop {
 SwarmMapper::SwarmMapper(SwarmMapperConfig config)
     : config_(std::move(config)),
       places_(place::ScanContextParams{}),
-      verifier_(config_.verification) {
+      verifier_(config_.verification),
+      solver_(config_.solver) {
   if (config_.submap_neighbours < 0) throw std::invalid_argument("swarm mapper: submap_neighbours must be >= 0");
   if (!(config_.loop_sigma_m > 0.0) || !(config_.loop_sigma_rad > 0.0) || !(config_.loop_gate_sigma_m > 0.0) ||
       !(config_.loop_gate_sigma_rad > 0.0) || !(config_.range_sigma > 0.0))
@@ -256,7 +258,7 @@ void SwarmMapper::accept_loop(const Loop& loop, MapperUpdate& update) {
     graph_.add(BetweenFactor{loop.a, loop.b, loop.a_T_b, loop.information});  // GNC decides
     ++counters_.inter_accepted;
     ++update.new_loops;
-    graph_changed_ = new_robust_factors_ = true;
+    graph_changed_ = true;
   } else {
     waiting_loops_.push_back(std::make_unique<Loop>(loop));
     ++counters_.inter_waiting;
@@ -507,7 +509,7 @@ void SwarmMapper::place_ranges(MapperUpdate& update) {
     range_slots_[slot] = true;
     ++counters_.ranges_added;
     ++update.new_ranges;
-    graph_changed_ = new_robust_factors_ = true;
+    graph_changed_ = true;
   }
   if (waiting.size() > config_.max_waiting_ranges) {
     const std::size_t drop = waiting.size() - config_.max_waiting_ranges;
@@ -527,8 +529,10 @@ const SwarmMapper::Trajectory* SwarmMapper::peer_trajectory(const MapperRange& r
 }
 
 void SwarmMapper::try_align_by_ranges(Trajectory& joining, MapperUpdate& update) {
-  // The aligned robot with the most ranges to `joining` is the reference.
-  std::map<std::size_t, std::vector<UwbRange>> by_reference;
+  // Every range between `joining` and an aligned robot, with both ends' poses at its time: robots
+  // seen from different sides fix a frame that each alone leaves ill-conditioned.
+  std::vector<PosedRange> ranges;
+  std::set<std::uint16_t> references;
   for (const MapperRange& r : pending_ranges_) {
     const auto it = trajectory_ids_.find({r.robot, r.session});
     if (it == trajectory_ids_.end()) continue;
@@ -537,50 +541,47 @@ void SwarmMapper::try_align_by_ranges(Trajectory& joining, MapperUpdate& update)
     if (!b) continue;
     const Trajectory* reference = a == &joining ? b : b == &joining ? a : nullptr;
     if (!reference || !reference->aligned) continue;
-    if (!body_at(*a, r.stamp, false) || !body_at(*b, r.stamp, false)) continue;  // both ends sampled
-    UwbRange u;
-    u.time = r.stamp;
-    u.range = r.distance;
-    u.variance = config_.range_sigma * config_.range_sigma;
-    u.arm_reference = antenna(reference->robot);
-    u.arm_peer = antenna(joining.robot);
-    by_reference[reference->id].push_back(u);
+    const auto reference_world = body_at(*reference, r.stamp, true);
+    const auto joining_odom = body_at(joining, r.stamp, false);
+    if (!reference_world || !joining_odom) continue;  // both ends sampled
+    PosedRange p;
+    p.range.time = r.stamp;
+    p.range.range = r.distance;
+    p.range.variance = config_.range_sigma * config_.range_sigma;
+    p.range.arm_reference = antenna(reference->robot);
+    p.range.arm_peer = antenna(joining.robot);
+    p.reference_world = *reference_world;
+    p.peer_odom = *joining_odom;
+    ranges.push_back(p);
+    references.insert(reference->robot);
   }
-  const auto best = std::max_element(by_reference.begin(), by_reference.end(),
-                                     [](const auto& x, const auto& y) { return x.second.size() < y.second.size(); });
-  if (best == by_reference.end() || best->second.size() < config_.range_alignment.min_ranges) return;
-  std::size_t& tried = range_alignment_tried_[{best->first, joining.id}];
-  if (tried > 0 && static_cast<double>(best->second.size()) < config_.range_alignment_growth * static_cast<double>(tried))
+  if (ranges.size() < config_.range_alignment.min_ranges) return;
+  std::size_t& tried = range_alignment_tried_[joining.id];
+  if (tried > 0 && static_cast<double>(ranges.size()) < config_.range_alignment_growth * static_cast<double>(tried))
     return;
-  tried = best->second.size();
+  tried = ranges.size();
   ++counters_.range_alignment_attempts;
-  std::vector<UwbRange> ranges = std::move(best->second);
-  std::sort(ranges.begin(), ranges.end(), [](const UwbRange& x, const UwbRange& y) { return x.time < y.time; });
+  std::sort(ranges.begin(), ranges.end(), [](const PosedRange& x, const PosedRange& y) { return x.range.time < y.range.time; });
   if (ranges.size() > config_.max_alignment_ranges) {
-    std::vector<UwbRange> thinned;
+    std::vector<PosedRange> thinned;
     for (std::size_t i = 0; i < config_.max_alignment_ranges; ++i)
       thinned.push_back(ranges[i * ranges.size() / config_.max_alignment_ranges]);
     ranges = std::move(thinned);
   }
-  // Both robots' poses at exactly the range times (all exist: the ranges were chosen for that).
-  const Trajectory& reference = *trajectories_[best->first];
-  StampedTrajectory reference_world, joining_odom;
-  for (const UwbRange& u : ranges) {
-    reference_world.push_back({u.time, *body_at(reference, u.time, true)});
-    joining_odom.push_back({u.time, *body_at(joining, u.time, false)});
-  }
   // Robots moving at one height leave the z offset unobservable: then z = 0 (both odometry
   // frames start on the ground) is assumed, and loops or later ranges refine it in the graph.
-  RangeAlignment a = align_from_ranges(reference_world, joining_odom, ranges, config_.range_alignment);
+  RangeAlignment a = align_from_ranges(ranges, config_.range_alignment);
   if (!a.accepted) {
     RangeAlignmentOptions planar = config_.range_alignment;
     planar.known_z = 0.0;
-    a = align_from_ranges(reference_world, joining_odom, ranges, planar);
+    a = align_from_ranges(ranges, planar);
   }
-  counters_.last_range_alignment = "robot " + std::to_string(joining.robot) + " to robot " +
-                                   std::to_string(reference.robot) + " from " + std::to_string(a.ranges_used) +
-                                   " ranges: " + (a.accepted ? "accepted" : a.reason) + " (residual rms " +
-                                   std::to_string(a.residual_rms_m) + " m, cost gap " + std::to_string(a.cost_gap) + ")";
+  std::string to;
+  for (const std::uint16_t r : references) to += (to.empty() ? "" : ", ") + std::to_string(r);
+  counters_.last_range_alignment = "robot " + std::to_string(joining.robot) + " to robots " + to + " from " +
+                                   std::to_string(a.ranges_used) + " ranges: " + (a.accepted ? "accepted" : a.reason) +
+                                   " (residual rms " + std::to_string(a.residual_rms_m) + " m, cost gap " +
+                                   std::to_string(a.cost_gap) + ")";
   if (!a.accepted) return;
   join_world(joining, a.world_T_odom, update);
   ++counters_.range_alignments;
@@ -610,7 +611,7 @@ void SwarmMapper::join_world(Trajectory& joining, const Eigen::Isometry3d& world
   graph_.add(gravity, /*known_inlier=*/true);
   joining.aligned = true;
   update.newly_aligned.push_back(joining.robot);
-  graph_changed_ = new_robust_factors_ = true;
+  graph_changed_ = whole_graph_ = true;  // its poses moved: a local solve would not see them
 }
 
 MapperUpdate SwarmMapper::update() {
@@ -643,25 +644,34 @@ MapperUpdate SwarmMapper::update() {
   place_ranges(update);
   update.loops_ms = ms_since(t0);
 
-  if (graph_changed_) {
-    const auto t1 = Clock::now();
-    if (new_robust_factors_) {
-      GncOptions options = config_.gnc;
-      options.warm_start = true;
-      const GncSummary s = gnc_tls(graph_, options);
-      counters_.gnc_loop_outliers = counters_.gnc_range_outliers = 0;
-      for (const FactorId id : s.outliers)
-        ++(std::holds_alternative<RangeFactor>(graph_.factor(id)) ? counters_.gnc_range_outliers
-                                                                   : counters_.gnc_loop_outliers);
-    } else {
-      optimize(graph_, config_.gnc.lm);
-    }
-    update.solved = true;
-    update.solve_ms = ms_since(t1);
-    ++counters_.solves;
-    graph_changed_ = new_robust_factors_ = false;
-  }
+  if (graph_changed_) solve(update, whole_graph_);
   return update;
+}
+
+MapperUpdate SwarmMapper::finish() {
+  MapperUpdate update = this->update();
+  const auto t0 = Clock::now();
+  solve(update, true);
+  update.solve_ms += ms_since(t0);
+  return update;
+}
+
+void SwarmMapper::solve(MapperUpdate& update, bool whole_graph) {
+  const auto t0 = Clock::now();
+  if (whole_graph) {
+    solver_.solve_all(graph_);
+    ++counters_.whole_graph_solves;
+  } else {
+    counters_.whole_graph_solves += solver_.update(graph_).whole_graph;
+  }
+  counters_.gnc_loop_outliers = counters_.gnc_range_outliers = 0;
+  for (const auto& [id, e] : graph_.factors())
+    if (!e.known_inlier && e.weight == 0.0)
+      ++(std::holds_alternative<RangeFactor>(e.factor) ? counters_.gnc_range_outliers : counters_.gnc_loop_outliers);
+  update.solved = true;
+  update.solve_ms = ms_since(t0);
+  ++counters_.solves;
+  graph_changed_ = whole_graph_ = false;
 }
 
 std::vector<TrajectoryEstimate> SwarmMapper::estimates() const {

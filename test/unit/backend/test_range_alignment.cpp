@@ -229,15 +229,20 @@ TEST(RangeAlignment, RejectsParallelStraightLines) {
   EXPECT_FALSE(a.reason.empty());
 }
 
+// The reference drives along x, the peer along a diagonal that crosses it.
+Scenario crossing_lines() {
+  Scenario s;
+  s.reference_world = sample([](double t) { return Eigen::Vector3d(0.2 * t, 0.0, 0.0); }, 60.0, 0.05);
+  s.peer_world = sample([](double t) { return Eigen::Vector3d(1.0 + 0.1 * t, 3.0 - 0.1 * t, 0.0); }, 60.0, 0.05);
+  return s;
+}
+
 TEST(RangeAlignment, RejectsMirrorAmbiguityOfStraightLinesThatCross) {
   std::mt19937 rng(5);
   const double sigma = 0.05;
-  Scenario s;
-  // The reference drives along x, the peer along a diagonal that crosses it: each minimum is well
-  // conditioned, but the peer's line reflected in the reference's line is another straight line,
-  // reached by a rotation and a translation, that fits every range as well.
-  s.reference_world = sample([](double t) { return Eigen::Vector3d(0.2 * t, 0.0, 0.0); }, 60.0, 0.05);
-  s.peer_world = sample([](double t) { return Eigen::Vector3d(1.0 + 0.1 * t, 3.0 - 0.1 * t, 0.0); }, 60.0, 0.05);
+  // Each minimum is well conditioned, but the peer's line reflected in the reference's line is
+  // another straight line, reached by a rotation and a translation, that fits every range as well.
+  Scenario s = crossing_lines();
   RangeAlignmentOptions options;
   options.known_z = 0.0;
   const RangeAlignment a = align_planar(s, Eigen::Vector4d(1.0, 3.0, 0.0, -kPi / 4), sigma, rng, options);
@@ -246,6 +251,41 @@ TEST(RangeAlignment, RejectsMirrorAmbiguityOfStraightLinesThatCross) {
   EXPECT_NE(a.reason.find("ambiguous"), std::string::npos) << a.reason;
   EXPECT_GE(a.distinct_minima, 2);
   EXPECT_LT(a.cost_gap, options.min_cost_gap);
+}
+
+TEST(RangeAlignment, ASecondReferenceResolvesTheMirrorAmbiguityOfTheFirst) {
+  // The crossing lines above, plus a second reference robot driving along y away from the first
+  // one's line: its ranges tell the peer's line from its mirror image. Posed ranges carry both
+  // ends' poses, so ranges to the two references go into one alignment.
+  std::mt19937 rng(5);
+  const double sigma = 0.05;
+  Scenario s = crossing_lines();
+  const StampedTrajectory second = sample([](double t) { return Eigen::Vector3d(6.0, -4.0 + 0.1 * t, 0.0); }, 60.0, 0.05);
+  s.world_T_odom = Eigen::Vector4d(1.0, 3.0, 0.0, -kPi / 4);
+  s.peer_odom = transformed(planar_yaw_transform(s.world_T_odom).inverse(), s.peer_world);
+  RangeAlignmentOptions options;
+  options.known_z = 0.0;
+  std::vector<PosedRange> posed;
+  for (const StampedTrajectory* reference : {static_cast<const StampedTrajectory*>(&s.reference_world), &second})
+    for (const UwbRange& r : simulate_ranges(*reference, s.peer_world, 200, sigma, Eigen::Vector3d::Zero(),
+                                             Eigen::Vector3d::Zero(), rng))
+      posed.push_back({r, *interpolate_pose(*reference, r.time), *interpolate_pose(s.peer_odom, r.time)});
+  const std::vector<PosedRange> first_only(posed.begin(), posed.begin() + 200);
+  EXPECT_FALSE(align_from_ranges(first_only, options).accepted);
+  expect_recovered(align_from_ranges(posed, options), s.world_T_odom, sigma, true);
+}
+
+TEST(RangeAlignment, PosedRangesWithNonFinitePosesAreSkippedAsInvalid) {
+  std::mt19937 rng(3);
+  Scenario s = curved_scenario(100, 0.05, rng);
+  std::vector<PosedRange> posed;
+  for (const UwbRange& r : s.ranges)
+    posed.push_back({r, *interpolate_pose(s.reference_world, r.time), *interpolate_pose(s.peer_odom, r.time)});
+  posed[3].reference_world.translation().x() = std::nan("");
+  posed[7].peer_odom.linear()(0, 0) = std::numeric_limits<double>::infinity();
+  const RangeAlignment a = align_from_ranges(posed);
+  EXPECT_EQ(a.skipped_invalid, 2u);
+  EXPECT_EQ(a.ranges_used, 98u);
 }
 
 TEST(RangeAlignment, RejectsStaticPeerAsIllConditioned) {

@@ -173,7 +173,7 @@ struct TwoCircles {
 
   // Keyframes once a second; ranges at 10 Hz, the two radios taking turns, none of them within
   // 50 ms of a keyframe, each with its measuring robot's pose (keyframe plus odometry offset).
-  // An update every ten keyframes, as the server's periodic solve.
+  // An update every ten keyframes, as the server's periodic solve, and its final whole-graph solve.
   void feed(backend::SwarmMapper& m, double range_sigma) const {
     std::mt19937 rng(7);
     std::normal_distribution<double> noise(0.0, range_sigma);
@@ -200,7 +200,7 @@ struct TwoCircles {
       }
       if (k % 10 == 9) m.update();
     }
-    m.update();
+    m.finish();
   }
 };
 

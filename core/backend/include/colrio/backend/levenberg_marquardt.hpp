@@ -2,9 +2,11 @@
 // Levenberg-Marquardt over a PoseGraph in Ceres (sparse normal Cholesky through SuiteSparse).
 // Each factor's residual is sqrt(weight) * L e with L' L = Omega, so Ceres' cost is the weighted
 // chi2 of ../shared/data/README.md. The Ceres problem is kept between solves: GNC changes weights
-// and calls optimize() again without rebuilding it. Factors of weight zero are left out (no fill-in
-// from rejected outliers); adding or removing poses or factors, or a weight crossing zero, makes
-// the next optimize() rebuild the problem.
+// and calls optimize() again without rebuilding it. A factor whose weight drops to zero stays in
+// the problem until more than a tenth of it weighs zero; a rebuild leaves them out (no fill-in
+// from rejected outliers). Adding or removing poses or factors, or a factor of zero weight rising
+// above it, makes the next optimize() rebuild the problem. Solves hold OpenMP (CHOLMOD's) at one
+// thread.
 #include <memory>
 #include <string>
 

@@ -120,6 +120,21 @@ RangeAlignment align_from_ranges(const StampedTrajectory& reference_world, const
                                  const std::vector<UwbRange>& ranges, const RangeAlignmentOptions& options = {},
                                  const std::optional<Eigen::Vector4d>& previous = std::nullopt);
 
+/// A range with both ends' body poses at its time already known: the reference robot's in the
+/// world, the peer's in its odometry frame. Ranges to several reference robots can then be used
+/// together (each with its own arm_reference): one robot alone may leave the peer's frame
+/// ill-conditioned where two, seen from different sides, fix it.
+struct PosedRange {
+  UwbRange range;
+  Eigen::Isometry3d reference_world = Eigen::Isometry3d::Identity();
+  Eigen::Isometry3d peer_odom = Eigen::Isometry3d::Identity();
+};
+
+/// The same estimate from posed ranges (what the trajectory overload builds by interpolation).
+/// Ranges or poses with non-finite values are skipped and counted as invalid.
+RangeAlignment align_from_ranges(const std::vector<PosedRange>& ranges, const RangeAlignmentOptions& options = {},
+                                 const std::optional<Eigen::Vector4d>& previous = std::nullopt);
+
 /// world_T_odom of (x, y, z, yaw): rotation about the world z axis, then translation.
 Eigen::Isometry3d planar_yaw_transform(const Eigen::Vector4d& xyz_yaw);
 

@@ -10,9 +10,11 @@
 //                 odometry become known inliers; inter-robot loops between robots not yet in one
 //                 frame wait until a pairwise-consistent set of them (PCM), spread beyond one
 //                 straight stretch and not contradicted by the UWB ranges, fixes the joining
-//                 robot's frame; after that every new loop and range goes to GNC-TLS with the
-//                 rest. Ranges are gated (minimum range, signal quality, chi-square against the
+//                 robot's frame; after that every new loop and range is weighted by GNC-TLS in
+//                 a local solve around it (incremental_solver.hpp; the whole graph when a robot
+//                 joins). Ranges are gated (minimum range, signal quality, chi-square against the
 //                 current estimate) and thinned to one per robot pair and keyframe.
+//   finish:       a last update and GNC-TLS over the whole graph.
 //
 // Keys: trajectory t (a robot session; a robot that restarts gets a new one) and keyframe index i
 // pack into t << 32 | i. The world frame is the first trajectory's odometry frame.
@@ -27,7 +29,7 @@
 
 #include <Eigen/Geometry>
 
-#include "colrio/backend/gnc.hpp"
+#include "colrio/backend/incremental_solver.hpp"
 #include "colrio/backend/loop_verifier.hpp"
 #include "colrio/backend/pose_graph.hpp"
 #include "colrio/backend/range_alignment.hpp"
@@ -141,7 +143,9 @@ struct SwarmMapperConfig {
   std::size_t max_waiting_ranges = 100000;
   /// UWB antenna in each robot's body frame (robot id -> lever arm); missing ids use zero.
   std::map<std::uint16_t, Eigen::Vector3d> antennas;
-  GncOptions gnc;
+  /// The solves: local around what is new at each update (GNC-TLS weights for new inter-robot
+  /// loops and ranges), the whole graph when a robot joins and in finish().
+  IncrementalSolverOptions solver;
 };
 
 struct MapperCounters {
@@ -150,7 +154,7 @@ struct MapperCounters {
   std::map<std::string, std::size_t> verification_rejections;  ///< by LoopDecision
   std::size_t intra_accepted = 0, intra_rejected = 0, inter_accepted = 0, inter_rejected = 0;
   std::size_t inter_waiting = 0;  ///< inter-robot loops kept until their robots share a frame
-  std::size_t gnc_loop_outliers = 0, gnc_range_outliers = 0;  ///< weighted zero by GNC in the last robust solve
+  std::size_t gnc_loop_outliers = 0, gnc_range_outliers = 0;  ///< inter-robot loops and ranges weighted zero now
   std::size_t ranges_received = 0, ranges_added = 0, ranges_low_quality = 0, ranges_too_short = 0,
               ranges_gated = 0, ranges_thinned = 0, ranges_unplaceable = 0, ranges_waiting = 0,
               ranges_unsampled = 0, ranges_invalid = 0;
@@ -158,7 +162,7 @@ struct MapperCounters {
   std::size_t alignments_vetoed_by_ranges = 0;  ///< consistent loop sets the ranges contradicted
   std::string last_range_alignment;  ///< outcome of the last attempt, with its figures
   std::string last_alignment;        ///< the last consistent loop set found, its range check and outcome
-  std::size_t solves = 0;
+  std::size_t solves = 0, whole_graph_solves = 0;
 };
 
 struct MapperUpdate {
@@ -194,6 +198,9 @@ class SwarmMapper {
   /// a covariance that is not positive definite.
   void add_loop(const MapperLoop& loop);
   MapperUpdate update();
+  /// The last update, then GNC-TLS over the whole graph (every loop and range re-weighted): the
+  /// final estimate, where local updates may have left a wrongly rejected factor out.
+  MapperUpdate finish();
 
   std::vector<TrajectoryEstimate> estimates() const;
   const MapperCounters& counters() const { return counters_; }
@@ -218,6 +225,8 @@ class SwarmMapper {
   /// Moves `joining` into the world by world_T_odom and frees it there, under its gravity prior.
   void join_world(Trajectory& joining, const Eigen::Isometry3d& world_T_odom, MapperUpdate& update);
   void place_ranges(MapperUpdate& update);
+  /// Local solve around the new factors, or the whole graph's GNC-TLS.
+  void solve(MapperUpdate& update, bool whole_graph);
   void try_align_by_ranges(Trajectory& joining, MapperUpdate& update);
   const Trajectory* peer_trajectory(const MapperRange& range) const;
   Eigen::Vector3d antenna(std::uint16_t robot) const;  ///< lever arm, zero when not configured
@@ -253,8 +262,9 @@ class SwarmMapper {
   std::map<std::tuple<std::size_t, std::size_t, std::uint32_t>, bool> range_slots_;  // thinning
   std::map<std::pair<std::size_t, std::size_t>, std::uint32_t> last_loop_query_;      // spacing
   std::vector<FactorId> range_factors_;
-  std::map<std::pair<std::size_t, std::size_t>, std::size_t> range_alignment_tried_;  // ranges at last try
-  bool graph_changed_ = false, new_robust_factors_ = false;
+  std::map<std::size_t, std::size_t> range_alignment_tried_;  // joining trajectory -> ranges at its last try
+  IncrementalSolver solver_;
+  bool graph_changed_ = false, whole_graph_ = false;  // whole_graph_: poses were moved (a robot joined)
   MapperCounters counters_;
 };
 

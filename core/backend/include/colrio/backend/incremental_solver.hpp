@@ -1,0 +1,80 @@
+#pragma once
+// On-line solves of a growing pose graph, in bounded work per update.
+//
+// A swarm's graph grows by a keyframe per robot and a few ranges and loops at a time, and a new
+// factor moves the estimate mostly near the poses it touches. update() therefore solves a local
+// problem: the poses within `window` odometry steps of every new factor are free, the poses the
+// local factors reach beyond them are held where they are, and the factors already in the graph
+// keep their weights. The least-squares solution with every new factor at weight 1 is the answer
+// when each new inter-robot loop and range fits it (within its GNC-TLS barrier) and no factor on
+// the window's border (reaching a held pose) is strained beyond its chi-square quantile. A
+// strained border means the correction reaches further than the window (a loop that closes
+// metres of drift): a window four times as wide is tried. A new factor that does not fit is an
+// outlier or a true loop that needs more room: it is decided once the touched trajectories are
+// free from end to end, by TLS from the solution without it. Still strained there, the update
+// solves the whole graph. solve_all() is the full GNC-TLS run: every graduated factor
+// re-weighted, over the whole graph.
+#include <cstddef>
+#include <unordered_map>
+#include <unordered_set>
+#include <vector>
+
+#include "colrio/backend/gnc.hpp"
+#include "colrio/backend/pose_graph.hpp"
+
+namespace colrio::backend {
+
+struct IncrementalSolverOptions {
+  /// Odometry steps (known-inlier between factors) freed on each side of a new factor's poses.
+  /// Ten keyframes are ten metres of a robot's path: a range or a small loop correction fades out
+  /// well within them.
+  int window = 10;
+  /// A border factor beyond this chi-square quantile (of its dimension) after the local solve means
+  /// the window was too small for the correction: a wider one is tried.
+  double border_probability = 0.999;
+  GncOptions gnc;
+};
+
+struct IncrementalSummary {
+  bool whole_graph = false;  ///< every window was too small (or the graph is that small)
+  std::size_t window = 0;    ///< odometry steps freed in the solve that was kept (0: whole graph)
+  bool strained = false;     ///< a new factor misfit or a border factor strained (a wider window is needed)
+  std::size_t free_poses = 0, factors = 0;  ///< of the problem finally solved
+  std::size_t new_factors = 0;
+  std::vector<FactorId> outliers;  ///< new graduated factors weighted zero
+  int lm_iterations = 0;
+};
+
+class IncrementalSolver {
+ public:
+  explicit IncrementalSolver(IncrementalSolverOptions options = {}) : options_(options) {}
+
+  /// Solves for the factors added to `graph` since the last call (by id: ids only grow). Poses
+  /// not near them are not changed unless the border test sends the update to the whole graph.
+  IncrementalSummary update(PoseGraph& graph);
+  /// Full GNC-TLS over the whole graph from its current poses and weights (gnc_tls with
+  /// warm_start): every graduated factor re-weighted, a wrongly rejected one can come back.
+  GncSummary solve_all(PoseGraph& graph);
+
+  const IncrementalSolverOptions& options() const { return options_; }
+
+ private:
+  /// The poses one odometry step beyond `frontier`, added to `free`; returns them.
+  std::vector<Key> expand(const PoseGraph& graph, std::unordered_set<Key>& free, const std::vector<Key>& frontier);
+  /// Registers factors with ids above last_id_ in the adjacency; returns them.
+  std::vector<FactorId> take_new_factors(const PoseGraph& graph);
+  /// Solves `free` poses with every factor of positive weight touching them, `graduated` new ones
+  /// weighted by GNC-TLS; the other poses those factors reach are held. Writes poses and the
+  /// graduated factors' weights back.
+  /// How much of the graph `free` is: a window, the touched trajectories from end to end (misfits
+  /// are decided here), or all of it.
+  enum class Room { window, trajectories, whole_graph };
+  IncrementalSummary solve(PoseGraph& graph, const std::vector<Key>& free, const std::vector<FactorId>& graduated,
+                           Room room);
+
+  IncrementalSolverOptions options_;
+  std::unordered_map<Key, std::vector<FactorId>> adjacency_;  // every factor id touching a key
+  FactorId next_id_ = 0;  // factors with ids from here on are new
+};
+
+}  // namespace colrio::backend

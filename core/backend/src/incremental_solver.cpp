@@ -1,0 +1,173 @@
+#include "colrio/backend/incremental_solver.hpp"
+
+#include <algorithm>
+#include <unordered_set>
+
+#include "colrio/backend/chi_square.hpp"
+
+namespace colrio::backend {
+namespace {
+
+int dimension(const Factor& f) { return std::holds_alternative<RangeFactor>(f) ? 1 : 6; }
+
+}  // namespace
+
+std::vector<FactorId> IncrementalSolver::take_new_factors(const PoseGraph& graph) {
+  std::vector<FactorId> added;
+  for (auto it = graph.factors().lower_bound(next_id_); it != graph.factors().end(); ++it) {
+    added.push_back(it->first);
+    for (const Key k : factor_keys(it->second.factor)) adjacency_[k].push_back(it->first);
+    next_id_ = it->first + 1;
+  }
+  return added;
+}
+
+std::vector<Key> IncrementalSolver::expand(const PoseGraph& graph, std::unordered_set<Key>& free,
+                                           const std::vector<Key>& frontier) {
+  std::vector<Key> next;
+  for (const Key k : frontier)
+    for (const FactorId id : adjacency_[k]) {
+      if (!graph.contains_factor(id)) continue;
+      const FactorEntry& e = graph.entry(id);
+      const auto* b = std::get_if<BetweenFactor>(&e.factor);
+      if (!b || !e.known_inlier || e.weight <= 0.0) continue;
+      const Key other = b->from == k ? b->to : b->from;
+      if (free.insert(other).second) next.push_back(other);
+    }
+  return next;
+}
+
+IncrementalSummary IncrementalSolver::update(PoseGraph& graph) {
+  const std::vector<FactorId> added = take_new_factors(graph);
+  if (added.empty()) return {};
+  std::vector<FactorId> graduated;
+  std::unordered_set<Key> free;
+  std::vector<Key> frontier;
+  for (const FactorId id : added) {
+    const FactorEntry& e = graph.entry(id);
+    if (!e.known_inlier) graduated.push_back(id);
+    for (const Key k : factor_keys(e.factor))
+      if (free.insert(k).second) frontier.push_back(k);
+  }
+  auto all_poses = [&] {
+    std::vector<Key> all;
+    all.reserve(graph.poses().size());
+    for (const auto& [key, pose] : graph.poses()) all.push_back(key);
+    return all;
+  };
+  IncrementalSummary s;
+  int iterations = 0;
+  std::size_t reached = 0;
+  for (auto window = static_cast<std::size_t>(options_.window);; window = std::max<std::size_t>(1, 4 * window)) {
+    for (; reached < window && !frontier.empty(); ++reached) frontier = expand(graph, free, frontier);
+    const Room room = free.size() >= graph.poses().size() ? Room::whole_graph
+                      : frontier.empty()                  ? Room::trajectories
+                                                          : Room::window;
+    s = solve(graph, room == Room::whole_graph ? all_poses() : std::vector<Key>(free.begin(), free.end()), graduated,
+              room);
+    iterations += s.lm_iterations;
+    if (!s.strained || room == Room::whole_graph) break;
+    if (room == Room::trajectories) {  // free from end to end and still strained: the rest must move too
+      s = solve(graph, all_poses(), graduated, Room::whole_graph);
+      iterations += s.lm_iterations;
+      break;
+    }
+  }
+  s.window = s.whole_graph ? 0 : reached;
+  s.lm_iterations = iterations;
+  s.new_factors = added.size();
+  return s;
+}
+
+IncrementalSummary IncrementalSolver::solve(PoseGraph& graph, const std::vector<Key>& free,
+                                            const std::vector<FactorId>& graduated, Room room) {
+  const bool whole_graph = room == Room::whole_graph;
+  const std::unordered_set<FactorId> graduated_set(graduated.begin(), graduated.end());
+  const std::unordered_set<Key> free_set(free.begin(), free.end());
+  std::vector<FactorId> ids;
+  for (const Key k : free)
+    for (const FactorId id : adjacency_[k])
+      if (graph.contains_factor(id) && (graph.weight(id) > 0.0 || graduated_set.count(id))) ids.push_back(id);
+  std::sort(ids.begin(), ids.end());
+  ids.erase(std::unique(ids.begin(), ids.end()), ids.end());
+
+  PoseGraph local;
+  for (const Key k : free) {
+    local.insert(k, graph.pose(k));
+    if (graph.fixed().count(k)) local.fix(k);
+  }
+  std::vector<std::pair<FactorId, FactorId>> local_ids;  // (local, graph)
+  std::vector<FactorId> border;                          // local ids of known inliers reaching held poses
+  local_ids.reserve(ids.size());
+  for (const FactorId id : ids) {
+    const FactorEntry& e = graph.entry(id);
+    bool reaches_held = false;
+    for (const Key k : factor_keys(e.factor))
+      if (!free_set.count(k)) {
+        reaches_held = true;
+        if (!local.contains(k)) {
+          local.insert(k, graph.pose(k));
+          local.fix(k);
+        }
+      }
+    const bool known = !graduated_set.count(id);
+    const FactorId lid = local.add(e.factor, known);
+    local_ids.push_back({lid, id});
+    if (known && reaches_held) border.push_back(lid);
+  }
+
+  IncrementalSummary s;
+  s.free_poses = free.size();
+  s.factors = ids.size();
+  // Least squares first, every new factor at weight 1. If each new graduated factor fits (within
+  // its GNC barrier) and no border factor is strained, that is the answer: TLS would keep them all.
+  s.lm_iterations = optimize(local, options_.gnc.lm).iterations;
+  const double c2_pose = chi_square_quantile(options_.gnc.inlier_probability, 6);
+  const double c2_range = chi_square_quantile(options_.gnc.inlier_probability, 1);
+  std::vector<FactorId> misfits;
+  for (const auto& [lid, id] : local_ids)
+    if (graduated_set.count(id) &&
+        local.squared_mahalanobis(lid) > (dimension(local.factor(lid)) == 1 ? c2_range : c2_pose))
+      misfits.push_back(lid);
+  auto border_strained = [&] {
+    for (const FactorId lid : border)
+      if (local.squared_mahalanobis(lid) >
+          chi_square_quantile(options_.border_probability, dimension(local.factor(lid))))
+        return true;
+    return false;
+  };
+  s.strained = border_strained();
+  // A misfit is an outlier or a true loop that needs more room than a window gives: decided once
+  // the touched trajectories are free from end to end, by TLS from the solution without the
+  // misfits, each re-admitted where it then fits (gnc_tls's binary rounds: the factors that fit
+  // start inside the convex region, so no graduation is needed).
+  if (!misfits.empty()) {
+    if (room == Room::window) {
+      s.strained = true;
+    } else {
+      for (const FactorId lid : misfits) local.set_weight(lid, 0.0);
+      GncOptions o = options_.gnc;
+      o.warm_start = true;
+      s.lm_iterations += gnc_tls(local, o).lm_iterations;
+      s.strained = border_strained();
+    }
+  }
+  if (s.strained && !whole_graph) return s;  // the caller tries a larger window from the original poses
+  for (const Key k : free) graph.set_pose(k, local.pose(k));
+  for (const auto& [lid, id] : local_ids)
+    if (graduated_set.count(id)) {
+      graph.set_weight(id, local.weight(lid));
+      if (local.weight(lid) == 0.0) s.outliers.push_back(id);
+    }
+  s.whole_graph = whole_graph;
+  return s;
+}
+
+GncSummary IncrementalSolver::solve_all(PoseGraph& graph) {
+  take_new_factors(graph);
+  GncOptions o = options_.gnc;
+  o.warm_start = true;
+  return gnc_tls(graph, o);
+}
+
+}  // namespace colrio::backend

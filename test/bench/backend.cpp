@@ -1,0 +1,154 @@
+// colrio_bench backend: the server's pose-graph solves on a synthetic swarm (synthetic_swarm.hpp)
+// fed step by step as a server receives it. Times every incremental update (IncrementalSolver,
+// as central_server runs it) and then full GNC-TLS runs over the final graph, and scores the
+// result against the truth: the figures of issue 5 (at most 20 ms per update, 1 s per full run).
+// `--policy full` instead runs GNC-TLS over the whole graph at every update, as the server did
+// before, for comparison on smaller swarms.
+#include <CLI/CLI.hpp>
+#include <sys/resource.h>
+
+#include <cmath>
+#include <cstdio>
+#include <set>
+#include <string>
+#include <vector>
+
+#include "../unit/backend/synthetic_swarm.hpp"
+#include "bench_command.hpp"
+#include "colrio/backend/incremental_solver.hpp"
+#include "colrio/eval/statistics.hpp"
+
+namespace {
+
+using namespace colrio;
+
+// Process CPU time, all threads: the solver's own helpers (CHOLMOD's) count too.
+double process_cpu_s() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return u.ru_utime.tv_sec + u.ru_stime.tv_sec + 1e-6 * (u.ru_utime.tv_usec + u.ru_stime.tv_usec);
+}
+
+// Position error of every pose against the truth, in the world frame the priors fix (no alignment:
+// robot 0's prior is the gauge).
+double position_rmse(const backend::PoseGraph& graph, const backend::testing::SyntheticSwarm& swarm) {
+  std::vector<double> errors;
+  for (std::size_t r = 0; r < swarm.truth.size(); ++r)
+    for (std::size_t k = 0; k < swarm.truth[r].size(); ++k) {
+      const backend::Key key = backend::testing::swarm_key(static_cast<int>(r), static_cast<int>(k));
+      if (graph.contains(key))
+        errors.push_back((graph.pose(key).translation() - swarm.truth[r][k].translation()).norm());
+    }
+  return eval::compute_statistics(errors).rmse;
+}
+
+// Precision and recall of the outlier decisions (weight zero) over graduated factors.
+nlohmann::json outlier_scores(const backend::PoseGraph& graph, const std::set<backend::FactorId>& outliers) {
+  std::size_t loops_rejected = 0, loops_true_rejected = 0, loops_false = 0;
+  std::size_t ranges_rejected = 0, ranges_true_rejected = 0, ranges_nlos = 0;
+  for (const auto& [id, e] : graph.factors()) {
+    if (e.known_inlier) continue;
+    const bool range = std::holds_alternative<backend::RangeFactor>(e.factor);
+    const bool outlier = outliers.count(id) > 0;
+    const bool rejected = e.weight == 0.0;
+    (range ? ranges_nlos : loops_false) += outlier;
+    (range ? ranges_rejected : loops_rejected) += rejected;
+    (range ? ranges_true_rejected : loops_true_rejected) += rejected && outlier;
+  }
+  auto ratio = [](std::size_t a, std::size_t b) { return b ? static_cast<double>(a) / b : 1.0; };
+  return {{"false_loops", loops_false},
+          {"loops_rejected", loops_rejected},
+          {"false_loop_precision", ratio(loops_true_rejected, loops_rejected)},
+          {"false_loop_recall", ratio(loops_true_rejected, loops_false)},
+          {"nlos_ranges", ranges_nlos},
+          {"ranges_rejected", ranges_rejected},
+          {"nlos_rejected", ranges_true_rejected}};
+}
+
+int run_backend(int argc, char** argv) {
+  CLI::App app{"Incremental and full robust solves of a synthetic swarm pose graph"};
+  backend::testing::SyntheticSwarmOptions swarm_options;
+  backend::IncrementalSolverOptions solver_options;
+  std::string policy = "incremental";
+  int full_runs = 3;
+  app.add_option("--robots", swarm_options.robots, "robots")->check(CLI::Range(1, 100));
+  app.add_option("--keyframes", swarm_options.keyframes, "keyframes per robot, one per metre")->check(CLI::Range(2, 100000));
+  app.add_option("--seed", swarm_options.seed, "seed of the synthetic swarm");
+  app.add_option("--window", solver_options.window, "odometry steps freed around a new factor")->check(CLI::Range(0, 100000));
+  app.add_option("--policy", policy, "incremental: IncrementalSolver::update; full: GNC-TLS over everything per update")
+      ->check(CLI::IsMember({"incremental", "full"}));
+  app.add_option("--full-runs", full_runs, "full GNC-TLS runs over the final graph; full_gnc_s is their median")
+      ->check(CLI::Range(0, 100));
+  CLI11_PARSE(app, argc, argv);
+
+  return bench::run_and_print("backend", [&] {
+    const backend::testing::SyntheticSwarm swarm = backend::testing::make_synthetic_swarm(swarm_options);
+    backend::PoseGraph graph;
+    backend::IncrementalSolver solver(solver_options);
+    std::set<backend::FactorId> outliers;
+    std::vector<double> update_ms, update_cpu_ms;
+    std::size_t whole_graph_updates = 0;
+    const auto t_run = bench::Clock::now();
+    for (std::size_t k = 0; k < swarm.steps.size(); ++k) {
+      for (const backend::FactorId id : backend::testing::apply_step(swarm.steps[k], graph)) outliers.insert(id);
+      const auto t0 = bench::Clock::now();
+      const double c0 = process_cpu_s();
+      if (policy == "incremental") {
+        whole_graph_updates += solver.update(graph).whole_graph;
+      } else {
+        solver.solve_all(graph);
+        ++whole_graph_updates;
+      }
+      update_cpu_ms.push_back(1e3 * (process_cpu_s() - c0));
+      update_ms.push_back(bench::ms_since(t0));
+      if ((k + 1) % 50 == 0)
+        std::fprintf(stderr, "backend: step %zu/%zu, %zu poses, %zu factors, last update %.1f ms, %.0f s\n", k + 1,
+                     swarm.steps.size(), graph.poses().size(), graph.num_factors(), update_ms.back(),
+                     bench::ms_since(t_run) / 1e3);
+    }
+    nlohmann::json out;
+    out["robots"] = swarm_options.robots;
+    out["keyframes"] = swarm_options.keyframes;
+    out["policy"] = policy;
+    out["window"] = solver_options.window;
+    out["poses"] = graph.poses().size();
+    out["factors"] = graph.num_factors();
+    out["loops"] = swarm.loops;
+    out["ranges"] = swarm.ranges;
+    out["updates"] = update_ms.size();
+    out["update_ms_median"] = bench::median(update_ms);
+    out["update_cpu_ms_median"] = bench::median(update_cpu_ms);
+    out["update_ms_p90"] = bench::quantile(update_ms, 0.9);
+    out["update_ms_max"] = bench::quantile(update_ms, 1.0);
+    const std::vector<double> last(update_ms.end() - std::min<std::size_t>(update_ms.size(), 100), update_ms.end());
+    out["update_ms_median_last_100"] = bench::median(last);
+    out["whole_graph_updates"] = whole_graph_updates;
+    out["online_rmse_m"] = position_rmse(graph, swarm);
+    out["online"] = outlier_scores(graph, outliers);
+    std::vector<double> full_s, full_cpu_s;
+    nlohmann::json last_full;
+    for (int run = 0; run < full_runs; ++run) {
+      backend::PoseGraph copy = graph;  // every run from the on-line estimate
+      const auto t0 = bench::Clock::now();
+      const double c0 = process_cpu_s();
+      const backend::GncSummary g = solver.solve_all(copy);
+      full_cpu_s.push_back(process_cpu_s() - c0);
+      full_s.push_back(bench::ms_since(t0) / 1e3);
+      last_full = {{"lm_iterations", g.lm_iterations},
+                   {"outer_iterations", g.outer_iterations},
+                   {"tls_rounds", g.tls_rounds},
+                   {"rmse_m", position_rmse(copy, swarm)},
+                   {"outliers", outlier_scores(copy, outliers)}};
+    }
+    if (full_runs > 0) {
+      out["full_gnc_s"] = bench::median(full_s);
+      out["full_gnc_cpu_s"] = bench::median(full_cpu_s);
+      out["full"] = last_full;
+    }
+    return out;
+  });
+}
+
+}  // namespace
+
+COLRIO_BENCH_COMMAND("backend", "incremental and full robust pose-graph solves on a synthetic swarm", run_backend);
