@@ -11,6 +11,7 @@ Terrain::Terrain(const TerrainSpec& spec) : spec_(spec) {
   if (!(spec.max.x() > spec.min.x() && spec.max.y() > spec.min.y()))
     throw std::invalid_argument("terrain: empty extent");
   if (!(spec.cell > 0.0)) throw std::invalid_argument("terrain: cell must be positive");
+  inv_cell_ = 1.0 / spec.cell;
   nx_ = static_cast<int>(std::ceil((spec.max.x() - spec.min.x()) / spec.cell)) + 1;
   ny_ = static_cast<int>(std::ceil((spec.max.y() - spec.min.y()) / spec.cell)) + 1;
   if (static_cast<double>(nx_) * ny_ > 64e6) throw std::invalid_argument("terrain: grid too large (raise cell)");
@@ -24,22 +25,25 @@ Terrain::Terrain(const TerrainSpec& spec) : spec_(spec) {
       min_h_ = std::min(min_h_, h);
       max_h_ = std::max(max_h_, h);
     }
+  // Cells are [0, nx_ - 1) x [0, ny_ - 1); tile (I, J) holds cells [kTile I, kTile I + kTile) and
+  // block (I, J) tiles [kBlock I, kBlock I + kBlock), cut at the last cell or tile.
   tiles_x_ = (nx_ - 2) / kTile + 1;
   tiles_y_ = (ny_ - 2) / kTile + 1;
-  tile_max_.assign(static_cast<std::size_t>(tiles_x_) * tiles_y_, -std::numeric_limits<float>::infinity());
-  tile_slope_.assign(tile_max_.size(), 0.0f);
+  blocks_x_ = (tiles_x_ - 1) / kBlock + 1;
+  blocks_y_ = (tiles_y_ - 1) / kBlock + 1;
+  constexpr float kLow = -std::numeric_limits<float>::infinity();
+  tile_max_.assign(static_cast<std::size_t>(tiles_x_) * tiles_y_, kLow);
+  block_max_.assign(static_cast<std::size_t>(blocks_x_) * blocks_y_, kLow);
   for (int j = 0; j + 1 < ny_; ++j)
     for (int i = 0; i + 1 < nx_; ++i) {
+      // A bilinear patch lies between its lowest and highest corner.
       const std::size_t k = static_cast<std::size_t>(j) * nx_ + i;
-      const float h00 = heights_[k], h10 = heights_[k + 1], h01 = heights_[k + nx_], h11 = heights_[k + nx_ + 1];
-      // A bilinear patch's gradient is bounded by its largest edge differences.
-      const double gx = std::max(std::fabs(h10 - h00), std::fabs(h11 - h01)) / spec.cell;
-      const double gy = std::max(std::fabs(h01 - h00), std::fabs(h11 - h10)) / spec.cell;
-      const std::size_t tile = static_cast<std::size_t>(j / kTile) * tiles_x_ + i / kTile;
-      tile_max_[tile] = std::max({tile_max_[tile], h00, h10, h01, h11});
-      tile_slope_[tile] = std::max(tile_slope_[tile], static_cast<float>(std::hypot(gx, gy) * 1.01 + 1e-9));
+      const float top = std::max({heights_[k], heights_[k + 1], heights_[k + nx_], heights_[k + nx_ + 1]});
+      float& tile = tile_max_[static_cast<std::size_t>(j / kTile) * tiles_x_ + i / kTile];
+      float& block = block_max_[static_cast<std::size_t>(j / kTile / kBlock) * blocks_x_ + i / kTile / kBlock];
+      tile = std::max(tile, top);
+      block = std::max(block, top);
     }
-  for (auto& m : tile_max_) m += 1e-3f;
   min_h_ -= 1e-3;
   max_h_ += 1e-3;
 }
@@ -71,19 +75,13 @@ TerrainDerivatives Terrain::derivatives(double x, double y) const {
   return d;
 }
 
-double Terrain::grid_height(double x, double y) const { return grid_height(x, y, nullptr); }
-
-double Terrain::grid_height(double x, double y, Eigen::Vector2d* gradient) const {
-  const double u = std::clamp((x - spec_.min.x()) / spec_.cell, 0.0, nx_ - 1.000001);
-  const double v = std::clamp((y - spec_.min.y()) / spec_.cell, 0.0, ny_ - 1.000001);
+double Terrain::grid_height(double x, double y) const {
+  const double u = std::clamp((x - spec_.min.x()) * inv_cell_, 0.0, nx_ - 1.000001);
+  const double v = std::clamp((y - spec_.min.y()) * inv_cell_, 0.0, ny_ - 1.000001);
   const int i = static_cast<int>(u), j = static_cast<int>(v);
   const double fx = u - i, fy = v - j;
   const float* h = &heights_[static_cast<std::size_t>(j) * nx_ + i];
   const double h00 = h[0], h10 = h[1], h01 = h[nx_], h11 = h[nx_ + 1];
-  if (gradient) {
-    gradient->x() = ((1.0 - fy) * (h10 - h00) + fy * (h11 - h01)) / spec_.cell;
-    gradient->y() = ((1.0 - fx) * (h01 - h00) + fx * (h11 - h10)) / spec_.cell;
-  }
   return (1.0 - fy) * ((1.0 - fx) * h00 + fx * h10) + fy * ((1.0 - fx) * h01 + fx * h11);
 }
 
@@ -112,96 +110,65 @@ bool Terrain::intersect(const Eigen::Vector3d& o, const Eigen::Vector3d& d, doub
   }
   if (t0 > t1) return false;
 
-  // Walk the tiles under the ray (2D DDA) and search only those it does not pass above.
-  const double tile = kTile * spec_.cell;
-  const Eigen::Vector3d p0 = o + t0 * d;
-  int ix = std::clamp(static_cast<int>((p0.x() - spec_.min.x()) / tile), 0, tiles_x_ - 1);
-  int iy = std::clamp(static_cast<int>((p0.y() - spec_.min.y()) / tile), 0, tiles_y_ - 1);
-  const int step_x = d.x() > 0.0 ? 1 : -1, step_y = d.y() > 0.0 ? 1 : -1;
-  const double inf = std::numeric_limits<double>::infinity();
-  auto boundary = [&](int i, double lo, double dir, double origin) {
-    if (std::fabs(dir) < 1e-12) return inf;
-    return (lo + (dir > 0.0 ? i + 1 : i) * tile - origin) / dir;
-  };
-  double next_x = boundary(ix, spec_.min.x(), d.x(), o.x()), next_y = boundary(iy, spec_.min.y(), d.y(), o.y());
-  const double delta_x = std::fabs(d.x()) < 1e-12 ? inf : tile / std::fabs(d.x());
-  const double delta_y = std::fabs(d.y()) < 1e-12 ? inf : tile / std::fabs(d.y());
-  double t = t0;
-  for (;;) {
-    const double t_exit = std::min({next_x, next_y, t1});
-    const std::size_t k = static_cast<std::size_t>(iy) * tiles_x_ + ix;
-    const double z_low = o.z() + (d.z() < 0.0 ? t_exit : t) * d.z();
-    if (z_low <= tile_max_[k] && march(o, d, t, t_exit, tile_slope_[k], t_hit)) {
-      Eigen::Vector2d g;
-      grid_height(o.x() + t_hit * d.x(), o.y() + t_hit * d.y(), &g);
-      normal = Eigen::Vector3d(-g.x(), -g.y(), 1.0).normalized();
-      return true;
-    }
-    if (t_exit >= t1) return false;
-    if (next_x < next_y) {
-      ix += step_x;
-      t = next_x;
-      next_x += delta_x;
-    } else {
-      iy += step_y;
-      t = next_y;
-      next_y += delta_y;
-    }
-    if (ix < 0 || iy < 0 || ix >= tiles_x_ || iy >= tiles_y_) return false;
-  }
+  // Blocks, then tiles, then cells, each level walked only over the part of the ray that is not
+  // above its highest node (a short stretch near the hit for a ray going down).
+  const GridRay ray(o, d);
+  const double tile_size = kTile * spec_.cell, block_size = kBlock * tile_size;
+  const CellRange blocks{spec_.min, block_size, 1.0 / block_size, 0, blocks_x_ - 1, 0, blocks_y_ - 1};
+  return walk_cells(blocks, ray, t0, t1, [&](int bi, int bj, double ta, double tb) {
+    if (!ray.clip_below(block_max_[static_cast<std::size_t>(bj) * blocks_x_ + bi], ta, tb)) return false;
+    const CellRange tiles{spec_.min, tile_size, 1.0 / tile_size,
+                          bi * kBlock, std::min(bi * kBlock + kBlock, tiles_x_) - 1,
+                          bj * kBlock, std::min(bj * kBlock + kBlock, tiles_y_) - 1};
+    return walk_cells(tiles, ray, ta, tb, [&](int ti, int tj, double tc, double td) {
+      if (!ray.clip_below(tile_max_[static_cast<std::size_t>(tj) * tiles_x_ + ti], tc, td)) return false;
+      const CellRange cells{spec_.min, spec_.cell, inv_cell_,
+                            ti * kTile, std::min(ti * kTile + kTile, nx_ - 1) - 1,
+                            tj * kTile, std::min(tj * kTile + kTile, ny_ - 1) - 1};
+      return walk_cells(cells, ray, tc, td, [&](int i, int j, double te, double tf) {
+        return intersect_cell(i, j, ray, te, tf, t_hit, normal);
+      });
+    });
+  });
 }
 
-bool Terrain::march(const Eigen::Vector3d& o, const Eigen::Vector3d& d, double ta, double tb, double slope_bound,
-                    double& t_hit) const {
-  // f(t) = height above ground along the ray falls at most `rate` per metre here: steps of
-  // f / rate never jump over the surface.
-  const double rate = std::max(-d.z(), 0.0) + slope_bound * std::hypot(d.x(), d.y());
-  if (rate < 1e-12) return false;
-  auto f = [&](double t) { return o.z() + t * d.z() - grid_height(o.x() + t * d.x(), o.y() + t * d.y()); };
-  double t = ta;
-  double ft = f(t);
-  if (ft <= 0.0) {  // already below: only a valid return if the ray entered from the side
-    if (ta <= 0.0) return false;
-    t_hit = ta;
-    return true;
+bool Terrain::intersect_cell(int i, int j, const GridRay& ray, double ta, double tb, double& t_hit,
+                             Eigen::Vector3d& normal) const {
+  const float* h = &heights_[static_cast<std::size_t>(j) * nx_ + i];
+  const double h00 = h[0], h10 = h[1], h01 = h[nx_], h11 = h[nx_ + 1];
+  if (!ray.clip_below(std::max({h00, h10, h01, h11}), ta, tb)) return false;
+  // In cell coordinates (u, v) in [0, 1]^2 the patch is h00 + e u + f v + g u v. Along the ray,
+  // u = u0 + a s and v = v0 + b s with s = t - ta, so height above the patch is the quadratic
+  // c0 + c1 s + c2 s^2, positive where the ray is above.
+  const double e = h10 - h00, f = h01 - h00, g = h00 - h10 - h01 + h11;
+  const Eigen::Vector3d& o = ray.o;
+  const Eigen::Vector3d& d = ray.d;
+  const double u0 = (o.x() + ta * d.x() - spec_.min.x()) * inv_cell_ - i;
+  const double v0 = (o.y() + ta * d.y() - spec_.min.y()) * inv_cell_ - j;
+  const double a = d.x() * inv_cell_, b = d.y() * inv_cell_;
+  const double c0 = o.z() + ta * d.z() - (h00 + e * u0 + f * v0 + g * u0 * v0);
+  const double c1 = d.z() - (e * a + f * b + g * (u0 * b + v0 * a));
+  const double c2 = -g * a * b;
+  double s;
+  if (c0 <= 0.0) {  // already under the surface: the ray starts in the ground or enters it from the side
+    s = 0.0;
+  } else {
+    const double disc = c1 * c1 - 4.0 * c2 * c0;
+    if (disc < 0.0) return false;
+    // Both roots without cancellation (q = 0 only if c1 = c2 = 0: level over a plane, no root);
+    // the first root in [0, tb - ta] is where the ray goes under.
+    const double q = -0.5 * (c1 + std::copysign(std::sqrt(disc), c1));
+    const double r1 = c0 / q, r2 = c2 != 0.0 ? q / c2 : -1.0;
+    const double s_max = tb - ta;
+    s = std::numeric_limits<double>::infinity();
+    for (double r : {r1, r2})
+      if (r >= 0.0 && r <= s_max) s = std::min(s, r);
+    if (s > s_max) return false;
   }
-  constexpr double kNear = 0.05, kTolerance = 1e-6;
-  while (t <= tb) {
-    if (ft < kNear) {
-      // Close to the surface: Newton on the bilinear surface converges in a few steps.
-      double tn = t, fn = ft;
-      for (int k = 0; k < 8; ++k) {
-        Eigen::Vector2d g;
-        grid_height(o.x() + tn * d.x(), o.y() + tn * d.y(), &g);
-        const double slope = d.z() - g.x() * d.x() - g.y() * d.y();
-        if (slope > -1e-9) break;  // not descending towards the surface here
-        tn -= fn / slope;
-        fn = f(tn);
-        if (std::fabs(fn) < kTolerance) {
-          if (tn >= t - 1e-9 && tn <= tb) {
-            t_hit = tn;
-            return true;
-          }
-          break;
-        }
-      }
-    }
-    const double t_next = t + std::max(ft / rate, 1e-3);
-    if (t_next > tb) return false;
-    const double f_next = f(t_next);
-    if (f_next <= 0.0) {  // crossed (only possible through the minimum step): bisect
-      double lo = t, hi = t_next;
-      for (int k = 0; k < 40; ++k) {
-        const double mid = 0.5 * (lo + hi);
-        (f(mid) > 0.0 ? lo : hi) = mid;
-      }
-      t_hit = hi;
-      return true;
-    }
-    t = t_next;
-    ft = f_next;
-  }
-  return false;
+  t_hit = ta + s;
+  const double u = u0 + a * s, v = v0 + b * s;
+  normal = Eigen::Vector3d(-(e + g * v) * inv_cell_, -(f + g * u) * inv_cell_, 1.0).normalized();
+  return true;
 }
 
 }  // namespace colrio::sim
