@@ -40,7 +40,8 @@ void LidarSimulator::render(const World& world, const Trajectory& trajectory, do
   cloud.reserve(directions_.size());
   const Eigen::Matrix3d R_bl = body_T_lidar_.linear();
   const Eigen::Vector3d t_bl = body_T_lidar_.translation();
-  std::vector<int> previous_hit(in.rings, -1);  // coherence: neighbouring columns hit the same thing
+  // Coherence: neighbouring columns of a ring mostly hit the same thing, tested first.
+  std::vector<int> previous_hit(in.rings, Hit::kNothing);
 
   for (int c = 0; c < in.columns; ++c) {
     const double t_column = c * column_period;
@@ -59,7 +60,7 @@ void LidarSimulator::render(const World& world, const Trajectory& trajectory, do
       const Eigen::Vector3d o_world = origin + dt * origin_velocity;
       const auto hit = world.cast(o_world, d_world, in.max_range, previous_hit[r]);
       if (!hit) {
-        previous_hit[r] = -1;
+        previous_hit[r] = Hit::kNothing;
         continue;
       }
       previous_hit[r] = hit->primitive;

@@ -2,28 +2,36 @@
 
 #include <algorithm>
 #include <cmath>
-#include <numeric>
+#include <limits>
 #include <stdexcept>
 
 namespace colrio::sim {
 namespace {
 
 constexpr double kEps = 1e-6;  // rays start this far from their origin: no self-hits
-constexpr int kLeafSize = 2;
 
-bool slab(const double lo[3], const double hi[3], const Eigen::Vector3d& o, const Eigen::Vector3d& inv_d,
-          double t_max, double& t_near) {
-  double t0 = 0.0, t1 = t_max;
-  for (int a = 0; a < 3; ++a) {
-    double ta = (lo[a] - o[a]) * inv_d[a];
-    double tb = (hi[a] - o[a]) * inv_d[a];
-    if (ta > tb) std::swap(ta, tb);
-    t0 = ta > t0 ? ta : t0;
-    t1 = tb < t1 ? tb : t1;
+// A ray prepared for box tests: 1 / d with zeros replaced by a tiny number, so the slab
+// arithmetic needs no special cases.
+struct BoxRay {
+  BoxRay(const Eigen::Vector3d& origin, const Eigen::Vector3d& d) {
+    for (int a = 0; a < 3; ++a) {
+      o[a] = origin[a];
+      inv_d[a] = 1.0 / (std::fabs(d[a]) > 1e-300 ? d[a] : std::copysign(1e-300, d[a]));
+    }
   }
-  t_near = t0;
-  return t0 <= t1;
-}
+  /// Whether the ray meets the box [lo, hi] for t in [0, t_max], and over which [t_near, t_far].
+  bool clip(const double lo[3], const double hi[3], double t_max, double& t_near, double& t_far) const {
+    t_near = 0.0, t_far = t_max;
+    for (int a = 0; a < 3; ++a) {
+      const double ta = (lo[a] - o[a]) * inv_d[a], tb = (hi[a] - o[a]) * inv_d[a];
+      t_near = std::max(t_near, std::min(ta, tb));
+      t_far = std::min(t_far, std::max(ta, tb));
+    }
+    return t_near <= t_far;
+  }
+
+  double o[3], inv_d[3];
+};
 
 bool intersect_box(const Eigen::Vector3d& h, const Eigen::Vector3d& o, const Eigen::Vector3d& d, double t_max,
                    double& t, Eigen::Vector3d& n) {
@@ -124,14 +132,8 @@ double torus_distance(double R, double r, const Eigen::Vector3d& p) {
 bool intersect_torus(double R, double r, const Eigen::Vector3d& o, const Eigen::Vector3d& d, double t_max,
                      double& t, Eigen::Vector3d& n) {
   const double lo[3] = {-(R + r), -(R + r), -r}, hi[3] = {R + r, R + r, r};
-  const Eigen::Vector3d inv_d = d.cwiseInverse();
-  double t_near;
-  if (!slab(lo, hi, o, inv_d, t_max, t_near)) return false;
-  double t_far = t_max;
-  for (int a = 0; a < 3; ++a) {
-    const double ta = (lo[a] - o[a]) * inv_d[a], tb = (hi[a] - o[a]) * inv_d[a];
-    t_far = std::min(t_far, std::max(ta, tb));
-  }
+  double t_near, t_far;
+  if (!BoxRay(o, d).clip(lo, hi, t_max, t_near, t_far)) return false;
   double tc = std::max(t_near, kEps);
   for (int i = 0; i < 256 && tc <= t_far; ++i) {
     const Eigen::Vector3d p = o + tc * d;
@@ -157,18 +159,52 @@ bool intersect_torus(double R, double r, const Eigen::Vector3d& o, const Eigen::
 
 World::World(Terrain terrain, std::vector<Primitive> primitives)
     : terrain_(std::move(terrain)), primitives_(std::move(primitives)) {
-  std::vector<Eigen::AlignedBox3d> boxes;
-  std::vector<Eigen::Vector3d> centers;
   for (const auto& p : primitives_) {
     if (!p.pose.matrix().allFinite() || !p.size.allFinite() || (p.size.array() <= 0.0).any())
       throw std::invalid_argument("primitive '" + p.name + "': sizes must be positive and finite");
     local_.push_back({p.pose.linear().transpose(), -(p.pose.linear().transpose() * p.pose.translation())});
-    boxes.push_back(bounds(p));
-    centers.push_back(boxes.back().center());
   }
-  order_.resize(primitives_.size());
-  std::iota(order_.begin(), order_.end(), 0u);
-  if (!primitives_.empty()) build(0, static_cast<std::uint32_t>(order_.size()), boxes, centers);
+  build_grid();
+}
+
+void World::build_grid() {
+  if (primitives_.empty()) return;
+  std::vector<Eigen::AlignedBox3d> boxes;
+  for (const auto& p : primitives_) grid_box_.extend(boxes.emplace_back(bounds(p)));
+  // About four columns per primitive: a column holds few primitives, and a ray crosses few
+  // empty ones. At most 1024 columns a side.
+  const Eigen::Vector2d extent = grid_box_.sizes().head<2>();
+  const double cell = std::max(std::sqrt(extent.prod() / (4.0 * primitives_.size())), extent.maxCoeff() / 1024.0);
+  const int nx = static_cast<int>(extent.x() / cell) + 1, ny = static_cast<int>(extent.y() / cell) + 1;
+  grid_ = {grid_box_.min().head<2>(), cell, 1.0 / cell, 0, nx - 1, 0, ny - 1};
+  auto column = [&](double v, int a) {
+    return std::clamp(static_cast<int>((v - grid_.origin[a]) * grid_.inv_size), 0, a == 0 ? nx - 1 : ny - 1);
+  };
+  // Two passes over the columns each primitive's bounds overlap: count, then fill.
+  columns_.assign(static_cast<std::size_t>(nx) * ny, {std::numeric_limits<double>::infinity(),
+                                                      -std::numeric_limits<double>::infinity()});
+  column_start_.assign(columns_.size() + 1, 0);
+  for (int pass = 0; pass < 2; ++pass) {
+    std::vector<std::uint32_t> cursor(column_start_.begin(), column_start_.end() - 1);
+    for (std::uint32_t p = 0; p < boxes.size(); ++p) {
+      const auto& box = boxes[p];
+      for (int j = column(box.min().y(), 1); j <= column(box.max().y(), 1); ++j)
+        for (int i = column(box.min().x(), 0); i <= column(box.max().x(), 0); ++i) {
+          const std::size_t k = static_cast<std::size_t>(j) * nx + i;
+          if (pass == 0) {
+            ++column_start_[k + 1];
+            columns_[k].z_lo = std::min(columns_[k].z_lo, box.min().z());
+            columns_[k].z_hi = std::max(columns_[k].z_hi, box.max().z());
+          } else {
+            items_[cursor[k]++] = p;
+          }
+        }
+    }
+    if (pass == 0) {
+      for (std::size_t k = 0; k < columns_.size(); ++k) column_start_[k + 1] += column_start_[k];
+      items_.resize(column_start_.back());
+    }
+  }
 }
 
 Eigen::AlignedBox3d World::bounds(const Primitive& p) {
@@ -181,38 +217,6 @@ Eigen::AlignedBox3d World::bounds(const Primitive& p) {
   }
   const Eigen::Vector3d e = p.pose.linear().cwiseAbs() * h;
   return Eigen::AlignedBox3d(p.pose.translation() - e, p.pose.translation() + e);
-}
-
-std::uint32_t World::build(std::uint32_t begin, std::uint32_t end, const std::vector<Eigen::AlignedBox3d>& boxes,
-                           const std::vector<Eigen::Vector3d>& centers) {
-  const auto index = static_cast<std::uint32_t>(nodes_.size());
-  nodes_.push_back({});
-  Eigen::AlignedBox3d box, centroid_box;
-  for (std::uint32_t i = begin; i < end; ++i) {
-    box.extend(boxes[order_[i]]);
-    centroid_box.extend(centers[order_[i]]);
-  }
-  Node node;
-  for (int a = 0; a < 3; ++a) {
-    node.lo[a] = box.min()[a];
-    node.hi[a] = box.max()[a];
-  }
-  if (end - begin <= kLeafSize) {
-    node.first = begin;
-    node.count = end - begin;
-    nodes_[index] = node;
-    return index;
-  }
-  int axis;
-  centroid_box.sizes().maxCoeff(&axis);
-  const std::uint32_t mid = begin + (end - begin) / 2;
-  std::nth_element(order_.begin() + begin, order_.begin() + mid, order_.begin() + end,
-                   [&](std::uint32_t a, std::uint32_t b) { return centers[a][axis] < centers[b][axis]; });
-  build(begin, mid, boxes, centers);  // left child is index + 1
-  node.first = build(mid, end, boxes, centers);
-  node.count = 0;
-  nodes_[index] = node;
-  return index;
 }
 
 bool World::intersect_primitive(int index, const Eigen::Vector3d& o, const Eigen::Vector3d& d, double t_max,
@@ -238,51 +242,55 @@ bool World::intersect_primitive(int index, const Eigen::Vector3d& o, const Eigen
   return true;
 }
 
+bool World::intersect_ground(const Eigen::Vector3d& o, const Eigen::Vector3d& d, Hit& hit) const {
+  double t;
+  Eigen::Vector3d n;
+  if (!terrain_.intersect(o, d, hit.t, t, n) || t <= kEps) return false;
+  hit.t = t;
+  hit.normal = n;
+  hit.reflectance = terrain_.spec().reflectance;
+  hit.primitive = Hit::kGround;
+  return true;
+}
+
 std::optional<Hit> World::cast(const Eigen::Vector3d& o, const Eigen::Vector3d& d, double t_max, int hint) const {
-  Hit best;
+  Hit best;  // best.t bounds every test below: the nearer the first hit, the less is searched
   best.t = t_max;
   bool found = false;
-  if (hint >= 0 && hint < static_cast<int>(primitives_.size()))
+  const bool ground_first = hint == Hit::kGround;
+  if (ground_first)
+    found = intersect_ground(o, d, best);
+  else if (hint >= 0 && hint < static_cast<int>(primitives_.size()))
     found = intersect_primitive(hint, o, d, best.t, best);
-  if (!nodes_.empty()) {
-    Eigen::Vector3d inv_d;
-    for (int a = 0; a < 3; ++a) inv_d[a] = 1.0 / (std::fabs(d[a]) > 1e-300 ? d[a] : std::copysign(1e-300, d[a]));
-    std::uint32_t stack[64];
-    int top = 0;
-    double t_root;
-    if (slab(nodes_[0].lo, nodes_[0].hi, o, inv_d, best.t, t_root)) stack[top++] = 0;
-    while (top > 0) {
-      const Node& node = nodes_[stack[--top]];
-      if (node.count > 0) {
-        for (std::uint32_t k = 0; k < node.count; ++k) {
-          const int prim = static_cast<int>(order_[node.first + k]);
-          if (prim != hint && intersect_primitive(prim, o, d, best.t, best)) found = true;
-        }
-        continue;
+  double t0, t1;
+  const double lo[3] = {grid_box_.min().x(), grid_box_.min().y(), grid_box_.min().z()};
+  const double hi[3] = {grid_box_.max().x(), grid_box_.max().y(), grid_box_.max().z()};
+  if (!items_.empty() && BoxRay(o, d).clip(lo, hi, best.t, t0, t1)) {
+    const GridRay ray(o, d);
+    // The last primitives tested (a ring buffer): one that spans several columns is tested once.
+    constexpr int kRecent = 16;
+    int recent[kRecent], tested = 0;
+    auto seen = [&](int prim) {
+      const int* begin = recent;
+      const int* end = recent + std::min(tested, kRecent);
+      return prim == hint || std::find(begin, end, prim) != end;
+    };
+    walk_cells(grid_, ray, t0, t1, [&](int i, int j, double ta, double tb) {
+      if (ta > best.t) return true;
+      const std::size_t k = static_cast<std::size_t>(j) * (grid_.i1 + 1) + i;
+      const Column& column = columns_[k];
+      if (ray.misses(column.z_lo, column.z_hi, ta, tb)) return false;
+      for (std::uint32_t n = column_start_[k]; n < column_start_[k + 1]; ++n) {
+        const int prim = static_cast<int>(items_[n]);
+        if (seen(prim)) continue;
+        recent[tested++ % kRecent] = prim;
+        if (intersect_primitive(prim, o, d, best.t, best)) found = true;
       }
-      const std::uint32_t left = static_cast<std::uint32_t>(&node - nodes_.data()) + 1, right = node.first;
-      double tl, tr;
-      const bool hl = slab(nodes_[left].lo, nodes_[left].hi, o, inv_d, best.t, tl);
-      const bool hr = slab(nodes_[right].lo, nodes_[right].hi, o, inv_d, best.t, tr);
-      if (hl && hr) {  // nearer child on top of the stack
-        stack[top++] = tl < tr ? right : left;
-        stack[top++] = tl < tr ? left : right;
-      } else if (hl) {
-        stack[top++] = left;
-      } else if (hr) {
-        stack[top++] = right;
-      }
-    }
+      // Whatever a later column holds and this one does not lies beyond tb: a hit here is final.
+      return best.t <= tb;
+    });
   }
-  double t_ground;
-  Eigen::Vector3d n_ground;
-  if (terrain_.intersect(o, d, best.t, t_ground, n_ground) && t_ground > kEps) {
-    best.t = t_ground;
-    best.normal = n_ground;
-    best.reflectance = terrain_.spec().reflectance;
-    best.primitive = -1;
-    found = true;
-  }
+  if (!ground_first && intersect_ground(o, d, best)) found = true;
   if (!found) return std::nullopt;
   return best;
 }

@@ -1,6 +1,8 @@
 #pragma once
-// A static world of solid primitives over a terrain, with a bounding-volume hierarchy so that a
-// ray costs O(log n) box tests however many buildings, trees and rings there are.
+// A static world of solid primitives over a terrain. Primitives are binned into a uniform grid of
+// columns over xy: a ray visits the columns it crosses, nearest first, tests only what they hold
+// and stops at the first column that contains its hit, so its cost follows its length, not the
+// number of buildings, trees and rings.
 #include <cstdint>
 #include <optional>
 #include <string>
@@ -29,10 +31,13 @@ struct Primitive {
 };
 
 struct Hit {
+  static constexpr int kGround = -1;  ///< `primitive` of a ground hit
+  static constexpr int kNothing = -2;  ///< a cast() hint for "the previous ray hit nothing"
+
   double t = 0.0;                                ///< distance along the unit ray
   Eigen::Vector3d normal = Eigen::Vector3d::UnitZ();  ///< unit, facing the ray origin side
   double reflectance = 0.0;
-  int primitive = -1;  ///< index into World::primitives(), -1 for the ground
+  int primitive = kGround;  ///< index into World::primitives(), kGround for the ground
 };
 
 class World {
@@ -42,9 +47,12 @@ class World {
   const Terrain& terrain() const { return terrain_; }
   const std::vector<Primitive>& primitives() const { return primitives_; }
 
-  /// Nearest hit of o + t d (|d| = 1) for t in (0, t_max]. `hint` is a primitive to test first
-  /// (the previous ray's hit): a close hit found early prunes the hierarchy walk.
-  std::optional<Hit> cast(const Eigen::Vector3d& o, const Eigen::Vector3d& d, double t_max, int hint = -1) const;
+  /// Nearest hit of o + t d (|d| = 1) for t in (0, t_max]. `hint` is what the previous ray hit (a
+  /// primitive, Hit::kGround or Hit::kNothing): it is tested first, and a close hit found early
+  /// prunes the rest of the search. The hint changes the cost, not the result (but for which of
+  /// two surfaces touching at the hit point is reported).
+  std::optional<Hit> cast(const Eigen::Vector3d& o, const Eigen::Vector3d& d, double t_max,
+                          int hint = Hit::kNothing) const;
   /// True if the open segment from a to b touches any primitive or passes below the ground.
   bool blocked(const Eigen::Vector3d& a, const Eigen::Vector3d& b) const;
   /// Index of the first primitive hit by the segment, -1 for ground, nullopt if clear.
@@ -58,22 +66,23 @@ class World {
     Eigen::Matrix3d R_lw;
     Eigen::Vector3d t_lw;
   };
-  struct Node {  // flattened BVH; a leaf has count > 0 and children implied by `first`
-    double lo[3], hi[3];
-    std::uint32_t first;  ///< leaf: first index into order_; inner: index of the right child
-    std::uint32_t count;  ///< 0 for inner nodes
+  struct Column {  // vertical extent of what a grid column holds, for rays passing above or below
+    double z_lo, z_hi;
   };
 
+  bool intersect_ground(const Eigen::Vector3d& o, const Eigen::Vector3d& d, Hit& hit) const;
   bool intersect_primitive(int index, const Eigen::Vector3d& o, const Eigen::Vector3d& d, double t_max,
                            Hit& hit) const;
-  std::uint32_t build(std::uint32_t begin, std::uint32_t end, const std::vector<Eigen::AlignedBox3d>& boxes,
-                      const std::vector<Eigen::Vector3d>& centers);
+  void build_grid();
 
   Terrain terrain_;
   std::vector<Primitive> primitives_;
   std::vector<Local> local_;
-  std::vector<Node> nodes_;
-  std::vector<std::uint32_t> order_;
+  Eigen::AlignedBox3d grid_box_;  // bounds of all primitives
+  CellRange grid_{};
+  std::vector<Column> columns_;               // row-major, grid_.j1 + 1 rows of grid_.i1 + 1
+  std::vector<std::uint32_t> column_start_;  // primitives of column k: items_[start[k], start[k + 1])
+  std::vector<std::uint32_t> items_;
 };
 
 }  // namespace colrio::sim
