@@ -87,32 +87,28 @@ double Terrain::grid_height(double x, double y) const {
 
 bool Terrain::intersect(const Eigen::Vector3d& o, const Eigen::Vector3d& d, double t_max, double& t_hit,
                         Eigen::Vector3d& normal) const {
-  // Restrict the ray to the ground's xy rectangle and to the slab of heights it spans.
+  return intersect(GridRay(o, d), t_max, t_hit, normal);
+}
+
+bool Terrain::intersect(const GridRay& ray, double t_max, double& t_hit, Eigen::Vector3d& normal) const {
+  // Restrict the ray to the ground's xy rectangle and to the slab of heights it spans. A ray going
+  // up is not clipped from below: one that starts under the ground stops at once.
+  const Eigen::Vector3d& o = ray.o;
+  const Eigen::Vector3d& d = ray.d;
   double t0 = 0.0, t1 = t_max;
-  for (int a = 0; a < 2; ++a) {
-    const double lo = spec_.min[a], hi = spec_.max[a];
-    if (std::fabs(d[a]) < 1e-12) {
-      if (o[a] < lo || o[a] > hi) return false;
-    } else {
-      double ta = (lo - o[a]) / d[a], tb = (hi - o[a]) / d[a];
-      if (ta > tb) std::swap(ta, tb);
-      t0 = std::max(t0, ta);
-      t1 = std::min(t1, tb);
-    }
-  }
   if (d.z() < 0.0) {
-    t0 = std::max(t0, (o.z() - max_h_) / -d.z());
-    t1 = std::min(t1, (o.z() - min_h_) / -d.z());
-  } else if (o.z() > max_h_) {
-    return false;
-  } else if (d.z() > 0.0) {
-    t1 = std::min(t1, (max_h_ - o.z()) / d.z());
+    if (!ray.clip_box(Eigen::Vector3d(spec_.min.x(), spec_.min.y(), min_h_),
+                      Eigen::Vector3d(spec_.max.x(), spec_.max.y(), max_h_), t0, t1))
+      return false;
+  } else {
+    if (o.z() > max_h_) return false;
+    if (!ray.clip_box(Eigen::Vector3d(spec_.min.x(), spec_.min.y(), -std::numeric_limits<double>::infinity()),
+                      Eigen::Vector3d(spec_.max.x(), spec_.max.y(), max_h_), t0, t1))
+      return false;
   }
-  if (t0 > t1) return false;
 
   // Blocks, then tiles, then cells, each level walked only over the part of the ray that is not
   // above its highest node (a short stretch near the hit for a ray going down).
-  const GridRay ray(o, d);
   const double tile_size = kTile * spec_.cell, block_size = kBlock * tile_size;
   const CellRange blocks{spec_.min, block_size, 1.0 / block_size, 0, blocks_x_ - 1, 0, blocks_y_ - 1};
   return walk_cells(blocks, ray, t0, t1, [&](int bi, int bj, double ta, double tb) {

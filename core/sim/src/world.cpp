@@ -242,10 +242,10 @@ bool World::intersect_primitive(int index, const Eigen::Vector3d& o, const Eigen
   return true;
 }
 
-bool World::intersect_ground(const Eigen::Vector3d& o, const Eigen::Vector3d& d, Hit& hit) const {
+bool World::intersect_ground(const GridRay& ray, Hit& hit) const {
   double t;
   Eigen::Vector3d n;
-  if (!terrain_.intersect(o, d, hit.t, t, n) || t <= kEps) return false;
+  if (!terrain_.intersect(ray, hit.t, t, n) || t <= kEps) return false;
   hit.t = t;
   hit.normal = n;
   hit.reflectance = terrain_.spec().reflectance;
@@ -257,16 +257,14 @@ std::optional<Hit> World::cast(const Eigen::Vector3d& o, const Eigen::Vector3d& 
   Hit best;  // best.t bounds every test below: the nearer the first hit, the less is searched
   best.t = t_max;
   bool found = false;
+  const GridRay ray(o, d);
   const bool ground_first = hint == Hit::kGround;
   if (ground_first)
-    found = intersect_ground(o, d, best);
+    found = intersect_ground(ray, best);
   else if (hint >= 0 && hint < static_cast<int>(primitives_.size()))
     found = intersect_primitive(hint, o, d, best.t, best);
-  double t0, t1;
-  const double lo[3] = {grid_box_.min().x(), grid_box_.min().y(), grid_box_.min().z()};
-  const double hi[3] = {grid_box_.max().x(), grid_box_.max().y(), grid_box_.max().z()};
-  if (!items_.empty() && BoxRay(o, d).clip(lo, hi, best.t, t0, t1)) {
-    const GridRay ray(o, d);
+  double t0 = 0.0, t1 = best.t;
+  if (!items_.empty() && ray.clip_box(grid_box_.min(), grid_box_.max(), t0, t1)) {
     // The last primitives tested (a ring buffer): one that spans several columns is tested once.
     constexpr int kRecent = 16;
     int recent[kRecent], tested = 0;
@@ -290,7 +288,7 @@ std::optional<Hit> World::cast(const Eigen::Vector3d& o, const Eigen::Vector3d& 
       return best.t <= tb;
     });
   }
-  if (!ground_first && intersect_ground(o, d, best)) found = true;
+  if (!ground_first && intersect_ground(ray, best)) found = true;
   if (!found) return std::nullopt;
   return best;
 }

@@ -16,8 +16,21 @@ namespace colrio::sim {
 /// Refers to o and d, which must outlive it.
 struct GridRay {
   GridRay(const Eigen::Vector3d& origin, const Eigen::Vector3d& direction) : o(origin), d(direction) {
-    for (int a = 0; a < 2; ++a) parallel[a] = std::fabs(d[a]) < 1e-12, inv_d[a] = parallel[a] ? 0.0 : 1.0 / d[a];
+    for (int a = 0; a < 3; ++a) parallel[a] = std::fabs(d[a]) < 1e-12, inv_d[a] = parallel[a] ? 0.0 : 1.0 / d[a];
     inv_dz = d.z() != 0.0 ? 1.0 / d.z() : 0.0;
+  }
+  /// Narrows [ta, tb] to where the ray is inside the box [lo, hi]; false if that is empty.
+  bool clip_box(const Eigen::Vector3d& lo, const Eigen::Vector3d& hi, double& ta, double& tb) const {
+    for (int a = 0; a < 3; ++a) {
+      if (parallel[a]) {
+        if (o[a] < lo[a] || o[a] > hi[a]) return false;
+        continue;
+      }
+      const double t_lo = (lo[a] - o[a]) * inv_d[a], t_hi = (hi[a] - o[a]) * inv_d[a];
+      ta = std::max(ta, std::min(t_lo, t_hi));
+      tb = std::min(tb, std::max(t_lo, t_hi));
+    }
+    return ta <= tb;
   }
   /// Narrows [ta, tb] to where the ray is at or below `height`; false if that is empty.
   bool clip_below(double height, double& ta, double& tb) const {
@@ -38,8 +51,9 @@ struct GridRay {
 
   const Eigen::Vector3d& o;
   const Eigen::Vector3d& d;
-  bool parallel[2];
-  double inv_d[2], inv_dz;
+  bool parallel[3];  // |d| below 1e-12 along x, y, z
+  double inv_d[3];    // 1 / d, 0 where parallel
+  double inv_dz;      // 1 / d.z unless d.z = 0
 };
 
 /// Cells [i0, i1] x [j0, j1] (i0, j0 >= 0) of a square grid of spacing `size` whose cell (0, 0)
@@ -130,6 +144,8 @@ class Terrain {
   /// (t = 0, or where it enters the ground's rectangle).
   bool intersect(const Eigen::Vector3d& o, const Eigen::Vector3d& d, double t_max, double& t,
                  Eigen::Vector3d& normal) const;
+  /// The same for a ray already prepared (World::cast shares it with its own grid).
+  bool intersect(const GridRay& ray, double t_max, double& t, Eigen::Vector3d& normal) const;
 
  private:
   // Exact first crossing of the ray into the bilinear patch of cell (i, j) for t in [ta, tb].

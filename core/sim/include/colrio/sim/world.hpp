@@ -70,7 +70,7 @@ class World {
     double z_lo, z_hi;
   };
 
-  bool intersect_ground(const Eigen::Vector3d& o, const Eigen::Vector3d& d, Hit& hit) const;
+  bool intersect_ground(const GridRay& ray, Hit& hit) const;
   bool intersect_primitive(int index, const Eigen::Vector3d& o, const Eigen::Vector3d& d, double t_max,
                            Hit& hit) const;
   void build_grid();
