@@ -121,7 +121,11 @@ IncrementalSummary IncrementalSolver::solve(PoseGraph& graph, const std::vector<
   s.factors = ids.size();
   // Least squares first, every new factor at weight 1. If each new graduated factor fits (within
   // its GNC barrier) and no border factor is strained, that is the answer: TLS would keep them all.
-  s.lm_iterations = optimize(local, options_.gnc.lm).iterations;
+  // Over the whole graph an update's effort is bounded (each iteration factorises all of it); the
+  // next updates continue from where it stopped, and solve_all() converges.
+  LevenbergMarquardtOptions lm = options_.gnc.lm;
+  if (whole_graph) lm.max_iterations = std::min(lm.max_iterations, options_.whole_graph_iterations);
+  s.lm_iterations = optimize(local, lm).iterations;
   const double c2_pose = chi_square_quantile(options_.gnc.inlier_probability, 6);
   const double c2_range = chi_square_quantile(options_.gnc.inlier_probability, 1);
   std::vector<FactorId> misfits;
@@ -148,6 +152,8 @@ IncrementalSummary IncrementalSolver::solve(PoseGraph& graph, const std::vector<
       for (const FactorId lid : misfits) local.set_weight(lid, 0.0);
       GncOptions o = options_.gnc;
       o.warm_start = true;
+      o.lm = lm;
+      if (whole_graph) o.max_tls_rounds = 1;  // the misfits out, those that then fit back in
       s.lm_iterations += gnc_tls(local, o).lm_iterations;
       s.strained = border_strained();
     }

@@ -32,6 +32,10 @@ struct IncrementalSolverOptions {
   /// A border factor beyond this chi-square quantile (of its dimension) after the local solve means
   /// the window was too small for the correction: a wider one is tried.
   double border_probability = 0.999;
+  /// LM iterations per solve, and one TLS round, when an update solves the whole graph: on ten
+  /// robots' 500 keyframes each iteration factorises a matrix whose loops and ranges fill it in
+  /// (about a second here), and an unbounded GNC there once held the server for minutes.
+  int whole_graph_iterations = 10;
   GncOptions gnc;
 };
 
