@@ -1,13 +1,14 @@
 // colrio_bench backend: the server's pose-graph solves on a synthetic swarm (synthetic_swarm.hpp)
 // fed step by step as a server receives it. Times every incremental update (IncrementalSolver,
 // as central_server runs it) and then full GNC-TLS runs over the final graph, and scores the
-// result against the truth: the figures of issue 5 (at most 20 ms per update, 1 s per full run).
+// results against the truth: the figures of issue 5 (at most 20 ms per update, 1 s per full run).
 // `--policy full` instead runs GNC-TLS over the whole graph at every update, as the server did
 // before, for comparison on smaller swarms.
 #include <CLI/CLI.hpp>
 #include <sys/resource.h>
 
 #include <cmath>
+#include <functional>
 #include <cstdio>
 #include <set>
 #include <string>
@@ -77,6 +78,8 @@ int run_backend(int argc, char** argv) {
   app.add_option("--window", solver_options.window, "odometry steps freed around a new factor")->check(CLI::Range(0, 100000));
   app.add_option("--policy", policy, "incremental: IncrementalSolver::update; full: GNC-TLS over everything per update")
       ->check(CLI::IsMember({"incremental", "full"}));
+  bool verbose = false;
+  app.add_flag("--verbose", verbose, "Ceres' per-iteration log of the full runs on stderr");
   app.add_option("--full-runs", full_runs, "full GNC-TLS runs over the final graph; full_gnc_s is their median")
       ->check(CLI::Range(0, 100));
   CLI11_PARSE(app, argc, argv);
@@ -125,26 +128,33 @@ int run_backend(int argc, char** argv) {
     out["whole_graph_updates"] = whole_graph_updates;
     out["online_rmse_m"] = position_rmse(graph, swarm);
     out["online"] = outlier_scores(graph, outliers);
-    std::vector<double> full_s, full_cpu_s;
-    nlohmann::json last_full;
-    for (int run = 0; run < full_runs; ++run) {
-      backend::PoseGraph copy = graph;  // every run from the on-line estimate
-      const auto t0 = bench::Clock::now();
-      const double c0 = process_cpu_s();
-      const backend::GncSummary g = solver.solve_all(copy);
-      full_cpu_s.push_back(process_cpu_s() - c0);
-      full_s.push_back(bench::ms_since(t0) / 1e3);
-      last_full = {{"lm_iterations", g.lm_iterations},
-                   {"outer_iterations", g.outer_iterations},
-                   {"tls_rounds", g.tls_rounds},
-                   {"rmse_m", position_rmse(copy, swarm)},
-                   {"outliers", outlier_scores(copy, outliers)}};
-    }
-    if (full_runs > 0) {
-      out["full_gnc_s"] = bench::median(full_s);
-      out["full_gnc_cpu_s"] = bench::median(full_cpu_s);
-      out["full"] = last_full;
-    }
+    // Full GNC-TLS runs over the whole graph from the on-line estimate (solve_all: what the server
+    // runs when a robot joins and at the end).
+    backend::IncrementalSolverOptions full_options = solver_options;
+    full_options.gnc.lm.verbose = verbose;
+    backend::IncrementalSolver full_solver(full_options);
+    auto full_run = [&](const std::string& name, const std::function<backend::GncSummary(backend::PoseGraph&)>& run) {
+      std::vector<double> wall_s, cpu_s;
+      nlohmann::json last;
+      for (int i = 0; i < full_runs; ++i) {
+        backend::PoseGraph copy = graph;
+        const auto t0 = bench::Clock::now();
+        const double c0 = process_cpu_s();
+        const backend::GncSummary g = run(copy);
+        cpu_s.push_back(process_cpu_s() - c0);
+        wall_s.push_back(bench::ms_since(t0) / 1e3);
+        last = {{"lm_iterations", g.lm_iterations},
+                {"outer_iterations", g.outer_iterations},
+                {"tls_rounds", g.tls_rounds},
+                {"rmse_m", position_rmse(copy, swarm)},
+                {"outliers", outlier_scores(copy, outliers)}};
+      }
+      if (full_runs == 0) return;
+      out[name + "_s"] = bench::median(wall_s);
+      out[name + "_cpu_s"] = bench::median(cpu_s);
+      out[name] = last;
+    };
+    full_run("full_gnc", [&](backend::PoseGraph& g) { return full_solver.solve_all(g); });
     return out;
   });
 }

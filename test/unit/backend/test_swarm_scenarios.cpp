@@ -166,6 +166,7 @@ class Mission {
       record.counters = mapper.counters();
       records.push_back(std::move(record));
     }
+    mapper.finish();  // as the server at shutdown: the final whole-graph GNC-TLS
     keyframes_.clear();
     map_s_ = seconds_since(t0);
     map_cpu_s_ = static_cast<double>(std::clock() - c0) / CLOCKS_PER_SEC;

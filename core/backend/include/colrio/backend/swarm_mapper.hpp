@@ -10,9 +10,9 @@
 //                 odometry become known inliers; inter-robot loops between robots not yet in one
 //                 frame wait until a pairwise-consistent set of them (PCM), spread beyond one
 //                 straight stretch and not contradicted by the UWB ranges, fixes the joining
-//                 robot's frame; after that every new loop and range is weighted by GNC-TLS in
-//                 a local solve around it (incremental_solver.hpp; the whole graph when a robot
-//                 joins). Ranges are gated (minimum range, signal quality, chi-square against the
+//                 robot's frame; after that every new loop and range is weighted by GNC-TLS over
+//                 the whole graph while that fits a time budget, then in a local solve around it
+//                 (incremental_solver.hpp; the whole graph again when a robot joins). Ranges are gated (minimum range, signal quality, chi-square against the
 //                 current estimate) and thinned to one per robot pair and keyframe.
 //   finish:       a last update and GNC-TLS over the whole graph.
 //
@@ -143,9 +143,12 @@ struct SwarmMapperConfig {
   std::size_t max_waiting_ranges = 100000;
   /// UWB antenna in each robot's body frame (robot id -> lever arm); missing ids use zero.
   std::map<std::uint16_t, Eigen::Vector3d> antennas;
-  /// The solves: local around what is new at each update (GNC-TLS weights for new inter-robot
-  /// loops and ranges), the whole graph when a robot joins and in finish().
+  /// The solves: GNC-TLS over the whole graph at each update while the last one took at most
+  /// `whole_graph_budget_ms` (a quarter of central_server's one-second update period), then local
+  /// around what is new (incremental_solver.hpp); the whole graph again when a robot joins and in
+  /// finish().
   IncrementalSolverOptions solver;
+  double whole_graph_budget_ms = 250.0;
 };
 
 struct MapperCounters {
@@ -264,6 +267,7 @@ class SwarmMapper {
   std::vector<FactorId> range_factors_;
   std::map<std::size_t, std::size_t> range_alignment_tried_;  // joining trajectory -> ranges at its last try
   IncrementalSolver solver_;
+  double last_whole_solve_ms_ = 0.0;  // duration of the last whole-graph GNC-TLS
   bool graph_changed_ = false, whole_graph_ = false;  // whole_graph_: poses were moved (a robot joined)
   MapperCounters counters_;
 };
