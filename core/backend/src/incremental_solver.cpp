@@ -172,8 +172,8 @@ IncrementalSummary IncrementalSolver::solve(PoseGraph& graph, const std::vector<
 GncSummary IncrementalSolver::solve_all(PoseGraph& graph) {
   take_new_factors(graph);
   // Graduated, not only TLS rounds from the current weights: when a robot joins, hundreds of its
-  // waiting ranges enter at once, and TLS from a least-squares solution that their outliers bend
-  // kept non-line-of-sight ones (ugv3_campus scenario test: swarm rmse 0.36 m against 0.13 m).
+  // waiting ranges enter at weight 1 at once, with their outliers, far from the start inside the
+  // convex region that binary rounds need.
   GncOptions o = options_.gnc;
   o.warm_start = true;
   return gnc_tls(graph, o);
