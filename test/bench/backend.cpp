@@ -8,7 +8,6 @@
 #include <sys/resource.h>
 
 #include <cmath>
-#include <functional>
 #include <cstdio>
 #include <set>
 #include <string>
@@ -133,28 +132,26 @@ int run_backend(int argc, char** argv) {
     backend::IncrementalSolverOptions full_options = solver_options;
     full_options.gnc.lm.verbose = verbose;
     backend::IncrementalSolver full_solver(full_options);
-    auto full_run = [&](const std::string& name, const std::function<backend::GncSummary(backend::PoseGraph&)>& run) {
-      std::vector<double> wall_s, cpu_s;
-      nlohmann::json last;
-      for (int i = 0; i < full_runs; ++i) {
-        backend::PoseGraph copy = graph;
-        const auto t0 = bench::Clock::now();
-        const double c0 = process_cpu_s();
-        const backend::GncSummary g = run(copy);
-        cpu_s.push_back(process_cpu_s() - c0);
-        wall_s.push_back(bench::ms_since(t0) / 1e3);
-        last = {{"lm_iterations", g.lm_iterations},
-                {"outer_iterations", g.outer_iterations},
-                {"tls_rounds", g.tls_rounds},
-                {"rmse_m", position_rmse(copy, swarm)},
-                {"outliers", outlier_scores(copy, outliers)}};
-      }
-      if (full_runs == 0) return;
-      out[name + "_s"] = bench::median(wall_s);
-      out[name + "_cpu_s"] = bench::median(cpu_s);
-      out[name] = last;
-    };
-    full_run("full_gnc", [&](backend::PoseGraph& g) { return full_solver.solve_all(g); });
+    std::vector<double> full_s, full_cpu_s;
+    nlohmann::json last_full;
+    for (int i = 0; i < full_runs; ++i) {
+      backend::PoseGraph copy = graph;
+      const auto t0 = bench::Clock::now();
+      const double c0 = process_cpu_s();
+      const backend::GncSummary g = full_solver.solve_all(copy);
+      full_cpu_s.push_back(process_cpu_s() - c0);
+      full_s.push_back(bench::ms_since(t0) / 1e3);
+      last_full = {{"lm_iterations", g.lm_iterations},
+                   {"outer_iterations", g.outer_iterations},
+                   {"tls_rounds", g.tls_rounds},
+                   {"rmse_m", position_rmse(copy, swarm)},
+                   {"outliers", outlier_scores(copy, outliers)}};
+    }
+    if (full_runs > 0) {
+      out["full_gnc_s"] = bench::median(full_s);
+      out["full_gnc_cpu_s"] = bench::median(full_cpu_s);
+      out["full_gnc"] = last_full;
+    }
     return out;
   });
 }

@@ -75,7 +75,6 @@ IncrementalSummary IncrementalSolver::update(PoseGraph& graph) {
   }
   s.window = s.whole_graph ? 0 : reached;
   s.lm_iterations = iterations;
-  s.new_factors = added.size();
   return s;
 }
 
@@ -118,7 +117,6 @@ IncrementalSummary IncrementalSolver::solve(PoseGraph& graph, const std::vector<
 
   IncrementalSummary s;
   s.free_poses = free.size();
-  s.factors = ids.size();
   // Least squares first, every new factor at weight 1. If each new graduated factor fits (within
   // its GNC barrier) and no border factor is strained, that is the answer: TLS would keep them all.
   // Over the whole graph an update's effort is bounded (each iteration factorises all of it); the
@@ -133,11 +131,11 @@ IncrementalSummary IncrementalSolver::solve(PoseGraph& graph, const std::vector<
     if (graduated_set.count(id) &&
         local.squared_mahalanobis(lid) > (dimension(local.factor(lid)) == 1 ? c2_range : c2_pose))
       misfits.push_back(lid);
+  const double border_pose = chi_square_quantile(options_.border_probability, 6);
+  const double border_range = chi_square_quantile(options_.border_probability, 1);
   auto border_strained = [&] {
     for (const FactorId lid : border)
-      if (local.squared_mahalanobis(lid) >
-          chi_square_quantile(options_.border_probability, dimension(local.factor(lid))))
-        return true;
+      if (local.squared_mahalanobis(lid) > (dimension(local.factor(lid)) == 1 ? border_range : border_pose)) return true;
     return false;
   };
   s.strained = border_strained();

@@ -14,7 +14,6 @@
 #include <cmath>
 #include <cstdint>
 #include <random>
-#include <set>
 #include <vector>
 
 #include <Eigen/Geometry>

@@ -43,8 +43,7 @@ struct IncrementalSummary {
   bool whole_graph = false;  ///< every window was too small (or the graph is that small)
   std::size_t window = 0;    ///< odometry steps freed in the solve that was kept (0: whole graph)
   bool strained = false;     ///< a new factor misfit or a border factor strained (a wider window is needed)
-  std::size_t free_poses = 0, factors = 0;  ///< of the problem finally solved
-  std::size_t new_factors = 0;
+  std::size_t free_poses = 0;  ///< of the problem finally solved
   std::vector<FactorId> outliers;  ///< new graduated factors weighted zero
   int lm_iterations = 0;
 };
@@ -60,19 +59,17 @@ class IncrementalSolver {
   /// warm_start): every graduated factor re-weighted, a wrongly rejected one can come back.
   GncSummary solve_all(PoseGraph& graph);
 
-  const IncrementalSolverOptions& options() const { return options_; }
-
  private:
   /// The poses one odometry step beyond `frontier`, added to `free`; returns them.
   std::vector<Key> expand(const PoseGraph& graph, std::unordered_set<Key>& free, const std::vector<Key>& frontier);
-  /// Registers factors with ids above last_id_ in the adjacency; returns them.
+  /// Registers the factors with ids from next_id_ on in the adjacency; returns them.
   std::vector<FactorId> take_new_factors(const PoseGraph& graph);
-  /// Solves `free` poses with every factor of positive weight touching them, `graduated` new ones
-  /// weighted by GNC-TLS; the other poses those factors reach are held. Writes poses and the
-  /// graduated factors' weights back.
   /// How much of the graph `free` is: a window, the touched trajectories from end to end (misfits
   /// are decided here), or all of it.
   enum class Room { window, trajectories, whole_graph };
+  /// Solves the `free` poses with every factor of positive weight touching them and the new
+  /// `graduated` ones; the other poses those factors reach are held. Writes poses and the
+  /// graduated factors' weights back unless a wider room is needed (summary.strained).
   IncrementalSummary solve(PoseGraph& graph, const std::vector<Key>& free, const std::vector<FactorId>& graduated,
                            Room room);
 

@@ -12,8 +12,9 @@
 //                 straight stretch and not contradicted by the UWB ranges, fixes the joining
 //                 robot's frame; after that every new loop and range is weighted by GNC-TLS over
 //                 the whole graph while that fits a time budget, then in a local solve around it
-//                 (incremental_solver.hpp; the whole graph again when a robot joins). Ranges are gated (minimum range, signal quality, chi-square against the
-//                 current estimate) and thinned to one per robot pair and keyframe.
+//                 (incremental_solver.hpp; the whole graph again when a robot joins). Ranges are
+//                 gated (minimum range, signal quality, chi-square against the current estimate)
+//                 and thinned to one per robot pair and keyframe.
 //   finish:       a last update and GNC-TLS over the whole graph.
 //
 // Keys: trajectory t (a robot session; a robot that restarts gets a new one) and keyframe index i
