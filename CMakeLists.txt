@@ -32,6 +32,14 @@ find_package(nlohmann_json 3 REQUIRED)
 find_package(zstd REQUIRED)
 find_package(nanoflann REQUIRED)
 find_package(Ceres REQUIRED)
+# BLAS for the supernodal Cholesky factorisations (CHOLMOD's, in Ceres and in the chordal solves),
+# which spend their time in dgemm and dsyrk. Debian's Ceres links ATLAS's libf77blas, a generic
+# build that would provide those symbols to the whole process; OpenBLAS (serial: solves hold one
+# thread) placed first among Ceres' libraries wins them: an LM iteration of `colrio_bench backend
+# --robots 10 --keyframes 500` takes a fifth of the time.
+find_library(COLRIO_OPENBLAS_LIBRARY NAMES openblas libopenblas.so.0 REQUIRED)
+get_target_property(_ceres_libraries Ceres::ceres INTERFACE_LINK_LIBRARIES)
+set_target_properties(Ceres::ceres PROPERTIES INTERFACE_LINK_LIBRARIES "${COLRIO_OPENBLAS_LIBRARY};${_ceres_libraries}")
 find_package(PCL 1.12 REQUIRED COMPONENTS common io)
 find_package(fastcdr REQUIRED)
 find_package(fastrtps 2.9 REQUIRED)

@@ -5,9 +5,11 @@
 #include <cmath>
 #include <cstdio>
 #include <functional>
+#include <memory>
 #include <unordered_map>
 
 #include <ceres/ceres.h>
+#include <cholmod.h>
 #include <omp.h>
 
 #include <Eigen/Cholesky>
@@ -173,6 +175,58 @@ class SingleThreadedOpenMp {
   int saved_;
 };
 
+// The elimination order of the pose blocks for Ceres' sparse Cholesky: the better (fewer flops)
+// of CHOLMOD's approximate minimum degree and METIS nested dissection on the pose graph. Ceres 2.1
+// orders by minimum degree only; a swarm's ranges and loops tie every trajectory to the others,
+// and there nested dissection's factor is much cheaper (10 robots x 500 keyframes of
+// `colrio_bench backend`: 7.2e9 flops per factorisation against 1.3e10). `edges` join the
+// indices of blocks sharing a factor; returns the blocks in elimination order (empty if CHOLMOD
+// failed).
+std::vector<int> fill_reducing_order(int blocks, const std::vector<std::pair<int, int>>& edges) {
+  std::vector<std::vector<int>> upper(static_cast<std::size_t>(blocks));  // column j: rows i <= j
+  for (const auto& [a, b] : edges) upper[static_cast<std::size_t>(std::max(a, b))].push_back(std::min(a, b));
+  std::size_t nonzeros = 0;
+  for (int j = 0; j < blocks; ++j) {
+    auto& column = upper[static_cast<std::size_t>(j)];
+    column.push_back(j);
+    std::sort(column.begin(), column.end());
+    column.erase(std::unique(column.begin(), column.end()), column.end());
+    nonzeros += column.size();
+  }
+  cholmod_common common;
+  cholmod_start(&common);
+  common.print = 0;
+  common.nmethods = 2;
+  common.method[0].ordering = CHOLMOD_AMD;
+  common.method[1].ordering = CHOLMOD_METIS;
+  common.postorder = 1;
+  std::vector<int> order(static_cast<std::size_t>(blocks));
+  cholmod_sparse* pattern = cholmod_allocate_sparse(blocks, blocks, nonzeros, /*sorted=*/1, /*packed=*/1,
+                                                    /*stype=*/1, CHOLMOD_PATTERN, &common);
+  cholmod_factor* symbolic = nullptr;
+  if (pattern) {
+    auto* column_start = static_cast<int*>(pattern->p);
+    auto* row = static_cast<int*>(pattern->i);
+    int k = 0;
+    for (int j = 0; j < blocks; ++j) {
+      column_start[j] = k;
+      for (const int i : upper[static_cast<std::size_t>(j)]) row[k++] = i;
+    }
+    column_start[blocks] = k;
+    symbolic = cholmod_analyze(pattern, &common);
+  }
+  if (symbolic) {
+    const auto* perm = static_cast<const int*>(symbolic->Perm);
+    std::copy(perm, perm + blocks, order.begin());
+  } else {
+    order.clear();  // out of memory: Ceres' own order
+  }
+  cholmod_free_factor(&symbolic, &common);
+  cholmod_free_sparse(&pattern, &common);
+  cholmod_finish(&common);
+  return order;
+}
+
 }  // namespace
 
 struct LevenbergMarquardt::Problem {
@@ -181,6 +235,10 @@ struct LevenbergMarquardt::Problem {
   std::unordered_map<Key, PoseBlock> blocks;
   // Weight setters per factor id, so reweighting needs no rebuild.
   std::unordered_map<FactorId, std::function<void(double)>> set_weight;
+  std::vector<std::pair<Key, Key>> links;  // the pose pairs factors join
+  /// Every block in a group of its own, numbered in fill_reducing_order: Ceres' constrained
+  /// minimum degree then keeps that order exactly. Null for Ceres' own order.
+  std::shared_ptr<ceres::ParameterBlockOrdering> ordering;
 
   Problem() : problem(options()) {}
   static ceres::Problem::Options options() {
@@ -203,6 +261,28 @@ struct LevenbergMarquardt::Problem {
   // a zero residual, so GNC's re-weighting costs no rebuild (and no new symbolic analysis); once
   // more than a tenth of the problem weighs zero it is rebuilt without them, so that rejected
   // outliers (half of a graph's loop closures in the outlier benchmarks) add no fill-in.
+  void order_blocks() {
+    std::unordered_map<Key, int> index;  // of the blocks the solver varies
+    std::vector<double*> varied;
+    for (auto& [key, block] : blocks)
+      if (!problem.IsParameterBlockConstant(block.data())) {
+        index.emplace(key, static_cast<int>(varied.size()));
+        varied.push_back(block.data());
+      }
+    std::vector<std::pair<int, int>> edges;
+    for (const auto& [a, b] : links) {
+      const auto ia = index.find(a), ib = index.find(b);
+      if (ia != index.end() && ib != index.end()) edges.push_back({ia->second, ib->second});
+    }
+    const std::vector<int> order = fill_reducing_order(static_cast<int>(varied.size()), edges);
+    if (order.empty()) return;
+    ordering = std::make_shared<ceres::ParameterBlockOrdering>();
+    for (std::size_t k = 0; k < order.size(); ++k)
+      ordering->AddElementToGroup(varied[static_cast<std::size_t>(order[k])], static_cast<int>(k));
+    for (auto& [key, block] : blocks)
+      if (!index.count(key)) ordering->AddElementToGroup(block.data(), static_cast<int>(order.size()));
+  }
+
   bool matches(const PoseGraph& graph) const {
     std::size_t present = 0, zero = 0;
     for (const auto& [id, entry] : graph.factors()) {
@@ -234,6 +314,7 @@ OptimizationSummary LevenbergMarquardt::optimize() {
         auto* cost = new BetweenCost(*b);
         p.problem.AddResidualBlock(cost, nullptr, p.block(b->from, graph_), p.block(b->to, graph_));
         p.set_weight[id] = [cost](double w) { cost->set_weight(w); };
+        p.links.push_back({b->from, b->to});
       } else if (const auto* prior = std::get_if<PriorFactor>(&entry.factor)) {
         auto* cost = new PriorCost(*prior);
         p.problem.AddResidualBlock(cost, nullptr, p.block(prior->key, graph_));
@@ -244,12 +325,14 @@ OptimizationSummary LevenbergMarquardt::optimize() {
         auto* cost = new RangeCost(r);
         p.problem.AddResidualBlock(cost, nullptr, p.block(r.from, graph_), p.block(r.to, graph_));
         p.set_weight[id] = [cost](double w) { cost->set_weight(w); };
+        p.links.push_back({r.from, r.to});
       }
     }
     for (const auto& [key, pose] : graph_.poses()) p.block(key, graph_);  // unconstrained poses stay put
     for (const Key k : graph_.fixed()) p.problem.SetParameterBlockConstant(p.blocks.at(k).data());
     if (graph_.fixed().empty() && !has_prior && !graph_.poses().empty())
       p.problem.SetParameterBlockConstant(p.blocks.at(graph_.poses().begin()->first).data());
+    p.order_blocks();
   }
   Problem& p = *problem_;
   for (auto& [key, block] : p.blocks) block = to_block(graph_.pose(key));
@@ -263,6 +346,7 @@ OptimizationSummary LevenbergMarquardt::optimize() {
   o.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
   o.linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;
   o.sparse_linear_algebra_library_type = ceres::SUITE_SPARSE;
+  o.linear_solver_ordering = p.ordering;
   o.max_num_iterations = options_.max_iterations;
   o.initial_trust_region_radius = options_.initial_trust_region_radius;
   o.function_tolerance = options_.function_tolerance;
