@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <array>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <functional>
@@ -305,6 +306,7 @@ LevenbergMarquardt::~LevenbergMarquardt() = default;
 
 OptimizationSummary LevenbergMarquardt::optimize() {
   if (!problem_ || !problem_->matches(graph_)) {
+    const auto t_build = std::chrono::steady_clock::now();
     problem_ = std::make_unique<Problem>();
     Problem& p = *problem_;
     bool has_prior = false;
@@ -333,6 +335,10 @@ OptimizationSummary LevenbergMarquardt::optimize() {
     if (graph_.fixed().empty() && !has_prior && !graph_.poses().empty())
       p.problem.SetParameterBlockConstant(p.blocks.at(graph_.poses().begin()->first).data());
     p.order_blocks();
+    if (options_.verbose)
+      std::fprintf(stderr, "lm problem: %d poses, %d factors, built in %.3f s\n", p.problem.NumParameterBlocks(),
+                   p.problem.NumResidualBlocks(),
+                   std::chrono::duration<double>(std::chrono::steady_clock::now() - t_build).count());
   }
   Problem& p = *problem_;
   for (auto& [key, block] : p.blocks) block = to_block(graph_.pose(key));
@@ -362,6 +368,11 @@ OptimizationSummary LevenbergMarquardt::optimize() {
     const SingleThreadedOpenMp one_thread;
     ceres::Solve(o, &p.problem, &s);
   }
+  if (options_.verbose)
+    std::fprintf(stderr, "lm solve: %.3f s (preprocessor %.3f, linear solver %.3f, evaluations %.3f, postprocessor %.3f)\n",
+                 s.total_time_in_seconds, s.preprocessor_time_in_seconds, s.linear_solver_time_in_seconds,
+                 s.residual_evaluation_time_in_seconds + s.jacobian_evaluation_time_in_seconds,
+                 s.postprocessor_time_in_seconds);
 
   for (const auto& [key, block] : p.blocks) graph_.set_pose(key, from_block(block.data()));
   OptimizationSummary out;
