@@ -414,6 +414,7 @@ void CentralServer::write_outputs() {
                           {"unsampled", mc.ranges_unsampled},
                           {"unplaceable", mc.ranges_unplaceable},
                           {"waiting", mc.ranges_waiting},
+                          {"waiting_for_alignment", mc.ranges_waiting_for_alignment},
                           {"gnc_outliers", mc.gnc_range_outliers}}},
                         {"keyframes_without_descriptor", mc.keyframes_without_descriptor},
                         {"alignments", mc.alignments},

@@ -464,6 +464,7 @@ SwarmMapper::RangeCheck SwarmMapper::check_ranges(const Trajectory& joining, con
 void SwarmMapper::place_ranges(MapperUpdate& update) {
   const double gate = chi_square_quantile(config_.range_gate_probability, 1);
   std::vector<MapperRange> waiting;
+  std::size_t waiting_for_alignment = 0;
   for (const MapperRange& r : pending_ranges_) {
     const auto from_it = trajectory_ids_.find({r.robot, r.session});
     if (from_it == trajectory_ids_.end()) {
@@ -473,18 +474,25 @@ void SwarmMapper::place_ranges(MapperUpdate& update) {
     const Trajectory& from = *trajectories_[from_it->second];
     const Trajectory* peer = peer_trajectory(r);
     const bool from_known = from.position.count(r.keyframe_index) != 0;
-    if (!from_known || !peer || peer->stamps.back() < r.stamp) {
-      // Not placeable yet: the keyframes may still be on their way. Ranges older than a minute
-      // behind their robot's newest keyframe will never be placed.
+    // The peer's body at the range time comes from its samples (its keyframes and its own ranges,
+    // each an offset from a keyframe), not from keyframes alone: a robot that stops (a drone
+    // hovering at the end of uav10_rings, a minute without a keyframe) still ranges and is still
+    // ranged to.
+    const bool peer_sampled = peer && !peer->samples.empty() && peer->samples.rbegin()->first >= r.stamp;
+    if (!from_known || !peer_sampled) {
+      // Not placeable yet: the keyframes or samples may still be on their way. Ranges older than a
+      // minute behind their robot's newest keyframe will never be placed.
       if (!from.stamps.empty() && from.stamps.back() - r.stamp > 60.0) ++counters_.ranges_unplaceable;
       else waiting.push_back(r);
       continue;
     }
     if (!from.aligned || !peer->aligned) {
       waiting.push_back(r);  // for range-only alignment, and placed once both share a frame
+      ++waiting_for_alignment;
       continue;
     }
-    const auto slot = std::make_tuple(from.id, peer->id, r.keyframe_index);
+    const std::size_t kb = nearest_keyframe(peer->stamps, r.stamp);
+    const auto slot = std::make_tuple(from.id, peer->id, r.keyframe_index, kb);
     if (range_slots_.count(slot)) {
       ++counters_.ranges_thinned;
       continue;
@@ -495,7 +503,6 @@ void SwarmMapper::place_ranges(MapperUpdate& update) {
       ++counters_.ranges_unsampled;
       continue;
     }
-    const std::size_t kb = nearest_keyframe(peer->stamps, r.stamp);
     const Eigen::Vector3d arm_from = r.keyframe_T_body * antenna(r.robot);
     const Eigen::Vector3d arm_to = (peer->odom[kb].inverse() * *peer_body) * antenna(r.peer);
     RangeFactor f{make_key(from.id, r.keyframe_index), peer->key_at(kb), r.distance,
@@ -506,7 +513,7 @@ void SwarmMapper::place_ranges(MapperUpdate& update) {
       continue;
     }
     range_factors_.push_back(graph_.add(f));
-    range_slots_[slot] = true;
+    range_slots_.insert(slot);
     ++counters_.ranges_added;
     ++update.new_ranges;
     graph_changed_ = true;
@@ -518,6 +525,7 @@ void SwarmMapper::place_ranges(MapperUpdate& update) {
   }
   pending_ranges_ = std::move(waiting);
   counters_.ranges_waiting = pending_ranges_.size();
+  counters_.ranges_waiting_for_alignment = std::min(waiting_for_alignment, pending_ranges_.size());
 }
 
 const SwarmMapper::Trajectory* SwarmMapper::peer_trajectory(const MapperRange& r) const {

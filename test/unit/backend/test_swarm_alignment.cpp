@@ -159,8 +159,15 @@ struct TwoCircles {
   bool hills = false;
   Eigen::Vector3d arm = Eigen::Vector3d::Zero();  // antenna, both robots
   int keyframes = 40;
+  /// Robot 1 stops here (s, and at its keyframe of this index, its last), ranging on: a drone
+  /// hovering after its flight. Negative: it never stops.
+  int robot1_stops_at = -1;
+  int ranges_per_second = 9;  ///< 0.1 s apart, the two radios taking turns
+  double first_range_s = 0.06;  ///< after each keyframe
 
+  int last_keyframe(int robot, int k) const { return robot == 1 && robot1_stops_at >= 0 ? std::min(k, robot1_stops_at) : k; }
   Eigen::Isometry3d truth(int robot, double t) const {
+    if (robot == 1 && robot1_stops_at >= 0) t = std::min(t, double(robot1_stops_at));
     const Eigen::Vector2d centre = robot == 0 ? Eigen::Vector2d(0.0, 0.0) : Eigen::Vector2d(15.0, 5.0);
     const double radius = robot == 0 ? 10.0 : 8.0, rate = robot == 0 ? 0.1 : -0.12, a = rate * t;
     Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
@@ -171,14 +178,14 @@ struct TwoCircles {
   }
   Eigen::Isometry3d odom(int robot, double t) const { return truth(robot, 0.0).inverse() * truth(robot, t); }
 
-  // Keyframes once a second; ranges at 10 Hz, the two radios taking turns, none of them within
-  // 50 ms of a keyframe, each with its measuring robot's pose (keyframe plus odometry offset).
+  // Keyframes once a second; ranges at 9 Hz (by default), none of them within 50 ms of a keyframe, each with its measuring robot's pose (keyframe plus odometry offset).
   // An update every ten keyframes, as the server's periodic solve, and its final whole-graph solve.
   void feed(backend::SwarmMapper& m, double range_sigma) const {
     std::mt19937 rng(7);
     std::normal_distribution<double> noise(0.0, range_sigma);
     for (int k = 0; k < keyframes; ++k) {
       for (std::uint16_t robot = 0; robot < 2; ++robot) {
+        if (last_keyframe(robot, k) < k) continue;
         backend::MapperKeyframe kf;
         kf.robot = robot;
         kf.session = 1;
@@ -187,15 +194,16 @@ struct TwoCircles {
         kf.odom_T_body = odom(robot, k);
         m.add_keyframe(kf);
       }
-      for (int j = 0; k + 1 < keyframes && j < 9; ++j) {
-        const double t = k + 0.06 + 0.1 * j;
+      for (int j = 0; k + 1 < keyframes && j < ranges_per_second; ++j) {
+        const double t = k + first_range_s + 0.1 * j;
         backend::MapperRange r;
         r.robot = static_cast<std::uint16_t>(j % 2), r.session = 1, r.peer = static_cast<std::uint16_t>(1 - j % 2);
         r.stamp = t;
         r.distance = (truth(0, t) * arm - truth(1, t) * arm).norm() + noise(rng);
         r.quality = 1.0f;
-        r.keyframe_index = static_cast<std::uint32_t>(k);
-        r.keyframe_T_body = odom(r.robot, k).inverse() * odom(r.robot, t);
+        const int from_keyframe = last_keyframe(r.robot, k);
+        r.keyframe_index = static_cast<std::uint32_t>(from_keyframe);
+        r.keyframe_T_body = odom(r.robot, from_keyframe).inverse() * odom(r.robot, t);
         m.add_range(r);
       }
       if (k % 10 == 9) m.update();
@@ -222,6 +230,28 @@ TEST(SwarmMapperAlignment, RangesBetweenKeyframesAlignARobotByTheirOwnPoseSample
         << "keyframe " << i;
   EXPECT_GT(m.counters().ranges_added, 0u);  // then placed in the graph, peers from their samples
   EXPECT_EQ(m.counters().ranges_unsampled, 0u);
+}
+
+TEST(SwarmMapperAlignment, RangesToAndFromARobotThatStoppedArePlacedOncePerKeyframeOfTheMover) {
+  // Robot 1 stops at 25 s (its last keyframe) and keeps ranging for 15 s while robot 0 moves on:
+  // ranges to it are placed from its own samples, and its own ranges (all from its last keyframe)
+  // once per keyframe of robot 0, none left waiting.
+  TwoCircles s;
+  s.robot1_stops_at = 25;
+  s.ranges_per_second = 10;  // its own ranges, 0.2 s apart, are its only samples after the stop
+  s.first_range_s = 0.05;
+  backend::SwarmMapper m;
+  s.feed(m, 0.0);
+  ASSERT_TRUE(robot1_aligned(m)) << m.counters().last_range_alignment;
+  const auto& c = m.counters();
+  EXPECT_EQ(c.ranges_waiting, 0u);
+  EXPECT_EQ(c.ranges_unsampled, 0u);
+  // Robot 0's keyframes 25 to 38 each see both directions after the stop.
+  std::size_t after_stop = 0;
+  for (const auto& [id, entry] : m.graph().factors())
+    if (const auto* f = std::get_if<backend::RangeFactor>(&entry.factor))
+      after_stop += std::max(f->from & 0xffffffffu, f->to & 0xffffffffu) > 25 ? 1 : 0;
+  EXPECT_GE(after_stop, 2u * 12u);
 }
 
 TEST(SwarmMapperAlignment, ARobotJoinedByRangesKeepsItsOdometrysTilt) {

@@ -25,6 +25,7 @@
 #include <memory>
 #include <tuple>
 #include <optional>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -162,6 +163,7 @@ struct MapperCounters {
   std::size_t ranges_received = 0, ranges_added = 0, ranges_low_quality = 0, ranges_too_short = 0,
               ranges_gated = 0, ranges_thinned = 0, ranges_unplaceable = 0, ranges_waiting = 0,
               ranges_unsampled = 0, ranges_invalid = 0;
+  std::size_t ranges_waiting_for_alignment = 0;  ///< of ranges_waiting: an end's robot not yet in the world frame
   std::size_t alignments = 0, range_alignments = 0, range_alignment_attempts = 0;
   std::size_t alignments_vetoed_by_ranges = 0;  ///< consistent loop sets the ranges contradicted
   std::string last_range_alignment;  ///< outcome of the last attempt, with its figures
@@ -263,7 +265,10 @@ class SwarmMapper {
   std::vector<MapperRange> pending_ranges_;
   std::vector<MapperRange> unsampled_ranges_;  // their keyframe had not arrived
   std::vector<std::unique_ptr<Loop>> waiting_loops_;  // inter-robot, robots not yet in one frame
-  std::map<std::tuple<std::size_t, std::size_t, std::uint32_t>, bool> range_slots_;  // thinning
+  // Thinning: one range per ordered pair of trajectories and pair of keyframes (the measuring
+  // robot's and the peer's nearest), so a robot that stops keeps being ranged to from one that
+  // moves, and measures to it, once per keyframe of the mover.
+  std::set<std::tuple<std::size_t, std::size_t, std::uint32_t, std::size_t>> range_slots_;
   std::map<std::pair<std::size_t, std::size_t>, std::uint32_t> last_loop_query_;      // spacing
   std::vector<FactorId> range_factors_;
   std::map<std::size_t, std::size_t> range_alignment_tried_;  // joining trajectory -> ranges at its last try
