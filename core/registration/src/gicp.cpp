@@ -167,6 +167,7 @@ GicpResult Gicp::align(const RegistrationTarget& target, const GicpCloud& source
   // and then its linearisation becomes the current one. On rejection the damping rises.
   Pass current = pass(target, source, result.pose, with_intensity, false);
   std::swap(current_, next_);
+  linearised_at_ = result.pose;
   result.iterations = 1;
   double lambda = settings_.initial_lambda;
   int rejected = 0;
@@ -189,6 +190,7 @@ GicpResult Gicp::align(const RegistrationTarget& target, const GicpCloud& source
       result.pose = candidate;
       current = next;
       std::swap(current_, next_);
+      linearised_at_ = candidate;
       lambda /= 10.0;
       rejected = 0;
     } else {
@@ -222,6 +224,27 @@ GicpResult Gicp::align(const RegistrationTarget& target, const GicpCloud& source
   }
   result.accepted = result.failure.empty();
   return result;
+}
+
+std::vector<geometry::Matrix6d> Gicp::hessian_by_label(const RegistrationTarget& target, const GicpCloud& source,
+                                                       const std::vector<int>& target_labels, int labels) const {
+  const GicpCloud& tgt = target.cloud();
+  if (target_labels.size() != tgt.size() || current_.target.size() != source.size() || labels < 1)
+    throw std::invalid_argument("Gicp::hessian_by_label: labels, target or source do not match the last align()");
+  std::vector<LinearSystem> shares(static_cast<std::size_t>(labels));
+  for (std::size_t i = 0; i < source.size(); ++i) {
+    const int j = current_.target[i];
+    if (j < 0) continue;
+    const auto tj = static_cast<std::size_t>(j);
+    const int label = target_labels[tj];
+    if (label < 0 || label >= labels) throw std::invalid_argument("Gicp::hessian_by_label: label out of range");
+    (void)GicpFactor::linearize(linearised_at_, source.points[i].cast<double>(), source.covariances[i],
+                                tgt.points[tj].cast<double>(), tgt.covariances[tj],
+                                shares[static_cast<std::size_t>(label)]);
+  }
+  std::vector<geometry::Matrix6d> out;
+  for (const LinearSystem& s : shares) out.push_back(s.H);
+  return out;
 }
 
 }  // namespace colrio::registration

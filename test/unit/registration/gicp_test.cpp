@@ -195,6 +195,33 @@ TEST(Gicp, CorridorHessianShowsTheDegenerateDirection) {
   EXPECT_LT(es.eigenvalues()[0], 1e-2 * es.eigenvalues()[1]);
 }
 
+// The Hessian split by target labels: walls (|y| = 2) and floor/ceiling of the corridor. The
+// shares add up to the whole, and each holds what its surfaces see: the walls y, not z; the
+// floor and ceiling z, not y.
+TEST(Gicp, HessianByLabelSplitsTheInformationBySurface) {
+  GicpSettings settings;
+  settings.voxel_size = 0.2;
+  Gicp gicp(settings);
+  KdTreeTarget target;
+  gicp.build_target(corridor(1, 40000), target);
+  GicpCloud source;
+  gicp.preprocess(corridor(2, 40000), source);
+  const GicpResult r = gicp.align(target, source, Eigen::Isometry3d::Identity());
+  ASSERT_TRUE(r.accepted) << r.failure;
+  std::vector<int> labels;
+  for (const auto& p : target.cloud().points) labels.push_back(std::fabs(p.y()) > 1.999f ? 0 : 1);  // on a wall (voxel centroids)
+  const std::vector<geometry::Matrix6d> shares = gicp.hessian_by_label(target, source, labels, 2);
+  ASSERT_EQ(shares.size(), 2u);
+  EXPECT_LT((shares[0] + shares[1] - r.hessian).norm(), 1e-9 * r.hessian.norm());
+  const auto translation = [](const geometry::Matrix6d& H, int axis) { return H(3 + axis, 3 + axis); };
+  EXPECT_LT(translation(shares[0], 2), 1e-2 * translation(shares[0], 1));  // walls: y, not z
+  EXPECT_LT(translation(shares[1], 1), 1e-2 * translation(shares[1], 2));  // floor, ceiling: z, not y
+  labels.front() = 2;
+  EXPECT_THROW(gicp.hessian_by_label(target, source, labels, 2), std::invalid_argument);
+  labels.pop_back();
+  EXPECT_THROW(gicp.hessian_by_label(target, source, labels, 2), std::invalid_argument);
+}
+
 TEST(Gicp, BadInput) {
   GicpSettings bad;
   bad.max_correspondence_distance = 0.0;

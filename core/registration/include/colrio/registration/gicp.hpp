@@ -109,6 +109,14 @@ class Gicp {
   GicpResult align(const RegistrationTarget& target, const GicpCloud& source,
                    const Eigen::Isometry3d& initial);
 
+  /// The Hessian of the last align() split by the target points' labels: element l sums the
+  /// correspondences whose target point has label l (target_labels[j] for target point j, in
+  /// 0..labels-1). Same correspondences and linearisation pose as GicpResult::hessian, so the
+  /// shares add up to it. Call with the target and source of that align(); throws
+  /// std::invalid_argument on mismatched sizes or a label out of range.
+  std::vector<geometry::Matrix6d> hessian_by_label(const RegistrationTarget& target, const GicpCloud& source,
+                                                   const std::vector<int>& target_labels, int labels) const;
+
  private:
   // One pass over the source at `pose`: new correspondences (into the spare buffers), the
   // linear system there, and the error at `pose` of the current correspondences, which is what
@@ -137,6 +145,7 @@ class Gicp {
   geometry::PointCloud cropped_, downsampled_;
   std::vector<float> intensity_scratch_;
   Correspondences current_, next_;
+  Eigen::Isometry3d linearised_at_ = Eigen::Isometry3d::Identity();  // pose of current_'s linearisation
   std::vector<Pass> partial_passes_;
 };
 
