@@ -219,6 +219,7 @@ void LidarInertialOdometry::process(const io::LidarFrame& frame, const io::ImuSa
   }
   std::string warning;
   std::optional<PoseMeasurement> measurement;
+  std::optional<MapRegistration> registration;
   if (reg.accepted) {
     // 5. Keep the registration only along the directions it constrains (solution remapping,
     // Zhang et al. 2016): elsewhere the IMU prediction stands and the factor has no weight.
@@ -226,8 +227,29 @@ void LidarInertialOdometry::process(const io::LidarFrame& frame, const io::ImuSa
         reg.hessian * config_.registration_information_scale,
         1.0 / (config_.degenerate_sigma * config_.degenerate_sigma));
     const geometry::Vector6d delta = split.projection * geometry::se3_log(predicted_lidar.inverse() * reg.pose);
-    measurement = PoseMeasurement::from_information(predicted_lidar * geometry::se3_exp(delta), split.information)
-                      .to_body(body_T_lidar);
+    const Eigen::Isometry3d measured_lidar = predicted_lidar * geometry::se3_exp(delta);
+    measurement = PoseMeasurement::from_information(measured_lidar, split.information).to_body(body_T_lidar);
+    // The information split by the map points' keyframes: each keyframe in the smoother's
+    // window, and the marginalised ones together (see add_keyframe); each share restricted to
+    // the kept directions, so they add up to the whole.
+    const std::vector<std::uint64_t>& sources = map_.target_keyframes();
+    const Key oldest = smoother_.oldest();
+    const int in_window = static_cast<int>(smoother_.newest() - oldest) + 1;
+    target_labels_.resize(sources.size());
+    for (std::size_t i = 0; i < sources.size(); ++i)
+      target_labels_[i] = sources[i] >= oldest ? static_cast<int>(sources[i] - oldest) : in_window;
+    const std::vector<geometry::Matrix6d> shares =
+        gicp_.hessian_by_label(map_.target(), scan_, target_labels_, in_window + 1);
+    const auto part = [&](const geometry::Matrix6d& share) -> std::optional<PoseMeasurement> {
+      if (!(share.cwiseAbs().maxCoeff() > 0.0)) return std::nullopt;
+      const geometry::Matrix6d H =
+          split.projection * (share * config_.registration_information_scale) * split.projection;
+      return PoseMeasurement::from_information(measured_lidar, 0.5 * (H + H.transpose())).to_body(body_T_lidar);
+    };
+    registration.emplace();
+    for (int k = 0; k < in_window; ++k)
+      if (auto p = part(shares[static_cast<std::size_t>(k)])) registration->on_window.emplace_back(oldest + static_cast<Key>(k), *p);
+    registration->on_fixed = part(shares.back());
     result.registered = true;
     result.degenerate_directions = split.degenerate_directions;
     if (split.degenerate_directions > 0) ++counters_.degenerate_frames;
@@ -268,12 +290,12 @@ void LidarInertialOdometry::process(const io::LidarFrame& frame, const io::ImuSa
   const Eigen::Isometry3d since = pose_of(last_keyframe_state_).inverse() * pose_of(fused);
   const double angle = Eigen::AngleAxisd(since.linear()).angle();
   if (since.translation().norm() >= config_.keyframe_distance || angle >= config_.keyframe_angle)
-    add_keyframe(fused, preintegration ? &*preintegration : nullptr, measurement, after, result);
+    add_keyframe(fused, preintegration ? &*preintegration : nullptr, registration, after, result);
   finish(warning);
 }
 
 void LidarInertialOdometry::add_keyframe(const imu::ImuState& state, const imu::ImuPreintegrator* since_last,
-                                         const std::optional<PoseMeasurement>& measurement,
+                                         const std::optional<MapRegistration>& registration,
                                          const io::ImuSample& after, OdometryFrame& result) {
   const std::uint64_t id = next_keyframe_id_++;
   smoother_.add_keyframe(id, state);
@@ -288,7 +310,18 @@ void LidarInertialOdometry::add_keyframe(const imu::ImuState& state, const imu::
     // After an IMU gap: no pose information from the IMU, loose velocity, biases held.
     smoother_.add_state_prior(id, {state, diagonal_sqrt_information(0.0, 0.0, 1.0, 1e-3, 1e-2)});
   }
-  if (measurement) smoother_.add_pose(id, *measurement);
+  if (registration) {
+    // The map is placed at the smoother's estimates, so the share of the registration held by a
+    // keyframe still in the window was measured against that keyframe's current estimate: it is
+    // a relative pose from it. As an absolute factor, a lag of the estimate behind the
+    // registration persists: the next map is placed at the lagging estimate, so the next
+    // registration agrees with the lag, and the smoother's memory of the old positions keeps it
+    // (archway3 robot 1 lost 7 % of its speed for a minute). The share held by marginalised
+    // keyframes, whose poses are fixed, is absolute.
+    for (const auto& [anchor, measured] : registration->on_window)
+      smoother_.add_relative_pose(anchor, id, measured.relative_to(pose_of(smoother_.state(anchor))));
+    if (registration->on_fixed) smoother_.add_pose(id, *registration->on_fixed);
+  }
   const auto t_smoother = Clock::now();
   (void)smoother_.update();
   result.smoother_ms = std::chrono::duration<double, std::milli>(Clock::now() - t_smoother).count();

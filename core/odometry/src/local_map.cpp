@@ -53,13 +53,14 @@ void LocalMap::rebuild(std::uint64_t newest) {
   const Eigen::Vector3d centre = newest_it->second.world_T_lidar.translation();
 
   // The recent keyframes first (ids increase with time), then the nearest of the older ones.
-  std::vector<const Keyframe*> selected;
+  std::vector<std::pair<std::uint64_t, const Keyframe*>> selected;
   auto it = std::make_reverse_iterator(std::next(newest_it));
-  for (; it != keyframes_.rend() && selected.size() < config_.recent_keyframes; ++it) selected.push_back(&it->second);
-  std::vector<std::pair<double, const Keyframe*>> near;
+  for (; it != keyframes_.rend() && selected.size() < config_.recent_keyframes; ++it)
+    selected.emplace_back(it->first, &it->second);
+  std::vector<std::pair<double, std::pair<std::uint64_t, const Keyframe*>>> near;
   for (; it != keyframes_.rend(); ++it) {
     const double d = (it->second.world_T_lidar.translation() - centre).norm();
-    if (d <= config_.radius) near.emplace_back(d, &it->second);
+    if (d <= config_.radius) near.push_back({d, {it->first, &it->second}});
   }
   std::sort(near.begin(), near.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
   for (const auto& [d, k] : near) {
@@ -73,12 +74,13 @@ void LocalMap::rebuild(std::uint64_t newest) {
   out.points.clear();
   out.covariances.clear();
   out.intensity.clear();
+  target_keyframes_.clear();
   bool with_intensity = true;
-  for (const Keyframe* k : selected) with_intensity = with_intensity && k->cloud.has_intensity();
+  for (const auto& [id, k] : selected) with_intensity = with_intensity && k->cloud.has_intensity();
   std::unordered_set<std::uint64_t> occupied;
   occupied.reserve(selected.size() * 4096);
   const double inv = 1.0 / config_.voxel_size;
-  for (const Keyframe* k : selected) {
+  for (const auto& [id, k] : selected) {
     const Eigen::Matrix3d R = k->world_T_lidar.linear();
     const Eigen::Matrix3f Rf = R.cast<float>();
     const Eigen::Vector3f t = k->world_T_lidar.translation().cast<float>();
@@ -89,6 +91,7 @@ void LocalMap::rebuild(std::uint64_t newest) {
       const std::uint64_t key = cell(p.x()) | cell(p.y()) << 21 | cell(p.z()) << 42;
       if (!occupied.insert(key).second) continue;
       out.points.push_back(p);
+      target_keyframes_.push_back(id);
       out.covariances.push_back(R * k->cloud.covariances[i] * R.transpose());
       if (with_intensity) out.intensity.push_back(k->cloud.intensity[i]);
     }

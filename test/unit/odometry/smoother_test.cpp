@@ -154,6 +154,88 @@ TEST(FixedLagSmoother, ImuCarriesDirectionsTheLidarCannotSee) {
   EXPECT_LT(std::fabs(pinned.p.x()), 1.0);      // a full Hessian would have pinned it
 }
 
+// Scan-to-map registration in open ground: the map is placed at the smoother's estimates, so the
+// registration of keyframe k is the estimate of keyframe k - 1 (where the map put it) composed
+// with the true motion since, and it is weak along the track (10 cm; 1 cm and 0.1 deg otherwise).
+// The vehicle drives 78 m along world x at 1.3 m/s, a keyframe every 0.75 s, and the first
+// keyframe's velocity prior is 1 sigma (0.1 m/s) slow. As an absolute pose factor the
+// registration holds no velocity information: each one agrees with the map it was made against,
+// so whatever the IMU's noise and the initial error make of the velocity stays (lag or lead). As
+// a relative factor from keyframe k - 1, which is what it measures, it corrects the velocity.
+TEST(FixedLagSmoother, ARegistrationAgainstTheEstimatedMapIsRelativeToIt) {
+  const double speed = 1.3, g = 9.80, rate = 200.0, spacing = 0.75, velocity_sigma = 0.1, along_sigma = 0.1;
+  const int keyframes = 80;
+  imu::PreintegrationConfig imu_config;
+  imu_config.gravity = g;
+  const io::ImuInfo info;  // MTi-30 noise, no turn-on bias
+  geometry::Matrix6d information = geometry::Matrix6d::Identity();
+  information.diagonal() << Eigen::Vector3d::Constant(1.0 / (0.0017 * 0.0017)), 1.0 / (along_sigma * along_sigma),
+      Eigen::Vector2d::Constant(1e4);
+
+  struct Outcome {
+    double distance_error = 0.0;       // m, at the end
+    double late_velocity_error = 0.0;  // m/s, largest over the second half
+  };
+  auto run = [&](bool relative, std::uint64_t seed) {
+    sim::ImuSimulator imu(info, g, sim::Rng(seed));
+    odometry::FixedLagSmoother smoother;
+    imu::ImuState state;
+    state.v = Eigen::Vector3d(speed - velocity_sigma, 0, 0);
+    odometry::StatePrior prior;
+    prior.mean = state;
+    odometry::Vector15d sigma;
+    sigma << Eigen::Vector3d::Constant(1e-3), Eigen::Vector3d::Constant(1e-2), Eigen::Vector3d::Constant(velocity_sigma),
+        Eigen::Vector3d::Constant(1e-3), Eigen::Vector3d::Constant(1e-2);
+    prior.sqrt_information = sigma.cwiseInverse().asDiagonal();
+    smoother.add_keyframe(0, state);
+    smoother.add_state_prior(0, prior);
+    smoother.update();
+    Outcome outcome;
+    imu::ImuPreintegrator pre(imu_config);
+    sim::MotionState m;
+    m.velocity = Eigen::Vector3d(speed, 0, 0);
+    Eigen::Isometry3d motion = Eigen::Isometry3d::Identity();  // between keyframes, body frame
+    motion.translation().x() = speed * spacing;
+    const int per_keyframe = static_cast<int>(spacing * rate);
+    for (int s = 0; s <= keyframes * per_keyframe; ++s) {
+      m.t = s / rate;
+      m.position = Eigen::Vector3d(speed * m.t, 0, 0);
+      (void)pre.add(imu.measure(m));
+      if (s == 0 || s % per_keyframe != 0) continue;
+      const Key key = static_cast<Key>(s / per_keyframe);
+      const Eigen::Isometry3d map_anchor = test::pose_of(smoother.state(key - 1));
+      smoother.add_keyframe(key, pre.predict(smoother.state(key - 1)));
+      smoother.add_imu(key - 1, key, pre);
+      const auto registration = odometry::PoseMeasurement::from_information(map_anchor * motion, information);
+      if (relative) smoother.add_relative_pose(key - 1, key, registration.relative_to(map_anchor));
+      else smoother.add_pose(key, registration);
+      EXPECT_TRUE(smoother.update().usable);
+      const io::ImuSample last = pre.last_sample();
+      pre.reset(smoother.state(key).bias_g, smoother.state(key).bias_a);
+      (void)pre.add(last);
+      if (key > keyframes / 2)
+        outcome.late_velocity_error = std::max(outcome.late_velocity_error, std::fabs(smoother.state(key).v.x() - speed));
+    }
+    outcome.distance_error = smoother.state(smoother.newest()).p.x() - speed * spacing * keyframes;
+    return outcome;
+  };
+  double absolute_sq = 0.0;
+  const int seeds = 4;
+  for (std::uint64_t seed = 1; seed <= seeds; ++seed) {
+    const Outcome absolute = run(false, seed), relative = run(true, seed);
+    std::printf("seed %d: distance error %+.3f m absolute, %+.3f m relative; late velocity error %.3f / %.3f m/s\n",
+                static_cast<int>(seed), absolute.distance_error, relative.distance_error, absolute.late_velocity_error,
+                relative.late_velocity_error);
+    absolute_sq += absolute.distance_error * absolute.distance_error;
+    // Relative: what is left is the initial error before it was observed, within the registration's
+    // along-track sigma twice, and the velocity holds to better than its prior's sigma.
+    EXPECT_LT(std::fabs(relative.distance_error), 2.0 * along_sigma);
+    EXPECT_LT(relative.late_velocity_error, velocity_sigma);
+  }
+  // Absolute: the distance wanders by many along-track sigmas (measured: 2.1, 2.1, 0.5, 1.1 m).
+  EXPECT_GT(std::sqrt(absolute_sq / seeds), 5.0 * along_sigma);
+}
+
 TEST(FixedLagSmoother, ServerPriorOnlyInsideTheWindow) {
   const test::SyntheticWindow w = test::make_synthetic_window({12});
   odometry::FixedLagSmootherConfig config;

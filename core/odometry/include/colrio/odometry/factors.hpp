@@ -63,6 +63,13 @@ struct PoseMeasurement {
   /// adjoint, d_body = Ad(body_T_lidar) d_lidar, so the square-root information becomes
   /// L Ad(body_T_lidar)^-1.
   PoseMeasurement to_body(const Eigen::Isometry3d& body_T_lidar) const;
+
+  /// The same measurement seen from the frame `world_T_anchor`: of anchor_T_measured, for a
+  /// RelativePoseFactor from the anchor's state. Its residual at the anchor is this one's (both
+  /// live in the measured frame's tangent), so the information is unchanged.
+  PoseMeasurement relative_to(const Eigen::Isometry3d& world_T_anchor) const {
+    return {world_T_anchor.inverse() * pose, sqrt_information};
+  }
 };
 
 /// Absolute pose of one keyframe: scan-to-map registration, or a correction from the server.

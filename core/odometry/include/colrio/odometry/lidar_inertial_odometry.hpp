@@ -7,6 +7,13 @@
 // The odometry frame is the gravity-aligned body frame at the first pose (yaw 0, origin there).
 // Degenerate registrations (a tunnel's axis) give no information in the poorly constrained
 // directions, so the IMU carries them instead of GICP inventing motion.
+// The map is placed at the smoother's estimates, so a registration is relative to the keyframes
+// it matched: the information each window keyframe's points hold enters as a relative pose from
+// that keyframe, the marginalised (fixed) keyframes' share as an absolute pose. All absolute, a
+// lag behind the registration persisted in open ground (archway3 robot 1: 7 % of the speed lost
+// for a minute, 1.47 m ATE and 1.38 % drift; split: 0.44 m, 0.36 %). All relative to the newest
+// keyframe, the drones diverged (uav10_rings drone 1: 17 m ATE; split: 0.06 m); the window's
+// share relative to the newest and the rest absolute, drone 6 drifted 0.31 % (split: 0.06 %).
 #include <cstddef>
 #include <cstdint>
 #include <deque>
@@ -127,8 +134,14 @@ class LidarInertialOdometry {
  private:
   void try_align_gravity();
   void process(const io::LidarFrame& frame, const io::ImuSample& after, std::vector<OdometryFrame>& out);
+  // A registration against the local map, its information split by where its correspondences
+  // landed: on keyframes in the smoother's window, or on marginalised ones (nullopt: none).
+  struct MapRegistration {
+    std::vector<std::pair<Key, PoseMeasurement>> on_window;  // per keyframe of the window
+    std::optional<PoseMeasurement> on_fixed;                 // world_T_body, the same pose
+  };
   void add_keyframe(const imu::ImuState& state, const imu::ImuPreintegrator* since_last,
-                    const std::optional<PoseMeasurement>& measurement, const io::ImuSample& after,
+                    const std::optional<MapRegistration>& registration, const io::ImuSample& after,
                     OdometryFrame& result);
   void restart_preintegration(double t, const io::ImuSample& after);
   /// Accelerometer bias sigma of the first keyframe's prior: the IMU's turn-on sigma, at least 0.02 m/s^2.
@@ -159,6 +172,7 @@ class LidarInertialOdometry {
   OdometryCounters counters_;
   geometry::PointCloud deskewed_;
   registration::GicpCloud scan_;
+  std::vector<int> target_labels_;  // per map point: 0 its keyframe is in the smoother's window, 1 not
   lidar::VoxelGrid keyframe_grid_;
   geometry::PointCloud keyframe_cloud_;
 };

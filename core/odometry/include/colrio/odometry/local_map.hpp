@@ -49,6 +49,8 @@ class LocalMap {
   void rebuild(std::uint64_t newest);
 
   const registration::KdTreeTarget& target() const { return target_; }
+  /// The keyframe each target point comes from (parallel to target().cloud().points).
+  const std::vector<std::uint64_t>& target_keyframes() const { return target_keyframes_; }
   std::size_t keyframes() const { return keyframes_.size(); }
   /// Keyframes merged by the last rebuild.
   std::size_t merged() const { return merged_; }
@@ -65,6 +67,7 @@ class LocalMap {
   std::vector<Eigen::Vector3f> support_;  // map plus new points, for the new points' covariances
   registration::KdTree support_tree_;
   registration::KdTreeTarget target_;
+  std::vector<std::uint64_t> target_keyframes_;
   std::vector<float> scratch_;
   std::size_t merged_ = 0;
 };
