@@ -47,7 +47,7 @@ struct OdometryConfig {
   /// left to the IMU: eigenvalues of the scaled information below 1 / sigma^2. Only truly blind
   /// directions: in tunnel3 the axis is weakly held by the ribs, and that weak information is
   /// what keeps the odometry there (with 0.1 m the axis went to the IMU alone, whose bias error
-  /// grows quadratically: 20 m ATE in 90 s; with 1 m, 0.24 m and 1.1 % drift).
+  /// grows quadratically: robot 0 30 m ATE in 90 s; with 1 m, 0.09 m and 0.20 % drift).
   double degenerate_sigma = 1.0;
   DeskewConfig deskew;
   LocalMapConfig map;
@@ -56,8 +56,8 @@ struct OdometryConfig {
   /// at the scan resolution they span about a metre, enough for a plane, and half the search of 20.
   /// Acceptance at fitness 0.3 d^2 instead of GICP's 0.15: at 0.5 m scan and 0.4 m map voxels a
   /// true alignment's nearest map points lie a fraction of a voxel away in the surface, and over
-  /// the sparse rings of uav10_rings that reached 0.19 m^2, so a third of one drone's sweeps were
-  /// refused and it diverged (12 m ATE in 60 s; 0.13 m with 0.3). Unrelated clouds spread their
+  /// the sparse rings of uav10_rings that reached 0.19 m^2, so most of drone 9's sweeps were
+  /// refused and it diverged (19 m ATE in 60 s; 0.05 m with 0.3). Unrelated clouds spread their
   /// partners over the whole ball (0.6 d^2), still far above.
   registration::GicpSettings gicp = [] {
     registration::GicpSettings s;
@@ -67,12 +67,12 @@ struct OdometryConfig {
   /// Horizontal accelerometer bias freedom across turns (turn_bias.hpp), in units of the first
   /// keyframe's accelerometer bias sigma (which bounds the map's tilt: sigma_b / g): each IMU
   /// factor between keyframes gets (scale * sigma_b * dpsi)^2 added to its bias random walk in
-  /// the horizontal plane. Without it (0), tunnel3 robot 0 came back from its U-turn at 76 s
-  /// with its body-x bias 0.019 m/s^2 off and 0.2 m/s too fast for a minute (4.46 % drift over
-  /// the run), and uav10_rings drone 3 (turn-on bias 1 sigma on both horizontal axes) drifted to
-  /// 3.7 m ATE; with 1: 0.19 % and 0.23 %. Scale 1 is the physical value (the tilt a bias of
-  /// one sigma fakes). Drift over tunnel3's first 130 s / drone 3 with 0.5: 0.66 / 0.47 %,
-  /// with 1: 0.21 / 0.23 %, with 2: 0.20 / 0.12 %.
+  /// the horizontal plane. Without it (0), uav10_rings drone 3 (turn-on bias 1 sigma on both
+  /// horizontal axes) drifted to 2.5 m ATE (3.7 %), and tunnel3 robot 0, which came back from
+  /// its U-turn at 76 s with its body-x bias off and too fast while the registration entered as
+  /// absolute poses only (4.8 % drift), drifts 0.31 %; with 1: 0.22 % and 0.21 %. Scale 1 is the
+  /// physical value (the tilt a bias of one sigma fakes). Drift over tunnel3's first 130 s /
+  /// drone 3 with 0.5: 0.14 / 0.39 %, with 1: 0.15 / 0.22 %, with 2: 0.13 / 0.11 %.
   double turn_bias_scale = 1.0;
   imu::GravityAlignmentConfig gravity;
   /// Seconds of IMU at rest used for gravity alignment before the first sweep is processed.
