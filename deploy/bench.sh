@@ -121,7 +121,7 @@ run_mission() {
     for ((r = 0; r < ROBOTS; r++)); do
       [ -f "$dir/robot$r/done.json" ] && done_count=$((done_count + 1))
       local k=0
-      [ -f "$dir/robot$r/odometry.csv" ] && k=$(awk -F, 'NR > 1 && $3 == 1 { n++ } END { print n + 0 }' "$dir/robot$r/odometry.csv")
+      [ -f "$dir/robot$r/odometry.csv" ] && k=$(awk -F, 'NR == 1 { for (i = 1; i <= NF; i++) if ($i == "keyframe") c = i } NR > 1 && c && $c == 1 { n++ } END { print n + 0 }' "$dir/robot$r/odometry.csv")
       line+=" r$r:${k:-0}"
     done
     local data_s=""

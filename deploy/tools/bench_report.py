@@ -120,6 +120,7 @@ def mission_report(args):
         with open(os.path.join(run, f"robot{r}", "odometry.csv")) as f:
             rows = list(csv.DictReader(f))
         frame_ms = [float(x["process_ms"]) for x in rows]
+        frame_cpu_ms = [float(x["cpu_ms"]) for x in rows if x.get("cpu_ms") not in (None, "")]
         data_s = float(rows[-1]["t"]) - float(rows[0]["t"]) if rows else 0.0
         series = traffic_series(os.path.join(run, "server", "nodes.csv"), r)
         # Per second of data: what the link must carry when the mission runs in real time (a run
@@ -146,6 +147,7 @@ def mission_report(args):
             "aligned": server_robot.get("aligned", False),
             "frame_ms_median": statistics.median(frame_ms) if frame_ms else None,
             "frame_ms_p95": percentile(sorted(frame_ms), 0.95),
+            "frame_cpu_ms_median": statistics.median(frame_cpu_ms) if frame_cpu_ms else None,
             "uplink_kBps": up,
             "downlink_kBps": down,
             "uplink_kBps_wall": up_wall,
@@ -209,11 +211,12 @@ def mission_report(args):
           f"{report['odometry_pooled_ate_rmse_m']:.3f} m", "",
           f"loops accepted {report['loops_accepted']}, rejected {report['loops_rejected']}; "
           f"ranges accepted {report['ranges_accepted']}, rejected {report['ranges_rejected']}", "",
-          "| robot | ATE (joint) m | odometry ATE m | frame ms (median) | uplink kB/s of data | downlink kB/s of data | keyframes sent / received |",
-          "|---|---|---|---|---|---|---|"]
+          "| robot | ATE (joint) m | odometry ATE m | frame ms (median, wall) | frame CPU ms (median) | uplink kB/s of data | downlink kB/s of data | keyframes sent / received |",
+          "|---|---|---|---|---|---|---|---|"]
     for x in robots:
         ate = f"{x['ate_rmse_m']:.3f}" if x["ate_rmse_m"] is not None else "-"
-        md.append(f"| {x['robot']} | {ate} | {x['odometry_ate_rmse_m']:.3f} | {x['frame_ms_median']:.1f} | "
+        cpu = f"{x['frame_cpu_ms_median']:.1f}" if x["frame_cpu_ms_median"] is not None else "-"
+        md.append(f"| {x['robot']} | {ate} | {x['odometry_ate_rmse_m']:.3f} | {x['frame_ms_median']:.1f} | {cpu} | "
                   f"{x['uplink_kBps']:.1f} | {x['downlink_kBps']:.2f} | {x['keyframes_sent']} / {x['keyframes_received']} |")
     if report["keyframe_transit_ms_median"] is not None:
         md += ["", f"keyframe transit (taken by the server minus source timestamp): median "

@@ -7,13 +7,11 @@
 
 namespace colrio::qos {
 
-namespace {
 double process_cpu_seconds() {
   timespec ts{};
   clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
   return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
 }
-}  // namespace
 
 ProcessStats::ProcessStats()
     : start_(std::chrono::steady_clock::now()), last_wall_(start_), last_cpu_s_(process_cpu_seconds()) {}

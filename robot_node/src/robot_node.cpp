@@ -19,6 +19,7 @@
 #include <colrio/place/descriptor_message.hpp>
 #include <colrio/place/scan_context.hpp>
 #include <colrio/qos/node_status.hpp>
+#include <colrio/qos/process_stats.hpp>
 #include <colrio/qos/traffic_report.hpp>
 
 #include "keyframe_generator.hpp"
@@ -295,8 +296,8 @@ void RobotNode::publish_dataset(const std::atomic<bool>& stop) {
   io::Trajectory trajectory;
   if (!config_.out_dir.empty()) {
     odometry_csv.open(config_.out_dir + "/odometry.csv");
-    odometry_csv << "t,process_ms,keyframe,keyframe_id,registered,degenerate_directions,scan_points,map_points,"
-                    "inlier_ratio,warning\n";
+    odometry_csv << "t,process_ms,cpu_ms,keyframe,keyframe_id,registered,degenerate_directions,scan_points,"
+                    "map_points,inlier_ratio,warning\n";
   }
   RangeTagger tagger;
   std::vector<odometry::OdometryFrame> frames;
@@ -312,11 +313,15 @@ void RobotNode::publish_dataset(const std::atomic<bool>& stop) {
         std::this_thread::sleep_for(std::min<std::chrono::steady_clock::duration>(50ms, due - now));
     }
     frames.clear();
+    // CPU time of the whole process (the GICP pool included) per frame: on a machine shared with
+    // other robots, process_ms is wall time and counts the waits for a core.
+    const double cpu_before_s = qos::process_cpu_seconds();
     switch (event.kind) {
       case io::RobotEventStream::Kind::Imu: odometry_->add_imu(events.imu(), frames); break;
       case io::RobotEventStream::Kind::Lidar: odometry_->add_lidar(events.lidar(), frames); break;
       case io::RobotEventStream::Kind::Uwb: tagger.add_range(events.uwb()); break;
     }
+    const double cpu_ms = frames.empty() ? 0.0 : 1e3 * (qos::process_cpu_seconds() - cpu_before_s) / double(frames.size());
     for (const auto& f : frames) {
       ++odometry_frames_;
       if (!f.registered) ++registrations_failed_;
@@ -329,7 +334,7 @@ void RobotNode::publish_dataset(const std::atomic<bool>& stop) {
       if (odometry_csv.is_open()) {
         std::string warning = f.warning;
         std::replace(warning.begin(), warning.end(), ',', ';');
-        odometry_csv << std::setprecision(12) << f.t << ',' << std::setprecision(6) << f.process_ms << ','
+        odometry_csv << std::setprecision(12) << f.t << ',' << std::setprecision(6) << f.process_ms << ',' << cpu_ms << ','
                      << f.keyframe << ',' << f.keyframe_id << ',' << f.registered << ',' << f.degenerate_directions
                      << ',' << f.scan_points << ',' << f.map_points << ',' << f.inlier_ratio << ',' << warning << '\n';
       }

@@ -257,11 +257,7 @@ struct LevenbergMarquardt::Problem {
     return it->second.data();
   }
 
-  // Still good for the graph: the same poses, every factor of positive weight in it, and few of
-  // its factors now weighted zero? A factor whose weight drops to zero stays in the problem with
-  // a zero residual, so GNC's re-weighting costs no rebuild (and no new symbolic analysis); once
-  // more than a tenth of the problem weighs zero it is rebuilt without them, so that rejected
-  // outliers (half of a graph's loop closures in the outlier benchmarks) add no fill-in.
+  // Sets `ordering` from fill_reducing_order over the blocks the solver varies (constant ones last).
   void order_blocks() {
     std::unordered_map<Key, int> index;  // of the blocks the solver varies
     std::vector<double*> varied;
@@ -284,6 +280,11 @@ struct LevenbergMarquardt::Problem {
       if (!index.count(key)) ordering->AddElementToGroup(block.data(), static_cast<int>(order.size()));
   }
 
+  // Still good for the graph: the same poses, every factor of positive weight in it, and few of
+  // its factors now weighted zero? A factor whose weight drops to zero stays in the problem with
+  // a zero residual, so GNC's re-weighting costs no rebuild (and no new ordering); once
+  // more than a tenth of the problem weighs zero it is rebuilt without them, so that rejected
+  // outliers (half of a graph's loop closures in the outlier benchmarks) add no fill-in.
   bool matches(const PoseGraph& graph) const {
     std::size_t present = 0, zero = 0;
     for (const auto& [id, entry] : graph.factors()) {

@@ -5,6 +5,9 @@
 
 namespace colrio::qos {
 
+/// CPU time of this process (all its threads) since it started, in seconds.
+double process_cpu_seconds();
+
 class ProcessStats {
  public:
   ProcessStats();
