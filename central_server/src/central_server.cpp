@@ -420,6 +420,7 @@ void CentralServer::write_outputs() {
                         {"alignments", mc.alignments},
                         {"range_alignments", mc.range_alignments},
                         {"alignments_vetoed_by_ranges", mc.alignments_vetoed_by_ranges},
+                        {"world_moves", mc.world_moves},
                         {"range_alignment_attempts", mc.range_alignment_attempts},
                         {"solves", mc.solves},
                         {"whole_graph_solves", mc.whole_graph_solves}};

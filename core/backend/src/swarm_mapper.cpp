@@ -282,7 +282,7 @@ void SwarmMapper::add_loop(const MapperLoop& l) {
   pending_loops_.push_back(Loop{a, b, l.a_T_b, loop_information(symmetric)});
 }
 
-void SwarmMapper::try_align(Trajectory& joining, MapperUpdate& update) {
+void SwarmMapper::try_align(Trajectory& joining, MapperUpdate& update, Trajectory* new_root) {
   // Loops between `joining` and aligned trajectories, each giving world_T_odom of `joining`.
   struct Hypothesis {
     std::size_t loop;
@@ -298,7 +298,7 @@ void SwarmMapper::try_align(Trajectory& joining, MapperUpdate& update) {
     if (ta != joining.id && tb != joining.id) continue;
     const bool joining_is_b = tb == joining.id;
     const Trajectory& other = *trajectories_[joining_is_b ? ta : tb];
-    if (!other.aligned) continue;
+    if (new_root ? &other != new_root : !other.aligned) continue;
     // world_T_odom = X_other * other_T_joining * odom_joining^-1.
     const Key ko = joining_is_b ? l.a : l.b, kj = joining_is_b ? l.b : l.a;
     const Eigen::Isometry3d other_T_joining = joining_is_b ? l.a_T_b : l.a_T_b.inverse();
@@ -353,7 +353,7 @@ void SwarmMapper::try_align(Trajectory& joining, MapperUpdate& update) {
   // that agree with each other; the UWB ranges to the aligned robots are independent evidence.
   std::vector<double> clique_along;
   for (const std::size_t c : clique) clique_along.push_back(hyps[c].along_joining);
-  const RangeCheck check = config_.ranges ? check_ranges(joining, world_T_odom, clique_along) : RangeCheck{};
+  const RangeCheck check = config_.ranges ? check_ranges(joining, world_T_odom, clique_along, new_root) : RangeCheck{};
   if (along_one_stretch && !check.confirms(config_.min_ranges_to_veto)) return;  // waits for a turn or ranges
   counters_.last_alignment = "robot " + std::to_string(joining.robot) + ": " + std::to_string(clique.size()) +
                              " consistent loops with robot " + std::to_string(trajectories_[hyps[clique.front()].other]->robot) +
@@ -374,6 +374,15 @@ void SwarmMapper::try_align(Trajectory& joining, MapperUpdate& update) {
     return;
   }
   counters_.last_alignment += ": accepted";
+  if (new_root) {
+    // The lone trajectory leaves the world (its first pose stays fixed, as any unaligned one's) and
+    // new_root's odometry frame becomes the world; the lone one can join it later.
+    for (auto& t : trajectories_) t->aligned = false;
+    new_root->aligned = true;
+    update.newly_aligned.push_back(new_root->robot);
+    counters_.last_alignment += ", the world moves to robot " + std::to_string(new_root->robot);
+    ++counters_.world_moves;
+  }
   join_world(joining, world_T_odom, update);
   std::vector<bool> used(waiting_loops_.size(), false);
   for (const std::size_t c : clique) {
@@ -427,7 +436,7 @@ std::optional<Eigen::Isometry3d> SwarmMapper::body_at(const Trajectory& t, doubl
 }
 
 SwarmMapper::RangeCheck SwarmMapper::check_ranges(const Trajectory& joining, const Eigen::Isometry3d& world_T_odom,
-                                                   const std::vector<double>& along) const {
+                                                   const std::vector<double>& along, const Trajectory* reference) const {
   // Each range between `joining` (placed by the proposed frame) and an aligned robot (placed by
   // the graph), both ends from their robots' samples; the tolerance is the range gate plus the
   // joining robot's drift over the distance to the nearest loop of the set.
@@ -440,7 +449,7 @@ SwarmMapper::RangeCheck SwarmMapper::check_ranges(const Trajectory& joining, con
     const Trajectory* peer = peer_trajectory(r);
     if (!peer) continue;
     const Trajectory* other = measuring == &joining ? peer : peer == &joining ? measuring : nullptr;
-    if (!other || other == &joining || !other->aligned) continue;
+    if (!other || other == &joining || (reference ? other != reference : !other->aligned)) continue;
     const auto Tj = body_at(joining, r.stamp, false), To = body_at(*other, r.stamp, true);
     if (!Tj || !To) continue;
     const std::size_t kj = nearest_keyframe(joining.stamps, r.stamp);
@@ -644,6 +653,15 @@ MapperUpdate SwarmMapper::update() {
     const std::size_t before = update.newly_aligned.size();
     for (auto& t : trajectories_)
       if (!t->aligned) try_align(*t, update);
+    // The first trajectory alone in the world, two others agreeing on a frame (tunnel3: robot 0
+    // first, sharing no place with the others, while robots 1 and 2 meet at the junctions): the
+    // world moves to them rather than leaving both waiting for the lone one (to the earlier of
+    // the two).
+    const auto aligned = std::count_if(trajectories_.begin(), trajectories_.end(), [](const auto& t) { return t->aligned; });
+    for (auto& root : trajectories_)
+      for (auto& t : trajectories_)
+        if (aligned == 1 && update.newly_aligned.size() == before && !t->aligned && !root->aligned && t != root)
+          try_align(*t, update, root.get());
     if (config_.ranges)
       for (auto& t : trajectories_)
         if (!t->aligned) try_align_by_ranges(*t, update);

@@ -111,6 +111,31 @@ TEST(SwarmMapperAlignment, SpreadLoopsJoinWithoutRanges) {
   for (const int i : {5, 12, 28, 36}) m.add_loop(s.loop(i, s.offset));
   m.update();
   EXPECT_TRUE(robot1_aligned(m));
+  EXPECT_EQ(m.counters().world_moves, 0u);
+}
+
+TEST(SwarmMapperAlignment, TwoRobotsThatShareAFrameTakeTheWorldFromALoneFirstRobot) {
+  // Robot 5 comes first (its odometry frame is the world) and meets nobody; robots 0 and 1 share
+  // four loops. The world moves to robot 0, robot 1 joins it, robot 5 waits in its own frame.
+  const TwoRobots s{with_turn};
+  backend::SwarmMapperConfig config = no_range_alignment();
+  config.ranges = false;
+  backend::SwarmMapper m(config);
+  for (std::uint32_t i = 0; i < 10; ++i) {
+    backend::MapperKeyframe k;
+    k.robot = 5, k.session = 1, k.index = i, k.stamp = i;
+    k.odom_T_body.translation() = Eigen::Vector3d(i, 0.0, 0.0);
+    m.add_keyframe(k);
+  }
+  s.add_keyframes(m);
+  for (const int i : {5, 12, 28, 36}) m.add_loop(s.loop(i, s.offset));
+  m.update();
+  EXPECT_EQ(m.counters().world_moves, 1u) << m.counters().last_alignment;
+  for (const auto& e : m.estimates()) {
+    EXPECT_EQ(e.aligned, e.robot != 5) << "robot " << e.robot;
+    if (e.robot == 1)  // in robot 0's odometry frame, the world now
+      EXPECT_NEAR((e.world_T_body[30].translation() - (with_turn(30) - with_turn(0) + s.offset)).norm(), 0.0, 1e-3);
+  }
 }
 
 TEST(SwarmMapperAlignment, ALoopSetTheRangesContradictIsRefused) {

@@ -4,21 +4,23 @@
 //
 //   add_keyframe: odometry factor to the robot's previous keyframe (known inlier), descriptor into
 //                 the place database, the keyframe queued for loop detection.
-//   add_range:    kept until both ends can be placed (the peer's keyframes must bracket it).
+//   add_range:    kept until both ends can be placed (the peer's samples must reach its time).
 //   update:       for each queued keyframe, Scan Context++ candidates, each verified by GICP
 //                 against a submap around the candidate; intra-robot loops that agree with the
 //                 odometry become known inliers; inter-robot loops between robots not yet in one
 //                 frame wait until a pairwise-consistent set of them (PCM), spread beyond one
 //                 straight stretch and not contradicted by the UWB ranges, fixes the joining
-//                 robot's frame; after that every new loop and range is weighted by GNC-TLS over
+//                 robot's frame (while the first robot is alone in the world, such a set between
+//                 two others moves the world to them); after that every new loop and range is weighted by GNC-TLS over
 //                 the whole graph while that fits a time budget, then in a local solve around it
 //                 (incremental_solver.hpp; the whole graph again when a robot joins). Ranges are
 //                 gated (minimum range, signal quality, chi-square against the current estimate)
-//                 and thinned to one per robot pair and keyframe.
+//                 and thinned to one per robot pair and pair of keyframes.
 //   finish:       a last update and GNC-TLS over the whole graph.
 //
 // Keys: trajectory t (a robot session; a robot that restarts gets a new one) and keyframe index i
-// pack into t << 32 | i. The world frame is the first trajectory's odometry frame.
+// pack into t << 32 | i. The world frame is the first trajectory's odometry frame, until it is
+// moved to two others that share a frame while it is still alone.
 #include <cstddef>
 #include <cstdint>
 #include <map>
@@ -166,6 +168,7 @@ struct MapperCounters {
   std::size_t ranges_waiting_for_alignment = 0;  ///< of ranges_waiting: an end's robot not yet in the world frame
   std::size_t alignments = 0, range_alignments = 0, range_alignment_attempts = 0;
   std::size_t alignments_vetoed_by_ranges = 0;  ///< consistent loop sets the ranges contradicted
+  std::size_t world_moves = 0;  ///< the world moved from the lone first trajectory to two others
   std::string last_range_alignment;  ///< outcome of the last attempt, with its figures
   std::string last_alignment;        ///< the last consistent loop set found, its range check and outcome
   std::size_t solves = 0, whole_graph_solves = 0;
@@ -227,7 +230,10 @@ class SwarmMapper {
   void accept_loop(const Loop& loop, MapperUpdate& update);
   Matrix6d loop_information(const Matrix6d& verifier_covariance) const;
   std::optional<Loop> verify(Key query, Key candidate, double yaw, float lateral);
-  void try_align(Trajectory& joining, MapperUpdate& update);
+  /// Aligns `joining` by a consistent set of its loops with aligned trajectories, or, given
+  /// `new_root` (unaligned, while the world holds one trajectory alone), with `new_root`, which then
+  /// becomes the world in the lone trajectory's place.
+  void try_align(Trajectory& joining, MapperUpdate& update, Trajectory* new_root = nullptr);
   /// Moves `joining` into the world by world_T_odom and frees it there, under its gravity prior.
   void join_world(Trajectory& joining, const Eigen::Isometry3d& world_T_odom, MapperUpdate& update);
   void place_ranges(MapperUpdate& update);
@@ -242,8 +248,9 @@ class SwarmMapper {
   /// t's body pose at `stamp` from its samples (in its odometry frame, or in the world with the
   /// current estimate); nullopt outside them or where they are more than max_sample_gap_s apart.
   std::optional<Eigen::Isometry3d> body_at(const Trajectory& t, double stamp, bool world) const;
-  /// The UWB ranges between `joining` and aligned robots against its frame `world_T_odom`;
-  /// `along` are the metres travelled by `joining` at the loops that gave it.
+  /// The UWB ranges between `joining` and aligned robots (or `reference` alone, whose graph poses
+  /// are then the world's) against its frame `world_T_odom`; `along` are the metres travelled by
+  /// `joining` at the loops that gave it.
   struct RangeCheck {
     std::size_t used = 0, disagree = 0;
     double median_residual = 0.0;
@@ -251,7 +258,7 @@ class SwarmMapper {
     bool confirms(std::size_t min_ranges) const { return used >= min_ranges && 2 * disagree <= used; }
   };
   RangeCheck check_ranges(const Trajectory& joining, const Eigen::Isometry3d& world_T_odom,
-                          const std::vector<double>& along) const;
+                          const std::vector<double>& along, const Trajectory* reference = nullptr) const;
   Eigen::Isometry3d odom_pose(Key key) const;
 
   SwarmMapperConfig config_;
