@@ -654,9 +654,9 @@ MapperUpdate SwarmMapper::update() {
     for (auto& t : trajectories_)
       if (!t->aligned) try_align(*t, update);
     // The first trajectory alone in the world, two others agreeing on a frame (tunnel3: robot 0
-    // first, sharing no place with the others, while robots 1 and 2 meet at the junctions): the
-    // world moves to them rather than leaving both waiting for the lone one (to the earlier of
-    // the two).
+    // first, its loop candidates all degenerate along the straight east leg, while robots 1 and 2
+    // meet at the corner): the world moves to them, to the earlier of the two, rather than
+    // leaving both waiting for the lone one.
     const auto aligned = std::count_if(trajectories_.begin(), trajectories_.end(), [](const auto& t) { return t->aligned; });
     for (auto& root : trajectories_)
       for (auto& t : trajectories_)

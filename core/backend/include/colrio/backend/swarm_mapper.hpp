@@ -11,11 +11,12 @@
 //                 frame wait until a pairwise-consistent set of them (PCM), spread beyond one
 //                 straight stretch and not contradicted by the UWB ranges, fixes the joining
 //                 robot's frame (while the first robot is alone in the world, such a set between
-//                 two others moves the world to them); after that every new loop and range is weighted by GNC-TLS over
-//                 the whole graph while that fits a time budget, then in a local solve around it
-//                 (incremental_solver.hpp; the whole graph again when a robot joins). Ranges are
-//                 gated (minimum range, signal quality, chi-square against the current estimate)
-//                 and thinned to one per robot pair and pair of keyframes.
+//                 two others moves the world to them); after that every new loop and range is
+//                 weighted by GNC-TLS over the whole graph while that fits a time budget, then in
+//                 a local solve around it (incremental_solver.hpp; the whole graph again when a
+//                 robot joins). Ranges are gated (minimum range, signal quality, chi-square
+//                 against the current estimate) and thinned to one per robot pair and pair of
+//                 keyframes.
 //   finish:       a last update and GNC-TLS over the whole graph.
 //
 // Keys: trajectory t (a robot session; a robot that restarts gets a new one) and keyframe index i

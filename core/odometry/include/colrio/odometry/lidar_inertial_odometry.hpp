@@ -172,7 +172,7 @@ class LidarInertialOdometry {
   OdometryCounters counters_;
   geometry::PointCloud deskewed_;
   registration::GicpCloud scan_;
-  std::vector<int> target_labels_;  // per map point: 0 its keyframe is in the smoother's window, 1 not
+  std::vector<int> target_labels_;  // per map point: its keyframe's place in the window, or the window's size if marginalised
   lidar::VoxelGrid keyframe_grid_;
   geometry::PointCloud keyframe_cloud_;
 };
