@@ -257,7 +257,12 @@ struct LevenbergMarquardt::Problem {
     return it->second.data();
   }
 
-  // Sets `ordering` from fill_reducing_order over the blocks the solver varies (constant ones last).
+  // Sets `ordering` from fill_reducing_order over the blocks the solver varies (constant ones
+  // last), for problems of kOrderedBlocks or more: below, a factorisation costs milliseconds
+  // whatever the order, and the order's own two analyses were what showed (`colrio_bench backend
+  // --robots 10 --keyframes 200`, local updates of tens to hundreds of poses: update median 3.8
+  // -> 4.4-6.1 ms with it).
+  static constexpr std::size_t kOrderedBlocks = 1000;
   void order_blocks() {
     std::unordered_map<Key, int> index;  // of the blocks the solver varies
     std::vector<double*> varied;
@@ -266,6 +271,7 @@ struct LevenbergMarquardt::Problem {
         index.emplace(key, static_cast<int>(varied.size()));
         varied.push_back(block.data());
       }
+    if (varied.size() < kOrderedBlocks) return;
     std::vector<std::pair<int, int>> edges;
     for (const auto& [a, b] : links) {
       const auto ia = index.find(a), ib = index.find(b);
