@@ -1,6 +1,7 @@
 #pragma once
-// Levenberg-Marquardt over a PoseGraph in Ceres (sparse normal Cholesky through SuiteSparse, in
-// the cheaper of a minimum-degree and a nested-dissection order, computed once per problem).
+// Levenberg-Marquardt over a PoseGraph in Ceres (sparse normal Cholesky through SuiteSparse; for
+// 1000 poses or more in the cheaper of a minimum-degree and a nested-dissection order, computed
+// once per problem).
 // Each factor's residual is sqrt(weight) * L e with L' L = Omega, so Ceres' cost is the weighted
 // chi2 of ../shared/data/README.md. The Ceres problem is kept between solves: GNC changes weights
 // and calls optimize() again without rebuilding it. A factor whose weight drops to zero stays in
