@@ -5,7 +5,6 @@
 // `--policy full` instead runs GNC-TLS over the whole graph at every update, as the server did
 // before, for comparison on smaller swarms.
 #include <CLI/CLI.hpp>
-#include <sys/resource.h>
 
 #include <cmath>
 #include <cstdio>
@@ -21,13 +20,6 @@
 namespace {
 
 using namespace colrio;
-
-// Process CPU time, all threads: the solver's own helpers (CHOLMOD's) count too.
-double process_cpu_s() {
-  rusage u{};
-  getrusage(RUSAGE_SELF, &u);
-  return u.ru_utime.tv_sec + u.ru_stime.tv_sec + 1e-6 * (u.ru_utime.tv_usec + u.ru_stime.tv_usec);
-}
 
 // Position error of every pose against the truth, in the world frame the priors fix (no alignment:
 // robot 0's prior is the gauge).
@@ -94,14 +86,14 @@ int run_backend(int argc, char** argv) {
     for (std::size_t k = 0; k < swarm.steps.size(); ++k) {
       for (const backend::FactorId id : backend::testing::apply_step(swarm.steps[k], graph)) outliers.insert(id);
       const auto t0 = bench::Clock::now();
-      const double c0 = process_cpu_s();
+      const double c0 = bench::process_cpu_s();
       if (policy == "incremental") {
         whole_graph_updates += solver.update(graph).whole_graph;
       } else {
         solver.solve_all(graph);
         ++whole_graph_updates;
       }
-      update_cpu_ms.push_back(1e3 * (process_cpu_s() - c0));
+      update_cpu_ms.push_back(1e3 * (bench::process_cpu_s() - c0));
       update_ms.push_back(bench::ms_since(t0));
       if ((k + 1) % 50 == 0)
         std::fprintf(stderr, "backend: step %zu/%zu, %zu poses, %zu factors, last update %.1f ms, %.0f s\n", k + 1,
@@ -137,9 +129,9 @@ int run_backend(int argc, char** argv) {
     for (int i = 0; i < full_runs; ++i) {
       backend::PoseGraph copy = graph;
       const auto t0 = bench::Clock::now();
-      const double c0 = process_cpu_s();
+      const double c0 = bench::process_cpu_s();
       const backend::GncSummary g = full_solver.solve_all(copy);
-      full_cpu_s.push_back(process_cpu_s() - c0);
+      full_cpu_s.push_back(bench::process_cpu_s() - c0);
       full_s.push_back(bench::ms_since(t0) / 1e3);
       last_full = {{"lm_iterations", g.lm_iterations},
                    {"outer_iterations", g.outer_iterations},

@@ -4,6 +4,7 @@
 #include <exception>
 #include <algorithm>
 #include <chrono>
+#include <ctime>
 #include <functional>
 #include <iostream>
 #include <map>
@@ -17,6 +18,15 @@ namespace colrio::bench {
 using Clock = std::chrono::steady_clock;
 
 /// Milliseconds of wall time since t0.
+/// CPU time of the whole process (all threads, a solver's helper threads included), in seconds:
+/// on a machine shared with other jobs far less inflated than wall time, and for one thread what
+/// the wall time would be when idle.
+inline double process_cpu_s() {
+  timespec ts{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
+
 inline double ms_since(Clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
 }

@@ -8,7 +8,6 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <ctime>
 #include <cstdio>
 #include <fstream>
 #include <iostream>
@@ -23,17 +22,9 @@
 
 namespace {
 
-using namespace colrio::bench;  // Clock, ms_since, quantile, median
+using namespace colrio::bench;  // Clock, ms_since, quantile, median, process_cpu_s
 namespace reg = colrio::registration;
 
-
-// CPU time of the whole process (all threads): on a machine shared with other jobs it is far
-// less inflated than wall time, and for one thread it is what the wall time would be when idle.
-double process_cpu_ms() {
-  timespec ts{};
-  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
-  return 1e3 * static_cast<double>(ts.tv_sec) + 1e-6 * static_cast<double>(ts.tv_nsec);
-}
 
 
 Eigen::Isometry3d read_matrix4(const std::string& path) {
@@ -109,7 +100,7 @@ int run_gicp(int argc, char** argv) {
     reg::GicpResult result;
     std::vector<double> total_ms, align_ms, preprocess_ms, total_cpu_ms;
     for (int r = 0; r < runs; ++r) {
-      const double cpu0 = process_cpu_ms();
+      const double cpu0 = 1e3 * process_cpu_s();
       const auto t0 = Clock::now();
       gicp.preprocess(source_raw, source);
       const auto t1 = Clock::now();
@@ -117,7 +108,7 @@ int run_gicp(int argc, char** argv) {
       preprocess_ms.push_back(std::chrono::duration<double, std::milli>(t1 - t0).count());
       align_ms.push_back(ms_since(t1));
       total_ms.push_back(ms_since(t0));
-      total_cpu_ms.push_back(process_cpu_ms() - cpu0);
+      total_cpu_ms.push_back(1e3 * process_cpu_s() - cpu0);
     }
 
     nlohmann::json out;

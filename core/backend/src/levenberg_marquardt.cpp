@@ -264,6 +264,7 @@ struct LevenbergMarquardt::Problem {
   // -> 4.4-6.1 ms with it).
   static constexpr std::size_t kOrderedBlocks = 1000;
   void order_blocks() {
+    if (blocks.size() < kOrderedBlocks) return;  // most local updates: no index built
     std::unordered_map<Key, int> index;  // of the blocks the solver varies
     std::vector<double*> varied;
     for (auto& [key, block] : blocks)

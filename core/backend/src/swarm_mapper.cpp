@@ -658,10 +658,11 @@ MapperUpdate SwarmMapper::update() {
     // meet at the corner): the world moves to them, to the earlier of the two, rather than
     // leaving both waiting for the lone one.
     const auto aligned = std::count_if(trajectories_.begin(), trajectories_.end(), [](const auto& t) { return t->aligned; });
-    for (auto& root : trajectories_)
-      for (auto& t : trajectories_)
-        if (aligned == 1 && update.newly_aligned.size() == before && !t->aligned && !root->aligned && t != root)
-          try_align(*t, update, root.get());
+    if (aligned == 1 && update.newly_aligned.size() == before)
+      for (auto& root : trajectories_)
+        for (auto& t : trajectories_)
+          if (update.newly_aligned.size() == before && !t->aligned && !root->aligned && t != root)
+            try_align(*t, update, root.get());
     if (config_.ranges)
       for (auto& t : trajectories_)
         if (!t->aligned) try_align_by_ranges(*t, update);

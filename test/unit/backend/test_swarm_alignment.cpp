@@ -133,8 +133,9 @@ TEST(SwarmMapperAlignment, TwoRobotsThatShareAFrameTakeTheWorldFromALoneFirstRob
   EXPECT_EQ(m.counters().world_moves, 1u) << m.counters().last_alignment;
   for (const auto& e : m.estimates()) {
     EXPECT_EQ(e.aligned, e.robot != 5) << "robot " << e.robot;
-    if (e.robot == 1)  // in robot 0's odometry frame, the world now
+    if (e.robot == 1) {  // in robot 0's odometry frame, the world now
       EXPECT_NEAR((e.world_T_body[30].translation() - (with_turn(30) - with_turn(0) + s.offset)).norm(), 0.0, 1e-3);
+    }
   }
 }
 
