@@ -424,6 +424,10 @@ void CentralServer::write_outputs() {
                         {"range_alignment_attempts", mc.range_alignment_attempts},
                         {"solves", mc.solves},
                         {"whole_graph_solves", mc.whole_graph_solves}};
+  nlohmann::json biases = nlohmann::json::object();  // "a-b": metres, what a range of the pair reads too long
+  for (const auto& [pair, bias] : mapper_->range_biases())
+    biases[std::to_string(pair.first) + "-" + std::to_string(pair.second)] = bias;
+  summary["backend"]["ranges"]["biases_m"] = biases;
   summary["robots"] = nlohmann::json::object();
   for (const auto id : store_.robots()) {
     // One TUM file per robot: the back-end's estimate of every keyframe of every session, in the

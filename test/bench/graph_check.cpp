@@ -176,12 +176,14 @@ int run_graph_check(int argc, char** argv) {
 
     // Ranges: residual at the true poses, per robot pair (a constant per pair is a bias).
     std::map<std::string, std::vector<double>> by_pair;
+    std::map<std::string, double> estimated_bias;  // the server's, from the file's bias column
+    std::map<std::string, Key> bias_keys;
     ClassStats& rs = stats["range"];
     std::ifstream rin(server + "/ranges.csv");
     std::string line;
     std::getline(rin, line);
-    const double range_sigma = backend::SwarmMapperConfig{}.range_sigma;  // not in the file
-    const double range_variance = range_sigma * range_sigma;
+    const backend::SwarmMapperConfig mapper;  // the sigmas are not in the file
+    const double range_variance = mapper.range_sigma * mapper.range_sigma;
     while (std::getline(rin, line)) {
       const auto f = split_csv(line);
       if (f.size() < 13 || std::stod(f[12]) <= 0.0) continue;
@@ -190,12 +192,25 @@ int run_graph_check(int argc, char** argv) {
       const Key b = (static_cast<Key>(trajectory_of.at(rb)) << 32) | std::stoul(f[3]);
       backend::RangeFactor r{a, b, std::stod(f[4]), range_variance / range_scale,
                              Eigen::Vector3d(std::stod(f[5]), std::stod(f[6]), std::stod(f[7])),
-                             Eigen::Vector3d(std::stod(f[8]), std::stod(f[9]), std::stod(f[10]))};
+                             Eigen::Vector3d(std::stod(f[8]), std::stod(f[9]), std::stod(f[10])), std::nullopt};
+      // At the truth and with no bias, the residual is minus the pair's bias and the noise.
       const double e = r.error(truth.at(a), truth.at(b));
       rs.nees.push_back(e * e / range_variance);
       rs.translation_error.push_back(std::abs(e));
-      by_pair[std::to_string(std::min(ra, rb)) + "-" + std::to_string(std::max(ra, rb))].push_back(e);
-      if (!no_ranges) graph.add(r);
+      const std::string pair = std::to_string(std::min(ra, rb)) + "-" + std::to_string(std::max(ra, rb));
+      by_pair[pair].push_back(e);
+      if (f.size() >= 14) estimated_bias[pair] = std::stod(f[13]);
+      if (no_ranges) continue;
+      if (mapper.range_bias_sigma > 0.0) {  // the resolve estimates each pair's bias, like the server
+        const auto [it, first] = bias_keys.emplace(pair, static_cast<Key>(bias_keys.size()));
+        const Key key = it->second;
+        if (first) {
+          graph.insert_scalar(key, 0.0);
+          graph.add(backend::ScalarPriorFactor{key, 0.0, mapper.range_bias_sigma * mapper.range_bias_sigma}, true);
+        }
+        r.bias = key;
+      }
+      graph.add(r);
     }
     nlohmann::json pairs;
     for (const auto& [pair, v] : by_pair) {
@@ -204,6 +219,7 @@ int run_graph_check(int argc, char** argv) {
       mean /= static_cast<double>(v.size());
       for (const double e : v) sq += (e - mean) * (e - mean);
       pairs[pair] = {{"count", v.size()}, {"mean_m", mean}, {"std_m", std::sqrt(sq / static_cast<double>(v.size()))}};
+      if (estimated_bias.count(pair)) pairs[pair]["estimated_bias_m"] = estimated_bias.at(pair);
     }
 
     const backend::OptimizationSummary s = backend::optimize(graph);

@@ -59,8 +59,8 @@ Vector6d PriorFactor::error(const Eigen::Isometry3d& X, Matrix6d* J) const {
   return e;
 }
 
-double RangeFactor::error(const Eigen::Isometry3d& Xi, const Eigen::Isometry3d& Xj, Eigen::Matrix<double, 1, 6>* J_i,
-                          Eigen::Matrix<double, 1, 6>* J_j) const {
+double RangeFactor::error(const Eigen::Isometry3d& Xi, const Eigen::Isometry3d& Xj, double b,
+                          Eigen::Matrix<double, 1, 6>* J_i, Eigen::Matrix<double, 1, 6>* J_j) const {
   const Eigen::Vector3d pi = Xi * arm_from;
   const Eigen::Vector3d pj = Xj * arm_to;
   const Eigen::Vector3d diff = pj - pi;
@@ -78,7 +78,7 @@ double RangeFactor::error(const Eigen::Isometry3d& Xi, const Eigen::Isometry3d& 
       J_j->tail<3>() = u;
     }
   }
-  return distance - range;
+  return distance + b - range;
 }
 
 }  // namespace colrio::backend

@@ -7,11 +7,6 @@
 #include "colrio/backend/chordal_initialization.hpp"
 
 namespace colrio::backend {
-namespace {
-
-int factor_dimension(const Factor& f) { return std::holds_alternative<RangeFactor>(f) ? 1 : 6; }
-
-}  // namespace
 
 double noise_calibrated_barrier(const std::vector<double>& known_r2, std::size_t tested, int dof,
                                 double inlier_probability, double uncalibrated, NoiseStatistic statistic,

@@ -6,11 +6,6 @@
 #include "colrio/backend/chi_square.hpp"
 
 namespace colrio::backend {
-namespace {
-
-int dimension(const Factor& f) { return std::holds_alternative<RangeFactor>(f) ? 1 : 6; }
-
-}  // namespace
 
 std::vector<FactorId> IncrementalSolver::take_new_factors(const PoseGraph& graph) {
   std::vector<FactorId> added;
@@ -95,6 +90,14 @@ IncrementalSummary IncrementalSolver::solve(PoseGraph& graph, const std::vector<
     local.insert(k, graph.pose(k));
     if (graph.fixed().count(k)) local.fix(k);
   }
+  // Scalar variables (range biases) tie every range of a robot pair together, most of them far
+  // from the window: a local solve holds them, and only a whole-graph solve moves them, with
+  // their priors (which reach no pose, so the adjacency never brings them in).
+  if (whole_graph) {
+    for (const auto& [key, value] : graph.scalars()) local.insert_scalar(key, value);
+    for (const auto& [id, e] : graph.factors())
+      if (std::holds_alternative<ScalarPriorFactor>(e.factor)) ids.push_back(id);
+  }
   std::vector<std::pair<FactorId, FactorId>> local_ids;  // (local, graph)
   std::vector<FactorId> border;                          // local ids of known inliers reaching held poses
   local_ids.reserve(ids.size());
@@ -110,7 +113,12 @@ IncrementalSummary IncrementalSolver::solve(PoseGraph& graph, const std::vector<
         }
       }
     const bool known = !graduated_set.count(id);
-    const FactorId lid = local.add(e.factor, known);
+    Factor factor = e.factor;
+    if (auto* r = std::get_if<RangeFactor>(&factor); r && r->bias && !whole_graph) {
+      r->range -= graph.scalar(*r->bias);  // the bias held: e = |d| + b - range
+      r->bias.reset();
+    }
+    const FactorId lid = local.add(factor, known);
     local_ids.push_back({lid, id});
     if (known && reaches_held) border.push_back(lid);
   }
@@ -129,13 +137,13 @@ IncrementalSummary IncrementalSolver::solve(PoseGraph& graph, const std::vector<
   std::vector<FactorId> misfits;
   for (const auto& [lid, id] : local_ids)
     if (graduated_set.count(id) &&
-        local.squared_mahalanobis(lid) > (dimension(local.factor(lid)) == 1 ? c2_range : c2_pose))
+        local.squared_mahalanobis(lid) > (factor_dimension(local.factor(lid)) == 1 ? c2_range : c2_pose))
       misfits.push_back(lid);
   const double border_pose = chi_square_quantile(options_.border_probability, 6);
   const double border_range = chi_square_quantile(options_.border_probability, 1);
   auto border_strained = [&] {
     for (const FactorId lid : border)
-      if (local.squared_mahalanobis(lid) > (dimension(local.factor(lid)) == 1 ? border_range : border_pose)) return true;
+      if (local.squared_mahalanobis(lid) > (factor_dimension(local.factor(lid)) == 1 ? border_range : border_pose)) return true;
     return false;
   };
   s.strained = border_strained();
@@ -158,6 +166,7 @@ IncrementalSummary IncrementalSolver::solve(PoseGraph& graph, const std::vector<
   }
   if (s.strained && !whole_graph) return s;  // the caller tries a larger window from the original poses
   for (const Key k : free) graph.set_pose(k, local.pose(k));
+  for (const auto& [key, value] : local.scalars()) graph.set_scalar(key, value);
   for (const auto& [lid, id] : local_ids)
     if (graduated_set.count(id)) {
       graph.set_weight(id, local.weight(lid));

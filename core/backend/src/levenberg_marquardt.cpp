@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <functional>
 #include <memory>
+#include <type_traits>
 #include <unordered_map>
 
 #include <ceres/ceres.h>
@@ -127,24 +128,45 @@ class PriorCost final : public ceres::SizedCostFunction<6, 7> {
   double sqrt_weight_ = 1.0;
 };
 
-class RangeCost final : public ceres::SizedCostFunction<1, 7, 7> {
+// With a bias, the pair's scalar block is a third parameter (de/db = 1).
+template <bool Biased>
+class RangeCost final
+    : public std::conditional_t<Biased, ceres::SizedCostFunction<1, 7, 7, 1>, ceres::SizedCostFunction<1, 7, 7>> {
  public:
   explicit RangeCost(const RangeFactor& f) : factor_(f), inv_sigma_(1.0 / std::sqrt(f.variance)) {}
   void set_weight(double w) { sqrt_weight_ = std::sqrt(w); }
   bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override {
     Eigen::Matrix<double, 1, 6> J_i, J_j;
     const bool want = jacobians != nullptr;
-    const double e = factor_.error(from_block(parameters[0]), from_block(parameters[1]),
+    const double e = factor_.error(from_block(parameters[0]), from_block(parameters[1]), Biased ? parameters[2][0] : 0.0,
                                    want && jacobians[0] ? &J_i : nullptr, want && jacobians[1] ? &J_j : nullptr);
     const double s = sqrt_weight_ * inv_sigma_;
     residuals[0] = s * e;
     if (want && jacobians[0]) write_lifted<1>(s * J_i, jacobians[0]);
     if (want && jacobians[1]) write_lifted<1>(s * J_j, jacobians[1]);
+    if (Biased && want && jacobians[2]) jacobians[2][0] = s;
     return true;
   }
 
  private:
   RangeFactor factor_;
+  double inv_sigma_;
+  double sqrt_weight_ = 1.0;
+};
+
+class ScalarPriorCost final : public ceres::SizedCostFunction<1, 1> {
+ public:
+  explicit ScalarPriorCost(const ScalarPriorFactor& f) : factor_(f), inv_sigma_(1.0 / std::sqrt(f.variance)) {}
+  void set_weight(double w) { sqrt_weight_ = std::sqrt(w); }
+  bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override {
+    const double s = sqrt_weight_ * inv_sigma_;
+    residuals[0] = s * factor_.error(parameters[0][0]);
+    if (jacobians && jacobians[0]) jacobians[0][0] = s;
+    return true;
+  }
+
+ private:
+  ScalarPriorFactor factor_;
   double inv_sigma_;
   double sqrt_weight_ = 1.0;
 };
@@ -234,9 +256,10 @@ struct LevenbergMarquardt::Problem {
   PoseManifold manifold;  // declared first: outlives the ceres::Problem that refers to it
   ceres::Problem problem;
   std::unordered_map<Key, PoseBlock> blocks;
+  std::unordered_map<Key, double> scalar_blocks;
   // Weight setters per factor id, so reweighting needs no rebuild.
   std::unordered_map<FactorId, std::function<void(double)>> set_weight;
-  std::vector<std::pair<Key, Key>> links;  // the pose pairs factors join
+  std::vector<std::pair<double*, double*>> links;  // the parameter blocks factors join, pairwise
   /// Every block in a group of its own, numbered in fill_reducing_order: Ceres' constrained
   /// minimum degree then keeps that order exactly. Null for Ceres' own order.
   std::shared_ptr<ceres::ParameterBlockOrdering> ordering;
@@ -257,6 +280,12 @@ struct LevenbergMarquardt::Problem {
     return it->second.data();
   }
 
+  double* scalar_block(Key key, const PoseGraph& graph) {
+    auto [it, inserted] = scalar_blocks.try_emplace(key, graph.scalar(key));
+    if (inserted) problem.AddParameterBlock(&it->second, 1);
+    return &it->second;
+  }
+
   // Sets `ordering` from fill_reducing_order over the blocks the solver varies (constant ones
   // last), for problems of kOrderedBlocks or more: below, a factorisation costs milliseconds
   // whatever the order, and the order's own two analyses were what showed (`colrio_bench backend
@@ -265,12 +294,14 @@ struct LevenbergMarquardt::Problem {
   static constexpr std::size_t kOrderedBlocks = 1000;
   void order_blocks() {
     if (blocks.size() < kOrderedBlocks) return;  // most local updates: no index built
-    std::unordered_map<Key, int> index;  // of the blocks the solver varies
+    std::vector<double*> all;
+    problem.GetParameterBlocks(&all);
+    std::unordered_map<const double*, int> index;  // of the blocks the solver varies
     std::vector<double*> varied;
-    for (auto& [key, block] : blocks)
-      if (!problem.IsParameterBlockConstant(block.data())) {
-        index.emplace(key, static_cast<int>(varied.size()));
-        varied.push_back(block.data());
+    for (double* block : all)
+      if (!problem.IsParameterBlockConstant(block)) {
+        index.emplace(block, static_cast<int>(varied.size()));
+        varied.push_back(block);
       }
     if (varied.size() < kOrderedBlocks) return;
     std::vector<std::pair<int, int>> edges;
@@ -283,8 +314,8 @@ struct LevenbergMarquardt::Problem {
     ordering = std::make_shared<ceres::ParameterBlockOrdering>();
     for (std::size_t k = 0; k < order.size(); ++k)
       ordering->AddElementToGroup(varied[static_cast<std::size_t>(order[k])], static_cast<int>(k));
-    for (auto& [key, block] : blocks)
-      if (!index.count(key)) ordering->AddElementToGroup(block.data(), static_cast<int>(order.size()));
+    for (double* block : all)
+      if (!index.count(block)) ordering->AddElementToGroup(block, static_cast<int>(order.size()));
   }
 
   // Still good for the graph: the same poses, every factor of positive weight in it, and few of
@@ -300,9 +331,13 @@ struct LevenbergMarquardt::Problem {
       present += in_problem;
       zero += in_problem && entry.weight <= 0.0;
     }
-    if (present != set_weight.size() || 10 * zero > present || graph.poses().size() != blocks.size()) return false;
+    if (present != set_weight.size() || 10 * zero > present || graph.poses().size() != blocks.size() ||
+        graph.scalars().size() != scalar_blocks.size())
+      return false;
     for (const auto& [key, pose] : graph.poses())
       if (!blocks.count(key)) return false;
+    for (const auto& [key, value] : graph.scalars())
+      if (!scalar_blocks.count(key)) return false;
     return true;
   }
 };
@@ -322,34 +357,53 @@ OptimizationSummary LevenbergMarquardt::optimize() {
       if (entry.weight <= 0.0) continue;
       if (const auto* b = std::get_if<BetweenFactor>(&entry.factor)) {
         auto* cost = new BetweenCost(*b);
-        p.problem.AddResidualBlock(cost, nullptr, p.block(b->from, graph_), p.block(b->to, graph_));
+        double* from = p.block(b->from, graph_);
+        double* to = p.block(b->to, graph_);
+        p.problem.AddResidualBlock(cost, nullptr, from, to);
         p.set_weight[id] = [cost](double w) { cost->set_weight(w); };
-        p.links.push_back({b->from, b->to});
+        p.links.push_back({from, to});
       } else if (const auto* prior = std::get_if<PriorFactor>(&entry.factor)) {
         auto* cost = new PriorCost(*prior);
         p.problem.AddResidualBlock(cost, nullptr, p.block(prior->key, graph_));
         p.set_weight[id] = [cost](double w) { cost->set_weight(w); };
         has_prior = true;
+      } else if (const auto* r = std::get_if<RangeFactor>(&entry.factor)) {
+        double* from = p.block(r->from, graph_);
+        double* to = p.block(r->to, graph_);
+        p.links.push_back({from, to});
+        if (r->bias) {
+          auto* cost = new RangeCost<true>(*r);
+          double* bias = p.scalar_block(*r->bias, graph_);
+          p.problem.AddResidualBlock(cost, nullptr, from, to, bias);
+          p.set_weight[id] = [cost](double w) { cost->set_weight(w); };
+          p.links.push_back({from, bias});
+          p.links.push_back({to, bias});
+        } else {
+          auto* cost = new RangeCost<false>(*r);
+          p.problem.AddResidualBlock(cost, nullptr, from, to);
+          p.set_weight[id] = [cost](double w) { cost->set_weight(w); };
+        }
       } else {
-        const auto& r = std::get<RangeFactor>(entry.factor);
-        auto* cost = new RangeCost(r);
-        p.problem.AddResidualBlock(cost, nullptr, p.block(r.from, graph_), p.block(r.to, graph_));
+        const auto& sp = std::get<ScalarPriorFactor>(entry.factor);
+        auto* cost = new ScalarPriorCost(sp);
+        p.problem.AddResidualBlock(cost, nullptr, p.scalar_block(sp.key, graph_));
         p.set_weight[id] = [cost](double w) { cost->set_weight(w); };
-        p.links.push_back({r.from, r.to});
       }
     }
     for (const auto& [key, pose] : graph_.poses()) p.block(key, graph_);  // unconstrained poses stay put
+    for (const auto& [key, value] : graph_.scalars()) p.scalar_block(key, graph_);
     for (const Key k : graph_.fixed()) p.problem.SetParameterBlockConstant(p.blocks.at(k).data());
     if (graph_.fixed().empty() && !has_prior && !graph_.poses().empty())
       p.problem.SetParameterBlockConstant(p.blocks.at(graph_.poses().begin()->first).data());
     p.order_blocks();
     if (options_.verbose)
-      std::fprintf(stderr, "lm problem: %d poses, %d factors, built in %.3f s\n", p.problem.NumParameterBlocks(),
-                   p.problem.NumResidualBlocks(),
+      std::fprintf(stderr, "lm problem: %zu poses, %zu scalars, %d factors, built in %.3f s\n", p.blocks.size(),
+                   p.scalar_blocks.size(), p.problem.NumResidualBlocks(),
                    std::chrono::duration<double>(std::chrono::steady_clock::now() - t_build).count());
   }
   Problem& p = *problem_;
   for (auto& [key, block] : p.blocks) block = to_block(graph_.pose(key));
+  for (auto& [key, value] : p.scalar_blocks) value = graph_.scalar(key);
   for (const auto& [id, entry] : graph_.factors()) {
     const auto it = p.set_weight.find(id);
     if (it != p.set_weight.end()) it->second(std::max(entry.weight, 0.0));
@@ -383,6 +437,7 @@ OptimizationSummary LevenbergMarquardt::optimize() {
                  s.postprocessor_time_in_seconds);
 
   for (const auto& [key, block] : p.blocks) graph_.set_pose(key, from_block(block.data()));
+  for (const auto& [key, value] : p.scalar_blocks) graph_.set_scalar(key, value);
   OptimizationSummary out;
   out.iterations = s.num_successful_steps + s.num_unsuccessful_steps;
   out.initial_cost = s.initial_cost;

@@ -11,8 +11,18 @@ namespace colrio::backend {
 std::vector<Key> factor_keys(const Factor& factor) {
   if (const auto* b = std::get_if<BetweenFactor>(&factor)) return {b->from, b->to};
   if (const auto* p = std::get_if<PriorFactor>(&factor)) return {p->key};
-  const auto& r = std::get<RangeFactor>(factor);
-  return {r.from, r.to};
+  if (const auto* r = std::get_if<RangeFactor>(&factor)) return {r->from, r->to};
+  return {};
+}
+
+std::optional<Key> factor_scalar(const Factor& factor) {
+  if (const auto* r = std::get_if<RangeFactor>(&factor)) return r->bias;
+  if (const auto* p = std::get_if<ScalarPriorFactor>(&factor)) return p->key;
+  return std::nullopt;
+}
+
+int factor_dimension(const Factor& factor) {
+  return std::holds_alternative<BetweenFactor>(factor) || std::holds_alternative<PriorFactor>(factor) ? 6 : 1;
 }
 
 void PoseGraph::insert(Key key, const Eigen::Isometry3d& pose) { poses_[key] = pose; }
@@ -29,9 +39,25 @@ void PoseGraph::set_pose(Key key, const Eigen::Isometry3d& pose) {
   it->second = pose;
 }
 
+void PoseGraph::insert_scalar(Key key, double value) { scalars_[key] = value; }
+
+double PoseGraph::scalar(Key key) const {
+  const auto it = scalars_.find(key);
+  if (it == scalars_.end()) throw std::out_of_range("PoseGraph: unknown scalar key " + std::to_string(key));
+  return it->second;
+}
+
+void PoseGraph::set_scalar(Key key, double value) {
+  const auto it = scalars_.find(key);
+  if (it == scalars_.end()) throw std::out_of_range("PoseGraph: unknown scalar key " + std::to_string(key));
+  it->second = value;
+}
+
 FactorId PoseGraph::add(const Factor& factor, bool known_inlier) {
   for (const Key k : factor_keys(factor))
     if (!contains(k)) throw std::out_of_range("PoseGraph::add: factor refers to unknown key " + std::to_string(k));
+  if (const auto s = factor_scalar(factor); s && !contains_scalar(*s))
+    throw std::out_of_range("PoseGraph::add: factor refers to unknown scalar key " + std::to_string(*s));
   // The solver takes square roots of these: reject what has none.
   auto positive_definite = [](const Matrix6d& m) { return Eigen::LLT<Matrix6d>(m).info() == Eigen::Success; };
   if (const auto* b = std::get_if<BetweenFactor>(&factor); b && !positive_definite(b->information))
@@ -40,6 +66,8 @@ FactorId PoseGraph::add(const Factor& factor, bool known_inlier) {
     throw std::invalid_argument("PoseGraph::add: prior factor information is not positive definite");
   if (const auto* r = std::get_if<RangeFactor>(&factor); r && !(r->variance > 0.0 && std::isfinite(r->range)))
     throw std::invalid_argument("PoseGraph::add: range factor needs a finite range and a positive variance");
+  if (const auto* p = std::get_if<ScalarPriorFactor>(&factor); p && !(p->variance > 0.0 && std::isfinite(p->mean)))
+    throw std::invalid_argument("PoseGraph::add: scalar prior needs a finite mean and a positive variance");
   const FactorId id = next_id_++;
   factors_.emplace(id, FactorEntry{factor, 1.0, known_inlier});
   return id;
@@ -66,8 +94,10 @@ double PoseGraph::squared_mahalanobis(FactorId id) const {
   const Factor& f = factor(id);
   if (const auto* b = std::get_if<BetweenFactor>(&f)) return b->squared_mahalanobis(pose(b->from), pose(b->to));
   if (const auto* p = std::get_if<PriorFactor>(&f)) return p->squared_mahalanobis(pose(p->key));
-  const auto& r = std::get<RangeFactor>(f);
-  return r.squared_mahalanobis(pose(r.from), pose(r.to));
+  if (const auto* r = std::get_if<RangeFactor>(&f))
+    return r->squared_mahalanobis(pose(r->from), pose(r->to), r->bias ? scalar(*r->bias) : 0.0);
+  const auto& s = std::get<ScalarPriorFactor>(f);
+  return s.squared_mahalanobis(scalar(s.key));
 }
 
 double PoseGraph::chi2() const {

@@ -455,7 +455,7 @@ SwarmMapper::RangeCheck SwarmMapper::check_ranges(const Trajectory& joining, con
     const std::size_t kj = nearest_keyframe(joining.stamps, r.stamp);
     double d = 1e300;
     for (const double a : along) d = std::min(d, std::abs(joining.travelled[kj] - a));
-    const double tolerance = 3.0 * std::sqrt(config_.range_sigma * config_.range_sigma +
+    const double tolerance = 3.0 * std::sqrt(unbiased_range_variance() +
                                              config_.range_gate_sigma * config_.range_gate_sigma +
                                              std::pow(config_.drift_per_metre * d, 2));
     residuals.push_back(
@@ -515,11 +515,25 @@ void SwarmMapper::place_ranges(MapperUpdate& update) {
     const Eigen::Vector3d arm_from = r.keyframe_T_body * antenna(r.robot);
     const Eigen::Vector3d arm_to = (peer->odom[kb].inverse() * *peer_body) * antenna(r.peer);
     RangeFactor f{make_key(from.id, r.keyframe_index), peer->key_at(kb), r.distance,
-                  config_.range_sigma * config_.range_sigma, arm_from, arm_to};
-    const double e = f.error(graph_.pose(f.from), graph_.pose(f.to));
+                  config_.range_sigma * config_.range_sigma, arm_from, arm_to, std::nullopt};
+    const auto pair = std::minmax(r.robot, r.peer);
+    const auto bias_key = range_bias_keys_.find(pair);
+    const double bias = bias_key != range_bias_keys_.end() ? graph_.scalar(bias_key->second) : 0.0;
+    const double e = f.error(graph_.pose(f.from), graph_.pose(f.to), bias);
     if (e * e / (f.variance + config_.range_gate_sigma * config_.range_gate_sigma) > gate) {
       ++counters_.ranges_gated;
       continue;
+    }
+    if (config_.range_bias_sigma > 0.0) {
+      if (bias_key == range_bias_keys_.end()) {  // the pair's first range: its bias, with its prior
+        const Key key = range_bias_keys_.size();
+        range_bias_keys_.emplace(pair, key);
+        graph_.insert_scalar(key, 0.0);
+        graph_.add(ScalarPriorFactor{key, 0.0, config_.range_bias_sigma * config_.range_bias_sigma}, true);
+        f.bias = key;
+      } else {
+        f.bias = bias_key->second;
+      }
     }
     range_factors_.push_back(graph_.add(f));
     range_slots_.insert(slot);
@@ -564,7 +578,7 @@ void SwarmMapper::try_align_by_ranges(Trajectory& joining, MapperUpdate& update)
     PosedRange p;
     p.range.time = r.stamp;
     p.range.range = r.distance;
-    p.range.variance = config_.range_sigma * config_.range_sigma;
+    p.range.variance = unbiased_range_variance();
     p.range.arm_reference = antenna(reference->robot);
     p.range.arm_peer = antenna(joining.robot);
     p.reference_world = *reference_world;
@@ -736,18 +750,25 @@ void SwarmMapper::write_g2o(const std::string& path) const {
   io::write_g2o(path, g);
 }
 
+std::map<std::pair<std::uint16_t, std::uint16_t>, double> SwarmMapper::range_biases() const {
+  std::map<std::pair<std::uint16_t, std::uint16_t>, double> out;
+  for (const auto& [pair, key] : range_bias_keys_) out[pair] = graph_.scalar(key);
+  return out;
+}
+
 void SwarmMapper::write_ranges_csv(const std::string& path) const {
   std::ofstream out(path);
   if (!out) throw std::runtime_error("cannot write '" + path + "'");
   out << "from_robot,from_index,to_robot,to_index,distance,arm_from_x,arm_from_y,arm_from_z,arm_to_x,arm_to_y,arm_to_z,"
-         "residual,weight\n";
+         "residual,weight,bias\n";
   for (const FactorId id : range_factors_) {
     const auto& f = std::get<RangeFactor>(graph_.factor(id));
+    const double bias = f.bias ? graph_.scalar(*f.bias) : 0.0;
     out << trajectories_[trajectory_of_key(f.from)]->robot << ',' << index_of_key(f.from) << ','
         << trajectories_[trajectory_of_key(f.to)]->robot << ',' << index_of_key(f.to) << ',' << f.range << ','
         << f.arm_from.x() << ',' << f.arm_from.y() << ',' << f.arm_from.z() << ',' << f.arm_to.x() << ','
-        << f.arm_to.y() << ',' << f.arm_to.z() << ',' << f.error(graph_.pose(f.from), graph_.pose(f.to)) << ','
-        << graph_.weight(id) << '\n';
+        << f.arm_to.y() << ',' << f.arm_to.z() << ',' << f.error(graph_.pose(f.from), graph_.pose(f.to), bias) << ','
+        << graph_.weight(id) << ',' << bias << '\n';
   }
 }
 

@@ -97,11 +97,12 @@ TEST(Factors, RangeJacobianMatchesNumericalWithLeverArms) {
     f.arm_to = Eigen::Vector3d(-0.3, 0.1, 0.05);
     const Eigen::Isometry3d Xi = random_pose(rng), Xj = random_pose(rng);
     Eigen::Matrix<double, 1, 6> Ji, Jj;
-    const double e = f.error(Xi, Xj, &Ji, &Jj);
-    EXPECT_NEAR(e, ((Xj * f.arm_to) - (Xi * f.arm_from)).norm() - f.range, 1e-12);
+    const double bias = 0.01 * trial - 0.1;
+    const double e = f.error(Xi, Xj, bias, &Ji, &Jj);
+    EXPECT_NEAR(e, ((Xj * f.arm_to) - (Xi * f.arm_from)).norm() + bias - f.range, 1e-12);
     auto wrap = [](double v) { return Eigen::Matrix<double, 1, 1>(v); };
-    const auto Ni = numerical_jacobian<1>([&](const Eigen::Isometry3d& X) { return wrap(f.error(X, Xj)); }, Xi);
-    const auto Nj = numerical_jacobian<1>([&](const Eigen::Isometry3d& X) { return wrap(f.error(Xi, X)); }, Xj);
+    const auto Ni = numerical_jacobian<1>([&](const Eigen::Isometry3d& X) { return wrap(f.error(X, Xj, bias)); }, Xi);
+    const auto Nj = numerical_jacobian<1>([&](const Eigen::Isometry3d& X) { return wrap(f.error(Xi, X, bias)); }, Xj);
     EXPECT_LT((Ji - Ni).cwiseAbs().maxCoeff(), 1e-6) << "trial " << trial;
     EXPECT_LT((Jj - Nj).cwiseAbs().maxCoeff(), 1e-6) << "trial " << trial;
   }

@@ -79,6 +79,23 @@ TEST(PoseGraph, WeightsFollowFactorIdsAfterRemoval) {
   bad_range.to = 1;
   bad_range.variance = 0.0;
   EXPECT_THROW(g.add(bad_range), std::invalid_argument);
+  // Scalar variables live in a key space of their own.
+  RangeFactor biased;
+  biased.from = 0;
+  biased.to = 1;
+  biased.range = 1.0;
+  biased.variance = 0.01;
+  biased.bias = 0;
+  EXPECT_THROW(g.add(biased), std::out_of_range);
+  EXPECT_THROW(g.add(ScalarPriorFactor{0, 0.0, 0.01}), std::out_of_range);
+  g.insert_scalar(0, 0.05);
+  const FactorId range_id = g.add(biased);
+  EXPECT_NEAR(g.squared_mahalanobis(range_id), std::pow(g.pose(1).translation().norm() + 0.05 - 1.0, 2) / 0.01, 1e-12);
+  EXPECT_THROW(g.add(ScalarPriorFactor{0, 0.0, 0.0}), std::invalid_argument);
+  EXPECT_THROW(g.add(ScalarPriorFactor{0, std::nan(""), 0.01}), std::invalid_argument);
+  EXPECT_NEAR(g.squared_mahalanobis(g.add(ScalarPriorFactor{0, 0.02, 0.01})), 0.03 * 0.03 / 0.01, 1e-15);
+  EXPECT_THROW(g.scalar(7), std::out_of_range);
+  EXPECT_THROW(g.set_scalar(7, 1.0), std::out_of_range);
 }
 
 TEST(ChiSquare, QuantilesMatchTables) {

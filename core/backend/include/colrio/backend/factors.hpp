@@ -7,6 +7,7 @@
 // - the between error is e = [Log(R_err); t_err] with (R_err, t_err) = Z^-1 X_i^-1 X_j, and
 //   chi2 = 1/2 e' Omega e, Omega in (rotation, translation) order.
 #include <cstdint>
+#include <optional>
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
@@ -54,8 +55,10 @@ struct PriorFactor {
   }
 };
 
-/// Distance between two points fixed on two bodies (antenna lever arms in body frames):
-/// e = |X_to * arm_to - X_from * arm_from| - range, with variance in m^2.
+/// Distance between two points fixed on two bodies (antenna lever arms in body frames), as a radio
+/// measures it: e = |X_to * arm_to - X_from * arm_from| + b - range, with variance in m^2. b is the
+/// pair's constant ranging bias (antenna delays, the same for every range of the pair): a scalar
+/// variable of the graph when `bias` names one, else zero. de/db = 1.
 struct RangeFactor {
   Key from = 0;
   Key to = 0;
@@ -63,13 +66,25 @@ struct RangeFactor {
   double variance = 1.0;
   Eigen::Vector3d arm_from = Eigen::Vector3d::Zero();
   Eigen::Vector3d arm_to = Eigen::Vector3d::Zero();
+  std::optional<Key> bias;  ///< scalar variable, see PoseGraph::insert_scalar
 
-  double error(const Eigen::Isometry3d& X_from, const Eigen::Isometry3d& X_to,
+  double error(const Eigen::Isometry3d& X_from, const Eigen::Isometry3d& X_to, double b = 0.0,
                Eigen::Matrix<double, 1, 6>* J_from = nullptr, Eigen::Matrix<double, 1, 6>* J_to = nullptr) const;
-  double squared_mahalanobis(const Eigen::Isometry3d& X_from, const Eigen::Isometry3d& X_to) const {
-    const double e = error(X_from, X_to);
+  double squared_mahalanobis(const Eigen::Isometry3d& X_from, const Eigen::Isometry3d& X_to, double b = 0.0) const {
+    const double e = error(X_from, X_to, b);
     return e * e / variance;
   }
+};
+
+/// Gaussian prior on a scalar variable x: e = x - mean, with variance. A range bias gets one from
+/// the radio's specified accuracy, which is what keeps it apart from the geometry.
+struct ScalarPriorFactor {
+  Key key = 0;
+  double mean = 0.0;
+  double variance = 1.0;
+
+  double error(double x) const { return x - mean; }
+  double squared_mahalanobis(double x) const { return error(x) * error(x) / variance; }
 };
 
 }  // namespace colrio::backend

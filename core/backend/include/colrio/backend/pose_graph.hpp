@@ -1,9 +1,11 @@
 #pragma once
-// A pose graph: pose variables by Key and factors by stable FactorId. Weights (for GNC), the
+// A pose graph: pose variables by Key, scalar variables (range biases) by Key in a key space of
+// their own, and factors by stable FactorId. Weights (for GNC), the
 // known-inlier flag and removal all refer to factor ids, never to positions in a container, so
 // removing a factor leaves every other factor's id and weight where it was.
 #include <cstdint>
 #include <map>
+#include <optional>
 #include <set>
 #include <variant>
 #include <vector>
@@ -13,7 +15,7 @@
 namespace colrio::backend {
 
 using FactorId = std::uint64_t;
-using Factor = std::variant<BetweenFactor, PriorFactor, RangeFactor>;
+using Factor = std::variant<BetweenFactor, PriorFactor, RangeFactor, ScalarPriorFactor>;
 
 struct FactorEntry {
   Factor factor;
@@ -33,8 +35,14 @@ class PoseGraph {
   void fix(Key key) { fixed_.insert(key); }
   void unfix(Key key) { fixed_.erase(key); }
   const std::set<Key>& fixed() const { return fixed_; }
+  /// Scalar variables, always free (a prior factor gives each its scale).
+  void insert_scalar(Key key, double value);  ///< adds or overwrites
+  bool contains_scalar(Key key) const { return scalars_.count(key) != 0; }
+  double scalar(Key key) const;  ///< throws std::out_of_range for an unknown key
+  void set_scalar(Key key, double value);
+  const std::map<Key, double>& scalars() const { return scalars_; }
 
-  // Factors. add() checks that the factor's keys exist (std::out_of_range) and that its information
+  // Factors. add() checks that the factor's pose and scalar keys exist (std::out_of_range) and that its information
   // is positive definite or its variance positive (std::invalid_argument), and returns a new id,
   // never reused.
   FactorId add(const Factor& factor, bool known_inlier = false);
@@ -59,11 +67,16 @@ class PoseGraph {
  private:
   std::map<Key, Eigen::Isometry3d> poses_;
   std::set<Key> fixed_;
+  std::map<Key, double> scalars_;
   std::map<FactorId, FactorEntry> factors_;
   FactorId next_id_ = 0;
 };
 
-/// Keys a factor touches (1 or 2).
+/// Pose keys a factor touches (0 to 2).
 std::vector<Key> factor_keys(const Factor& factor);
+/// The scalar variable a factor touches, if any.
+std::optional<Key> factor_scalar(const Factor& factor);
+/// Residual dimension: 6 for pose factors, 1 for ranges and scalar priors.
+int factor_dimension(const Factor& factor);
 
 }  // namespace colrio::backend

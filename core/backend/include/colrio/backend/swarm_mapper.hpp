@@ -128,7 +128,14 @@ struct SwarmMapperConfig {
   // Ranges.
   double min_range = 1.0;         ///< metres: closer ranges are dominated by antenna effects
   float min_quality = 0.5f;       ///< below: likely NLOS, dropped
-  double range_sigma = 0.15;      ///< metres, LOS noise plus bias per pair
+  /// Metres, one sigma: the LOS noise of one range, and the constant bias of each robot pair
+  /// (antenna delays; the radio's specified accuracy, LinkTrack's +-0.1 m). The graph estimates one
+  /// bias per pair, as a scalar variable with this prior (0: none estimated, ranges unbiased); the
+  /// alignment and the checks against a proposed frame, which do not, count it as noise.
+  /// Unmodelled, a pair's bias moved the drones of uav10_rings apart in height, where a range
+  /// hardly depends on the height difference.
+  double range_sigma = 0.10;
+  double range_bias_sigma = 0.10;
   double range_gate_sigma = 0.5;  ///< metres: estimate uncertainty added for the chi-square gate
   double range_gate_probability = 0.999;
   /// Seconds. Every range carries its measuring robot's body pose at the range time (keyframe
@@ -214,6 +221,8 @@ class SwarmMapper {
 
   std::vector<TrajectoryEstimate> estimates() const;
   const MapperCounters& counters() const { return counters_; }
+  /// The estimated range bias of each robot pair (lower id first) that has range factors.
+  std::map<std::pair<std::uint16_t, std::uint16_t>, double> range_biases() const;
   const PoseGraph& graph() const { return graph_; }
   /// The final graph (vertices by key, every factor of positive weight, fixed vertices).
   void write_g2o(const std::string& path) const;
@@ -261,6 +270,10 @@ class SwarmMapper {
   RangeCheck check_ranges(const Trajectory& joining, const Eigen::Isometry3d& world_T_odom,
                           const std::vector<double>& along, const Trajectory* reference = nullptr) const;
   Eigen::Isometry3d odom_pose(Key key) const;
+  /// A range's variance where its pair's bias is not estimated: noise and bias together.
+  double unbiased_range_variance() const {
+    return config_.range_sigma * config_.range_sigma + config_.range_bias_sigma * config_.range_bias_sigma;
+  }
 
   SwarmMapperConfig config_;
   PoseGraph graph_;
@@ -279,6 +292,7 @@ class SwarmMapper {
   std::set<std::tuple<std::size_t, std::size_t, std::uint32_t, std::size_t>> range_slots_;
   std::map<std::pair<std::size_t, std::size_t>, std::uint32_t> last_loop_query_;      // spacing
   std::vector<FactorId> range_factors_;
+  std::map<std::pair<std::uint16_t, std::uint16_t>, Key> range_bias_keys_;  // robot pair -> scalar key
   std::map<std::size_t, std::size_t> range_alignment_tried_;  // joining trajectory -> ranges at its last try
   IncrementalSolver solver_;
   double last_whole_solve_ms_ = 0.0;  // duration of the last whole-graph GNC-TLS
