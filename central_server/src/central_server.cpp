@@ -204,7 +204,7 @@ void CentralServer::backend_worker() {
   auto next = std::chrono::steady_clock::now();
   std::deque<backend::MapperKeyframe> keyframes;
   std::deque<backend::MapperRange> ranges;
-  std::size_t logged_loops = 0, logged_attempts = 0, logged_alignments = 0;
+  std::size_t logged_loops = 0;
   while (!workers_stop_) {
     std::this_thread::sleep_for(20ms);
     if (std::chrono::steady_clock::now() < next) continue;
@@ -220,14 +220,7 @@ void CentralServer::backend_worker() {
     const backend::MapperUpdate u = mapper_->update();
     for (const auto robot : u.newly_aligned) spdlog::info("back-end: robot {} joined the world frame", robot);
     const auto& c = mapper_->counters();
-    if (c.alignments + c.alignments_vetoed_by_ranges != logged_alignments) {
-      spdlog::info("back-end: loop alignment {}", c.last_alignment);
-      logged_alignments = c.alignments + c.alignments_vetoed_by_ranges;
-    }
-    if (c.range_alignment_attempts != logged_attempts) {
-      spdlog::info("back-end: range alignment {}", c.last_range_alignment);
-      logged_attempts = c.range_alignment_attempts;
-    }
+    for (const std::string& line : u.alignment_log) spdlog::info("back-end: {}", line);
     const std::size_t loops = c.intra_accepted + c.inter_accepted;
     if (loops != logged_loops || u.solve_ms > 500.0) {
       spdlog::info("back-end: {} keyframes, loops intra {} / inter {} accepted, {} / {} rejected, {} GNC outliers, "

@@ -72,6 +72,16 @@ class AlignmentProblem {
     return cost;
   }
 
+  // |residual| / sigma of each range at p.
+  std::vector<double> normalised_residuals(const Eigen::Vector4d& p) const {
+    const Eigen::Matrix3d Rz = Eigen::AngleAxisd(p[3], Eigen::Vector3d::UnitZ()).toRotationMatrix();
+    std::vector<double> out;
+    for (const RangeTerm& term : terms_)
+      out.push_back(std::abs((Rz * term.peer_antenna + p.head<3>() - term.reference_antenna).norm() - term.range) *
+                    term.inv_sigma);
+    return out;
+  }
+
   Eigen::Vector4d apply_step(const Eigen::Vector4d& p, const Eigen::Vector4d& delta) const {
     Eigen::Vector4d out = p + delta.cwiseProduct(mask_);
     out[3] = wrap_angle(out[3]);
@@ -222,7 +232,8 @@ RangeAlignment align_from_ranges(const std::vector<PosedRange>& ranges, const Ra
         "align_from_ranges: yaw_starts, translation_starts, max_iterations and refined_starts must be >= 1");
   if (options.coarse_ranges < 10) throw std::invalid_argument("align_from_ranges: coarse_ranges must be >= 10");
   if (!(options.cauchy_scale > 0.0) || !(options.distinct_probability > 0.0 && options.distinct_probability < 1.0) ||
-      !(options.min_information_eigenvalue >= 0.0) || !(options.min_cost_gap >= 0.0))
+      !(options.min_information_eigenvalue >= 0.0) || !(options.min_cost_gap >= 0.0) ||
+      !(options.max_median_residual_sigmas > 0.0))
     throw std::invalid_argument(
         "align_from_ranges: cauchy_scale must be > 0, distinct_probability in (0, 1), thresholds >= 0");
   if (options.known_z && !std::isfinite(*options.known_z))
@@ -325,6 +336,11 @@ RangeAlignment align_from_ranges(const std::vector<PosedRange>& ranges, const Ra
   result.xyz_yaw = best.p;
   result.world_T_odom = planar_yaw_transform(best.p);
   result.residual_rms_m = std::sqrt(sum_sq_m / static_cast<double>(terms.size()));
+  {
+    std::vector<double> normalised = problem.normalised_residuals(best.p);
+    std::nth_element(normalised.begin(), normalised.begin() + normalised.size() / 2, normalised.end());
+    result.median_residual_sigmas = normalised[normalised.size() / 2];
+  }
   const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eigen(information);
   result.min_information_eigenvalue = eigen.eigenvalues()[0];
   if (result.min_information_eigenvalue > 0.0) {
@@ -368,6 +384,9 @@ RangeAlignment align_from_ranges(const std::vector<PosedRange>& ranges, const Ra
                     std::to_string(options.min_ranges) + ")";
   } else if (!best.converged) {
     result.reason = "the best start did not converge in " + std::to_string(options.max_iterations) + " iterations";
+  } else if (!(result.median_residual_sigmas <= options.max_median_residual_sigmas)) {
+    result.reason = "poor fit: median |residual| " + std::to_string(result.median_residual_sigmas) +
+                    " sigma above " + std::to_string(options.max_median_residual_sigmas);
   } else if (!(result.min_information_eigenvalue >= options.min_information_eigenvalue)) {
     result.reason = "ill-conditioned: smallest information eigenvalue " +
                     std::to_string(result.min_information_eigenvalue) + " below " +

@@ -87,8 +87,8 @@ SwarmMapper::SwarmMapper(SwarmMapperConfig config)
       solver_(config_.solver) {
   if (config_.submap_neighbours < 0) throw std::invalid_argument("swarm mapper: submap_neighbours must be >= 0");
   if (!(config_.loop_sigma_m > 0.0) || !(config_.loop_sigma_rad > 0.0) || !(config_.loop_gate_sigma_m > 0.0) ||
-      !(config_.loop_gate_sigma_rad > 0.0) || !(config_.range_sigma > 0.0))
-    throw std::invalid_argument("swarm mapper: sigmas must be positive");
+      !(config_.loop_gate_sigma_rad > 0.0) || !(config_.range_sigma > 0.0) || !(config_.range_bias_sigma >= 0.0))
+    throw std::invalid_argument("swarm mapper: sigmas must be positive (range_bias_sigma may be 0)");
   if (config_.min_loops_to_align == 0) throw std::invalid_argument("swarm mapper: min_loops_to_align must be >= 1");
 }
 
@@ -361,6 +361,7 @@ void SwarmMapper::try_align(Trajectory& joining, MapperUpdate& update, Trajector
                              " ranges disagree (median |residual| " + std::to_string(check.median_residual) + " m)";
   if (!check.agrees(config_.min_ranges_to_veto)) {
     counters_.last_alignment += ": refused";
+    update.alignment_log.push_back("loop alignment " + counters_.last_alignment);
     std::vector<std::unique_ptr<Loop>> keep;
     std::vector<bool> in_clique(waiting_loops_.size(), false);
     for (const std::size_t c : clique) in_clique[hyps[c].loop] = true;
@@ -383,6 +384,7 @@ void SwarmMapper::try_align(Trajectory& joining, MapperUpdate& update, Trajector
     counters_.last_alignment += ", the world moves to robot " + std::to_string(new_root->robot);
     ++counters_.world_moves;
   }
+  update.alignment_log.push_back("loop alignment " + counters_.last_alignment);
   join_world(joining, world_T_odom, update);
   std::vector<bool> used(waiting_loops_.size(), false);
   for (const std::size_t c : clique) {
@@ -559,9 +561,18 @@ const SwarmMapper::Trajectory* SwarmMapper::peer_trajectory(const MapperRange& r
   return peer;
 }
 
+bool SwarmMapper::settled(const Trajectory& t, const MapperUpdate& update) const {
+  return t.aligned && std::find(update.newly_aligned.begin(), update.newly_aligned.end(), t.robot) ==
+                          update.newly_aligned.end();
+}
+
 void SwarmMapper::try_align_by_ranges(Trajectory& joining, MapperUpdate& update) {
   // Every range between `joining` and an aligned robot, with both ends' poses at its time: robots
-  // seen from different sides fix a frame that each alone leaves ill-conditioned.
+  // seen from different sides fix a frame that each alone leaves ill-conditioned. Only robots
+  // aligned before this update are references: one that just joined is where its own alignment
+  // put it, not yet solved with its ranges to everyone, and alignments chained through such
+  // robots compound their errors (on uav10_rings nine drones once joined in one update, the
+  // last with a residual rms of 8 m).
   std::vector<PosedRange> ranges;
   std::set<std::uint16_t> references;
   for (const MapperRange& r : pending_ranges_) {
@@ -571,7 +582,7 @@ void SwarmMapper::try_align_by_ranges(Trajectory& joining, MapperUpdate& update)
     const Trajectory* b = peer_trajectory(r);
     if (!b) continue;
     const Trajectory* reference = a == &joining ? b : b == &joining ? a : nullptr;
-    if (!reference || !reference->aligned) continue;
+    if (!reference || !settled(*reference, update)) continue;
     const auto reference_world = body_at(*reference, r.stamp, true);
     const auto joining_odom = body_at(joining, r.stamp, false);
     if (!reference_world || !joining_odom) continue;  // both ends sampled
@@ -602,7 +613,9 @@ void SwarmMapper::try_align_by_ranges(Trajectory& joining, MapperUpdate& update)
   // Robots moving at one height leave the z offset unobservable: then z = 0 (both odometry
   // frames start on the ground) is assumed, and loops or later ranges refine it in the graph.
   RangeAlignment a = align_from_ranges(ranges, config_.range_alignment);
+  std::string with_z;
   if (!a.accepted) {
+    with_z = "with z " + a.reason + "; ";
     RangeAlignmentOptions planar = config_.range_alignment;
     planar.known_z = 0.0;
     a = align_from_ranges(ranges, planar);
@@ -610,9 +623,12 @@ void SwarmMapper::try_align_by_ranges(Trajectory& joining, MapperUpdate& update)
   std::string to;
   for (const std::uint16_t r : references) to += (to.empty() ? "" : ", ") + std::to_string(r);
   counters_.last_range_alignment = "robot " + std::to_string(joining.robot) + " to robots " + to + " from " +
-                                   std::to_string(a.ranges_used) + " ranges: " + (a.accepted ? "accepted" : a.reason) +
-                                   " (residual rms " + std::to_string(a.residual_rms_m) + " m, cost gap " +
-                                   std::to_string(a.cost_gap) + ")";
+                                   std::to_string(a.ranges_used) + " ranges: " + with_z +
+                                   (with_z.empty() ? "" : "z = 0 ") + (a.accepted ? "accepted" : a.reason) +
+                                   " (residual rms " + std::to_string(a.residual_rms_m) + " m, median " +
+                                   std::to_string(a.median_residual_sigmas) + " sigma, reduced chi2 " +
+                                   std::to_string(a.reduced_chi2) + ", cost gap " + std::to_string(a.cost_gap) + ")";
+  update.alignment_log.push_back("range alignment " + counters_.last_range_alignment);
   if (!a.accepted) return;
   join_world(joining, a.world_T_odom, update);
   ++counters_.range_alignments;

@@ -275,6 +275,26 @@ TEST(RangeAlignment, ASecondReferenceResolvesTheMirrorAmbiguityOfTheFirst) {
   expect_recovered(align_from_ranges(posed, options), s.world_T_odom, sigma, true);
 }
 
+TEST(RangeAlignment, AMinimumThatLeavesMostRangesBeyondThreeSigmaIsRefused) {
+  // The curved scenario's ranges, with the reference's poses not where it was (its trajectory
+  // squeezed to half its size, as a reference misplaced by its own bad alignment would be): the
+  // best minimum is still well conditioned, but fits only a few ranges.
+  std::mt19937 rng(3);
+  const double sigma = 0.05;
+  Scenario s = curved_scenario(400, sigma, rng);
+  std::vector<PosedRange> posed;
+  for (const UwbRange& r : s.ranges) {
+    Eigen::Isometry3d reference = *interpolate_pose(s.reference_world, r.time);
+    posed.push_back({r, reference, *interpolate_pose(s.peer_odom, r.time)});
+  }
+  ASSERT_TRUE(align_from_ranges(posed).accepted);
+  for (PosedRange& p : posed) p.reference_world.translation() *= 0.5;
+  const RangeAlignment a = align_from_ranges(posed);
+  EXPECT_FALSE(a.accepted);
+  EXPECT_GT(a.median_residual_sigmas, RangeAlignmentOptions{}.max_median_residual_sigmas);
+  EXPECT_NE(a.reason.find("poor fit"), std::string::npos) << a.reason;
+}
+
 TEST(RangeAlignment, PosedRangesWithNonFinitePosesAreSkippedAsInvalid) {
   std::mt19937 rng(3);
   Scenario s = curved_scenario(100, 0.05, rng);

@@ -87,6 +87,11 @@ struct RangeAlignmentOptions {
   /// normalised residuals, divided by the reduced chi2 when that exceeds 1 so that understated
   /// variances do not inflate it): 2 ln(1e4), i.e. the second is at most 1e-4 times as likely.
   double min_cost_gap = 18.42;
+  /// The median |residual| / sigma at the best minimum at most this. Half the ranges beyond it
+  /// is a model that does not fit (a reference robot misplaced, odometry far off), however well
+  /// conditioned and unambiguous the minimum: the robust loss would otherwise accept it, having
+  /// discounted the ranges that show it. Gaussian residuals have a median of 0.67 sigma.
+  double max_median_residual_sigmas = 3.0;
 };
 
 struct RangeAlignment {
@@ -99,6 +104,7 @@ struct RangeAlignment {
   Eigen::Matrix4d covariance = Eigen::Matrix4d::Zero();
   double min_information_eigenvalue = 0.0;  ///< of the estimated DoF, same scaling
   double residual_rms_m = 0.0;              ///< of |predicted| - measured over the used ranges
+  double median_residual_sigmas = 0.0;      ///< median of |predicted - measured| / sigma
   double reduced_chi2 = 0.0;                ///< robust cost / (used ranges - dof)
   double cost = 0.0;                        ///< robust cost of the best minimum
   /// Scaled cost difference to the best distinct second minimum; infinity if none was found.

@@ -187,6 +187,7 @@ struct MapperUpdate {
   double solve_ms = 0.0, loops_ms = 0.0;
   std::size_t new_loops = 0, new_ranges = 0;
   std::vector<std::uint16_t> newly_aligned;  ///< robots whose frame was fixed in this update
+  std::vector<std::string> alignment_log;    ///< every alignment attempt of this update, with its figures
 };
 
 struct TrajectoryEstimate {
@@ -240,6 +241,8 @@ class SwarmMapper {
   void accept_loop(const Loop& loop, MapperUpdate& update);
   Matrix6d loop_information(const Matrix6d& verifier_covariance) const;
   std::optional<Loop> verify(Key query, Key candidate, double yaw, float lateral);
+  /// Aligned before this update (so its poses have been solved with its factors).
+  bool settled(const Trajectory& t, const MapperUpdate& update) const;
   /// Aligns `joining` by a consistent set of its loops with aligned trajectories, or, given
   /// `new_root` (unaligned, while the world holds one trajectory alone), with `new_root`, which then
   /// becomes the world in the lone trajectory's place.
