@@ -116,6 +116,7 @@ int run_graph_check(int argc, char** argv) {
   std::string server, gt_dir;
   double loop_scale = 1.0, odometry_scale = 1.0, range_scale = 1.0;
   bool no_ranges = false, no_inter = false;
+  double bias_sigma = backend::SwarmMapperConfig{}.range_bias_sigma;
   app.add_option("--server", server, "central_server output directory (graph.g2o, keyframes.csv, ranges.csv)")
       ->required();
   app.add_option("--gt", gt_dir, "ground-truth directory with robot_N.tum")->required();
@@ -127,6 +128,8 @@ int run_graph_check(int argc, char** argv) {
       ->check(CLI::PositiveNumber);
   app.add_flag("--no-ranges", no_ranges, "re-solve without the range factors");
   app.add_flag("--no-inter", no_inter, "re-solve without the inter-robot loops");
+  app.add_option("--bias-sigma", bias_sigma, "prior sigma (m) of each robot pair's range bias in the re-solve (0: none)")
+      ->check(CLI::NonNegativeNumber);
   CLI11_PARSE(app, argc, argv);
 
   return bench::run_and_print("graph-check", [&]() -> nlohmann::json {
@@ -201,12 +204,12 @@ int run_graph_check(int argc, char** argv) {
       by_pair[pair].push_back(e);
       if (f.size() >= 14) estimated_bias[pair] = std::stod(f[13]);
       if (no_ranges) continue;
-      if (mapper.range_bias_sigma > 0.0) {  // the resolve estimates each pair's bias, like the server
+      if (bias_sigma > 0.0) {  // the resolve estimates each pair's bias, like the server
         const auto [it, first] = bias_keys.emplace(pair, static_cast<Key>(bias_keys.size()));
         const Key key = it->second;
         if (first) {
           graph.insert_scalar(key, 0.0);
-          graph.add(backend::ScalarPriorFactor{key, 0.0, mapper.range_bias_sigma * mapper.range_bias_sigma}, true);
+          graph.add(backend::ScalarPriorFactor{key, 0.0, bias_sigma * bias_sigma}, true);
         }
         r.bias = key;
       }
@@ -231,7 +234,7 @@ int run_graph_check(int argc, char** argv) {
     out["ate_file_m"] = ate_file;
     out["ate_resolved_m"] = ate_resolved;
     out["resolve"] = {{"loop_scale", loop_scale}, {"odometry_scale", odometry_scale}, {"range_scale", range_scale},
-                      {"ranges", !no_ranges}, {"inter_loops", !no_inter}, {"message", s.message}};
+                      {"ranges", !no_ranges}, {"bias_sigma", bias_sigma}, {"inter_loops", !no_inter}, {"message", s.message}};
     return out;
   });
 }

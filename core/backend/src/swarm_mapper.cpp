@@ -457,7 +457,7 @@ SwarmMapper::RangeCheck SwarmMapper::check_ranges(const Trajectory& joining, con
     const std::size_t kj = nearest_keyframe(joining.stamps, r.stamp);
     double d = 1e300;
     for (const double a : along) d = std::min(d, std::abs(joining.travelled[kj] - a));
-    const double tolerance = 3.0 * std::sqrt(unbiased_range_variance() +
+    const double tolerance = 3.0 * std::sqrt(config_.range_sigma * config_.range_sigma +
                                              config_.range_gate_sigma * config_.range_gate_sigma +
                                              std::pow(config_.drift_per_metre * d, 2));
     residuals.push_back(
@@ -589,7 +589,7 @@ void SwarmMapper::try_align_by_ranges(Trajectory& joining, MapperUpdate& update)
     PosedRange p;
     p.range.time = r.stamp;
     p.range.range = r.distance;
-    p.range.variance = unbiased_range_variance();
+    p.range.variance = config_.range_sigma * config_.range_sigma;
     p.range.arm_reference = antenna(reference->robot);
     p.range.arm_peer = antenna(joining.robot);
     p.reference_world = *reference_world;

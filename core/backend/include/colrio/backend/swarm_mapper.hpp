@@ -128,13 +128,17 @@ struct SwarmMapperConfig {
   // Ranges.
   double min_range = 1.0;         ///< metres: closer ranges are dominated by antenna effects
   float min_quality = 0.5f;       ///< below: likely NLOS, dropped
-  /// Metres, one sigma: the LOS noise of one range, and the constant bias of each robot pair
-  /// (antenna delays; the radio's specified accuracy, LinkTrack's +-0.1 m). The graph estimates one
-  /// bias per pair, as a scalar variable with this prior (0: none estimated, ranges unbiased); the
-  /// alignment and the checks against a proposed frame, which do not, count it as noise.
-  /// Unmodelled, a pair's bias moved the drones of uav10_rings apart in height, where a range
-  /// hardly depends on the height difference.
-  double range_sigma = 0.10;
+  /// Metres, one sigma. range_sigma: of one range factor. The LOS noise is 0.10 m, but the loops
+  /// and the odometry are stated looser than they are (`colrio_bench graph-check` on ugv3_campus:
+  /// normalised error per dof 0.07 and 0.34 at the truth), so ranges stated at their own noise
+  /// outweigh them: one campus graph re-solved with its ranges at 0.10 m gave 0.042 m, at 0.15 m
+  /// 0.028 m (docs/BENCHMARKS.md, 2026-12-22).
+  /// range_bias_sigma: the constant bias of each robot pair (antenna delays; the radio's specified
+  /// accuracy, LinkTrack's +-0.1 m), estimated in the graph as a scalar variable with this prior
+  /// (0: none, ranges unbiased). Unmodelled, the pair biases moved the drones of uav10_rings apart
+  /// in height, where a range hardly depends on the height difference. The alignment and the
+  /// checks against a proposed frame do not estimate biases and take range_sigma as it is.
+  double range_sigma = 0.15;
   double range_bias_sigma = 0.10;
   double range_gate_sigma = 0.5;  ///< metres: estimate uncertainty added for the chi-square gate
   double range_gate_probability = 0.999;
@@ -273,10 +277,6 @@ class SwarmMapper {
   RangeCheck check_ranges(const Trajectory& joining, const Eigen::Isometry3d& world_T_odom,
                           const std::vector<double>& along, const Trajectory* reference = nullptr) const;
   Eigen::Isometry3d odom_pose(Key key) const;
-  /// A range's variance where its pair's bias is not estimated: noise and bias together.
-  double unbiased_range_variance() const {
-    return config_.range_sigma * config_.range_sigma + config_.range_bias_sigma * config_.range_bias_sigma;
-  }
 
   SwarmMapperConfig config_;
   PoseGraph graph_;
