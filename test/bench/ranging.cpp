@@ -60,6 +60,9 @@ int run_ranging(int argc, char** argv) {
   app.add_option("--odometry-information-scale", options.odometry_information_scale,
                  "multiplies the file's odometry information (1: as given)")
       ->check(CLI::PositiveNumber);
+  app.add_option("--range-bias-sigma", options.range_bias_sigma,
+                 "estimate a range bias per robot pair with this prior sigma in metres (0: none)")
+      ->check(CLI::NonNegativeNumber);
   app.add_flag("--estimate-odometry-scale", options.estimate_odometry_scale,
                "estimate that scale so that the a-posteriori variance factor is 1 (ranges as stated)");
   CLI11_PARSE(app, argc, argv);
@@ -142,6 +145,11 @@ int run_ranging(int argc, char** argv) {
     out["variance_factor"] = result.variance_factor;
     out["odometry_information_scale"] = result.odometry_information_scale;
     out["scale_iterations"] = result.scale_iterations;
+    out["range_bias_sigma"] = options.range_bias_sigma;
+    nlohmann::json biases = nlohmann::json::object();
+    for (const auto& [pair, bias] : result.range_biases)
+      biases[robots[pair.first].name + "-" + robots[pair.second].name] = bias;
+    out["range_biases_m"] = biases;
     out["gnc_outer_iterations"] = result.gnc.outer_iterations;
     out["lm_iterations"] = result.gnc.lm_iterations;
     out["alignment_s"] = result.alignment_s;

@@ -183,6 +183,7 @@ JointRangingResult solve_joint_ranging(const RangingProblem& problem, const Join
 
   // 2. The joint graph over the aligned robots, its odometry information times `scale`.
   const auto t_solve = std::chrono::steady_clock::now();
+  const auto pair_key = [n](std::size_t a, std::size_t b) { return static_cast<Key>(std::min(a, b) * n + std::max(a, b)); };
   const auto build_graph = [&](double scale, const std::vector<std::vector<Eigen::Isometry3d>>& poses,
                                std::vector<FactorId>* range_ids) {
     PoseGraph graph;
@@ -223,6 +224,14 @@ JointRangingResult solve_joint_ranging(const RangingProblem& problem, const Join
       f.variance = r.range.variance;
       f.arm_from = antenna_in_node(problem.robots[r.robot_from], r.node_from, r.range.time, r.range.arm_reference);
       f.arm_to = antenna_in_node(problem.robots[r.robot_to], r.node_to, r.range.time, r.range.arm_peer);
+      if (options.range_bias_sigma > 0.0) {
+        const Key bias = pair_key(r.robot_from, r.robot_to);
+        if (!graph.contains_scalar(bias)) {
+          graph.insert_scalar(bias, 0.0);
+          graph.add(ScalarPriorFactor{bias, 0.0, options.range_bias_sigma * options.range_bias_sigma}, true);
+        }
+        f.bias = bias;
+      }
       const FactorId id = graph.add(f, false);
       if (range_ids) range_ids->push_back(id);
     }
@@ -245,13 +254,15 @@ JointRangingResult solve_joint_ranging(const RangingProblem& problem, const Join
       if (const auto* b = std::get_if<BetweenFactor>(&entry.factor)) {
         ++between_factors;
         out.odometry_squared_mahalanobis += b->squared_mahalanobis(graph.pose(b->from), graph.pose(b->to));
-      } else if (std::holds_alternative<RangeFactor>(entry.factor) && entry.weight > 0.0) {
-        ++inlier_ranges;
+      } else if ((std::holds_alternative<RangeFactor>(entry.factor) && entry.weight > 0.0) ||
+                 std::holds_alternative<ScalarPriorFactor>(entry.factor)) {
+        ++inlier_ranges;  // a bias prior counts as one observation of its bias, as a range does of its pair
         out.range_squared_mahalanobis += graph.squared_mahalanobis(id);
       }
     }
     const double observations = 3.0 * static_cast<double>(between_factors) + static_cast<double>(inlier_ranges);
-    const double parameters = 3.0 * static_cast<double>(graph.poses().size()) - 3.0;
+    const double parameters =
+        3.0 * static_cast<double>(graph.poses().size()) - 3.0 + static_cast<double>(graph.scalars().size());
     out.redundancy = observations - parameters;
     out.variance_factor = out.redundancy > 0.0
                               ? (out.odometry_squared_mahalanobis + out.range_squared_mahalanobis) / out.redundancy
@@ -290,6 +301,8 @@ JointRangingResult solve_joint_ranging(const RangingProblem& problem, const Join
   result.rejected_ranges = result.gnc.outliers.size();
   fill_variance_factor(graph, result);
   result.estimate = read_poses(graph);
+  for (const auto& [key, value] : graph.scalars())
+    result.range_biases.push_back({{static_cast<std::size_t>(key / n), static_cast<std::size_t>(key % n)}, value});
   result.solve_s = seconds_since(t_solve);
   return result;
 }

@@ -546,6 +546,16 @@ TEST(JointRanging, TiersFourRobotsAlignedWithFusedAteBelowSixCentimetres) {
     sse += (R * (estimate[i].head<2>() - mean_e) + mean_t - truth[i].head<2>()).squaredNorm();
   const double ate = std::sqrt(sse / static_cast<double>(estimate.size()));
   EXPECT_LT(ate, 0.06);
+
+  // With a bias per robot pair (as the central server estimates them): one per pair that ranges,
+  // each within a few sigma of its prior, and the redundancy unchanged (a bias and its prior add
+  // one parameter and one observation). On this run the biases do not help: docs/BENCHMARKS.md.
+  JointRangingOptions biased;
+  biased.range_bias_sigma = 0.1;
+  const JointRangingResult with_bias = solve_joint_ranging(problem, biased);
+  EXPECT_EQ(with_bias.range_biases.size(), 6u);
+  for (const auto& [pair, bias] : with_bias.range_biases) EXPECT_LT(std::abs(bias), 0.3);
+  EXPECT_DOUBLE_EQ(with_bias.redundancy, result.redundancy);
 }
 
 }  // namespace

@@ -64,6 +64,9 @@ struct JointRangingOptions {
   /// odometry's; the ranges' is the reference). Several plain LM solves before the GNC run.
   bool estimate_odometry_scale = false;
   int max_scale_iterations = 8;
+  /// Metres: each robot pair's constant range bias estimated in the joint graph with this prior
+  /// sigma, as the central server does (SwarmMapperConfig::range_bias_sigma); 0: ranges unbiased.
+  double range_bias_sigma = 0.0;
   /// Stop when |log(variance factor)| is below this: 5%, about twice the factor's own standard
   /// deviation sqrt(2 / redundancy) at the few thousand redundant ranges of a run like TIERS.
   double variance_factor_tolerance = 0.05;
@@ -87,6 +90,8 @@ struct JointRangingResult {
   double redundancy = 0.0;
   double variance_factor = 0.0;
   double odometry_information_scale = 1.0;  ///< the one used (given or estimated)
+  /// Estimated range bias per robot pair (lower robot index first), with range_bias_sigma > 0.
+  std::vector<std::pair<std::pair<std::size_t, std::size_t>, double>> range_biases;
   int scale_iterations = 0;                 ///< solves of the scale estimation
   double alignment_s = 0.0;
   double solve_s = 0.0;
