@@ -33,18 +33,18 @@ Eigen::Isometry3d at(double x, double y, double z) {
   return T;
 }
 
-// Robot 0 holds still at key 0 (fixed); robot 1's poses (keys 1..n) are fixed on a half circle
-// on one side of it, at several heights, and range to it. From one side only, ranges that read
+// Robot 0 is one free pose at key 0 (truly at the origin); robot 1's poses (keys 1..36) are fixed
+// on a half circle on one side of it, at several heights, and range to it. From one side only, ranges that read
 // too long push robot 0 away from them, and the bias and that push differ in how they grow with
 // the bearing (a bias is the same along every bearing, a shift along x is not).
-PoseGraph half_circle(bool estimate_bias, double prior_sigma = 0.1) {
+PoseGraph half_circle(bool estimate_bias) {
   PoseGraph g;
   g.insert(0, at(0.4, 0.3, 0.2));  // robot 0's initial guess, off the truth (the origin)
   std::mt19937 rng(3);
   std::normal_distribution<double> noise(0.0, kNoise);
   if (estimate_bias) {
     g.insert_scalar(kBiasKey, 0.0);
-    g.add(ScalarPriorFactor{kBiasKey, 0.0, prior_sigma * prior_sigma}, true);
+    g.add(ScalarPriorFactor{kBiasKey, 0.0, 0.1 * 0.1}, true);
   }
   for (int k = 1; k <= 36; ++k) {
     const double bearing = -M_PI / 2 + M_PI * (k - 1) / 35.0;

@@ -42,9 +42,9 @@ class PoseGraph {
   void set_scalar(Key key, double value);
   const std::map<Key, double>& scalars() const { return scalars_; }
 
-  // Factors. add() checks that the factor's pose and scalar keys exist (std::out_of_range) and that its information
-  // is positive definite or its variance positive (std::invalid_argument), and returns a new id,
-  // never reused.
+  // Factors. add() checks that the factor's pose and scalar keys exist (std::out_of_range) and
+  // that its information is positive definite or its variance positive (std::invalid_argument),
+  // and returns a new id, never reused.
   FactorId add(const Factor& factor, bool known_inlier = false);
   void remove(FactorId id);  ///< throws std::out_of_range for an unknown id
   bool contains_factor(FactorId id) const { return factors_.count(id) != 0; }

@@ -16,7 +16,8 @@
 //                 a local solve around it (incremental_solver.hpp; the whole graph again when a
 //                 robot joins). Ranges are gated (minimum range, signal quality, chi-square
 //                 against the current estimate) and thinned to one per robot pair and pair of
-//                 keyframes.
+//                 keyframes; each robot pair's constant range bias is a scalar variable of the
+//                 graph. Range alignments use only robots aligned before the update.
 //   finish:       a last update and GNC-TLS over the whole graph.
 //
 // Keys: trajectory t (a robot session; a robot that restarts gets a new one) and keyframe index i
