@@ -206,12 +206,8 @@ int run_graph_check(int argc, char** argv) {
       if (no_ranges) continue;
       if (bias_sigma > 0.0) {  // the resolve estimates each pair's bias, like the server
         const auto [it, first] = bias_keys.emplace(pair, static_cast<Key>(bias_keys.size()));
-        const Key key = it->second;
-        if (first) {
-          graph.insert_scalar(key, 0.0);
-          graph.add(backend::ScalarPriorFactor{key, 0.0, bias_sigma * bias_sigma}, true);
-        }
-        r.bias = key;
+        if (first) graph.add_scalar_with_prior(it->second, 0.0, bias_sigma * bias_sigma);
+        r.bias = it->second;
       }
       graph.add(r);
     }

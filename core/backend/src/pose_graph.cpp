@@ -41,6 +41,11 @@ void PoseGraph::set_pose(Key key, const Eigen::Isometry3d& pose) {
 
 void PoseGraph::insert_scalar(Key key, double value) { scalars_[key] = value; }
 
+FactorId PoseGraph::add_scalar_with_prior(Key key, double mean, double variance) {
+  insert_scalar(key, mean);
+  return add(ScalarPriorFactor{key, mean, variance}, /*known_inlier=*/true);
+}
+
 double PoseGraph::scalar(Key key) const {
   const auto it = scalars_.find(key);
   if (it == scalars_.end()) throw std::out_of_range("PoseGraph: unknown scalar key " + std::to_string(key));

@@ -226,10 +226,8 @@ JointRangingResult solve_joint_ranging(const RangingProblem& problem, const Join
       f.arm_to = antenna_in_node(problem.robots[r.robot_to], r.node_to, r.range.time, r.range.arm_peer);
       if (options.range_bias_sigma > 0.0) {
         const Key bias = pair_key(r.robot_from, r.robot_to);
-        if (!graph.contains_scalar(bias)) {
-          graph.insert_scalar(bias, 0.0);
-          graph.add(ScalarPriorFactor{bias, 0.0, options.range_bias_sigma * options.range_bias_sigma}, true);
-        }
+        if (!graph.contains_scalar(bias))
+          graph.add_scalar_with_prior(bias, 0.0, options.range_bias_sigma * options.range_bias_sigma);
         f.bias = bias;
       }
       const FactorId id = graph.add(f, false);

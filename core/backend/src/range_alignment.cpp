@@ -235,7 +235,8 @@ RangeAlignment align_from_ranges(const std::vector<PosedRange>& ranges, const Ra
       !(options.min_information_eigenvalue >= 0.0) || !(options.min_cost_gap >= 0.0) ||
       !(options.max_median_residual_sigmas > 0.0))
     throw std::invalid_argument(
-        "align_from_ranges: cauchy_scale must be > 0, distinct_probability in (0, 1), thresholds >= 0");
+        "align_from_ranges: cauchy_scale and max_median_residual_sigmas must be > 0, distinct_probability in "
+        "(0, 1), the other thresholds >= 0");
   if (options.known_z && !std::isfinite(*options.known_z))
     throw std::invalid_argument("align_from_ranges: known_z is not finite");
   if (previous && !previous->allFinite()) throw std::invalid_argument("align_from_ranges: previous is not finite");

@@ -530,8 +530,7 @@ void SwarmMapper::place_ranges(MapperUpdate& update) {
       if (bias_key == range_bias_keys_.end()) {  // the pair's first range: its bias, with its prior
         const Key key = range_bias_keys_.size();
         range_bias_keys_.emplace(pair, key);
-        graph_.insert_scalar(key, 0.0);
-        graph_.add(ScalarPriorFactor{key, 0.0, config_.range_bias_sigma * config_.range_bias_sigma}, true);
+        graph_.add_scalar_with_prior(key, 0.0, config_.range_bias_sigma * config_.range_bias_sigma);
         f.bias = key;
       } else {
         f.bias = bias_key->second;

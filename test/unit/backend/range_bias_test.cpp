@@ -43,8 +43,7 @@ PoseGraph half_circle(bool estimate_bias) {
   std::mt19937 rng(3);
   std::normal_distribution<double> noise(0.0, kNoise);
   if (estimate_bias) {
-    g.insert_scalar(kBiasKey, 0.0);
-    g.add(ScalarPriorFactor{kBiasKey, 0.0, 0.1 * 0.1}, true);
+    g.add_scalar_with_prior(kBiasKey, 0.0, 0.1 * 0.1);
   }
   for (int k = 1; k <= 36; ++k) {
     const double bearing = -M_PI / 2 + M_PI * (k - 1) / 35.0;
@@ -82,8 +81,7 @@ TEST(RangeBias, ThePriorHoldsABiasTheGeometryCannotTellFromThePose) {
   auto one_bearing = [](double prior_sigma) {
     PoseGraph g;
     g.insert(0, Eigen::Isometry3d::Identity());
-    g.insert_scalar(kBiasKey, 0.0);
-    g.add(ScalarPriorFactor{kBiasKey, 0.0, prior_sigma * prior_sigma}, true);
+    g.add_scalar_with_prior(kBiasKey, 0.0, prior_sigma * prior_sigma);
     for (int k = 1; k <= 10; ++k) {
       g.insert(k, at(5.0 + k, 0.0, 0.0));
       g.fix(k);

@@ -37,6 +37,8 @@ class PoseGraph {
   const std::set<Key>& fixed() const { return fixed_; }
   /// Scalar variables, always free (a prior factor gives each its scale).
   void insert_scalar(Key key, double value);  ///< adds or overwrites
+  /// A new scalar variable at `mean` with its Gaussian prior (a known inlier); returns the prior's id.
+  FactorId add_scalar_with_prior(Key key, double mean, double variance);
   bool contains_scalar(Key key) const { return scalars_.count(key) != 0; }
   double scalar(Key key) const;  ///< throws std::out_of_range for an unknown key
   void set_scalar(Key key, double value);
