@@ -416,7 +416,10 @@ void CentralServer::write_outputs() {
                         {"world_moves", mc.world_moves},
                         {"range_alignment_attempts", mc.range_alignment_attempts},
                         {"solves", mc.solves},
-                        {"whole_graph_solves", mc.whole_graph_solves}};
+                        {"whole_graph_solves", mc.whole_graph_solves},
+                        {"odometry_information_scale", mc.odometry_information_scale},
+                        {"loop_information_scale", mc.loop_information_scale},
+                        {"noise_calibration_failures", mc.noise_calibration_failures}};
   nlohmann::json biases = nlohmann::json::object();  // "a-b": metres, what a range of the pair reads too long
   for (const auto& [pair, bias] : mapper_->range_biases())
     biases[std::to_string(pair.first) + "-" + std::to_string(pair.second)] = bias;

@@ -9,6 +9,7 @@
 // Input: the server's output directory (graph.g2o, keyframes.csv, ranges.csv) and the dataset's
 // ground_truth directory (robot_N.tum).
 #include <CLI/CLI.hpp>
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <iostream>
@@ -23,6 +24,7 @@
 #include "colrio/backend/pose_graph.hpp"
 #include "colrio/backend/range_alignment.hpp"
 #include "colrio/backend/swarm_mapper.hpp"
+#include "colrio/backend/variance_components.hpp"
 #include "colrio/eval/alignment.hpp"
 #include "colrio/geometry/so3.hpp"
 #include "colrio/io/g2o.hpp"
@@ -116,6 +118,8 @@ int run_graph_check(int argc, char** argv) {
   std::string server, gt_dir;
   double loop_scale = 1.0, odometry_scale = 1.0, range_scale = 1.0;
   bool no_ranges = false, no_inter = false;
+  int vce_rounds = 0;
+  std::vector<std::string> vce_classes{"odometry", "loops"};  // the server's (SwarmMapperConfig::calibrate_noise)
   double bias_sigma = backend::SwarmMapperConfig{}.range_bias_sigma;
   app.add_option("--server", server, "central_server output directory (graph.g2o, keyframes.csv, ranges.csv)")
       ->required();
@@ -130,6 +134,14 @@ int run_graph_check(int argc, char** argv) {
   app.add_flag("--no-inter", no_inter, "re-solve without the inter-robot loops");
   app.add_option("--bias-sigma", bias_sigma, "prior sigma (m) of each robot pair's range bias in the re-solve (0: none)")
       ->check(CLI::NonNegativeNumber);
+  app.add_option("--vce", vce_rounds,
+                 "after the re-solve, this many rounds of variance-component estimation, each re-scaling the "
+                 "classes of --vce-classes and solving again")
+      ->check(CLI::NonNegativeNumber);
+  app.add_option("--vce-classes", vce_classes,
+                 "classes whose noise --vce estimates (default: odometry loops, as the server does); "
+                 "odometry_per_robot splits the odometry by robot")
+      ->check(CLI::IsMember({"odometry", "odometry_per_robot", "loops", "ranges"}));
   CLI11_PARSE(app, argc, argv);
 
   return bench::run_and_print("graph-check", [&]() -> nlohmann::json {
@@ -155,6 +167,15 @@ int run_graph_check(int argc, char** argv) {
 
     // Each factor's error at the true poses, by class.
     std::map<std::string, ClassStats> stats;
+    std::map<backend::FactorId, std::string> group_name;  // --vce class of each re-solved factor
+    auto has = [&](const char* c) { return std::find(vce_classes.begin(), vce_classes.end(), c) != vce_classes.end(); };
+    // A factor's --vce class by its class here ("" : taken as stated).
+    auto vce_group = [&](const std::string& cls, std::uint16_t robot) -> std::string {
+      if (cls == "odometry")
+        return has("odometry_per_robot") ? "odometry_" + std::to_string(robot) : has("odometry") ? "odometry" : "";
+      if (cls == "range") return has("ranges") ? "ranges" : "";
+      return has("loops") ? "loops" : "";
+    };
     std::map<std::set<Key>, bool> consecutive;  // (a, b) adjacent in one trajectory
     for (auto it = truth.begin(); it != truth.end(); ++it) {
       const auto next = std::next(it);
@@ -174,7 +195,8 @@ int run_graph_check(int argc, char** argv) {
       s.stated_sigma_m.push_back(std::sqrt(cov.bottomRightCorner<3, 3>().trace() / 3.0));
       const double scale = cls == "odometry" ? odometry_scale : loop_scale;
       if (cls == "inter_loop" && no_inter) continue;
-      graph.add(backend::BetweenFactor{e.from, e.to, e.measurement, scale * e.information}, cls != "inter_loop");
+      const auto id = graph.add(backend::BetweenFactor{e.from, e.to, e.measurement, scale * e.information}, cls != "inter_loop");
+      group_name[id] = vce_group(cls, keyframes.at(e.from).robot);
     }
 
     // Ranges: residual at the true poses, per robot pair (a constant per pair is a bias).
@@ -209,7 +231,7 @@ int run_graph_check(int argc, char** argv) {
         if (first) graph.add_scalar_with_prior(it->second, 0.0, bias_sigma * bias_sigma);
         r.bias = it->second;
       }
-      graph.add(r);
+      group_name[graph.add(r)] = vce_group("range", ra);
     }
     nlohmann::json pairs;
     for (const auto& [pair, v] : by_pair) {
@@ -224,11 +246,39 @@ int run_graph_check(int argc, char** argv) {
     const backend::OptimizationSummary s = backend::optimize(graph);
     const double ate_resolved = joint_ate(graph, truth);
 
+    nlohmann::json vce = nlohmann::json::array();
+    std::vector<std::string> names;  // --vce classes present, by group index
+    for (const auto& [id, name] : group_name)
+      if (!name.empty() && std::find(names.begin(), names.end(), name) == names.end()) names.push_back(name);
+    auto group_of = [&](backend::FactorId id) {
+      const auto it = group_name.find(id);
+      if (it == group_name.end() || it->second.empty()) return -1;
+      return static_cast<int>(std::find(names.begin(), names.end(), it->second) - names.begin());
+    };
+    std::vector<double> total_scale(names.size(), 1.0);
+    for (int round = 0; round < vce_rounds; ++round) {
+      const auto components = backend::estimate_variance_components(graph, group_of, static_cast<int>(names.size()));
+      nlohmann::json r;
+      for (std::size_t g = 0; g < names.size(); ++g) {
+        const auto& c = components[g];
+        total_scale[g] /= c.variance_factor();
+        r["classes"][names[g]] = {{"factors", c.factors}, {"chi2", c.chi2}, {"redundancy", c.redundancy},
+                                  {"variance_factor", c.variance_factor()}, {"information_scale", total_scale[g]}};
+      }
+      for (const auto& [id, name] : group_name)
+        if (const int g = group_of(id); g >= 0)
+          graph.scale_information(id, 1.0 / components[static_cast<std::size_t>(g)].variance_factor());
+      backend::optimize(graph);
+      r["ate_m"] = joint_ate(graph, truth);
+      vce.push_back(r);
+    }
+
     nlohmann::json out;
     for (const auto& [cls, st] : stats) out["factors"][cls] = st.json();
     out["range_residual_at_truth_by_pair"] = pairs;
     out["ate_file_m"] = ate_file;
     out["ate_resolved_m"] = ate_resolved;
+    if (vce_rounds > 0) out["vce"] = vce;
     out["resolve"] = {{"loop_scale", loop_scale}, {"odometry_scale", odometry_scale}, {"range_scale", range_scale},
                       {"ranges", !no_ranges}, {"bias_sigma", bias_sigma}, {"inter_loops", !no_inter}, {"message", s.message}};
     return out;

@@ -200,7 +200,7 @@ LoopVerification LoopVerifier::verify(const geometry::PointCloud& query, const L
 }
 
 LoopVerification LoopVerifier::verify(const geometry::PointCloud& query, const LoopSubmap& submap,
-                                      const Eigen::Isometry3d& initial) {
+                                      const Eigen::Isometry3d& initial, bool seeded) {
   LoopVerification bad;
   if (!finite_pose(initial)) {
     bad.reason = "non-finite initial pose";
@@ -284,7 +284,7 @@ LoopVerification LoopVerifier::verify(const geometry::PointCloud& query, const L
       v.decision = LoopDecision::LowOverlap;
       v.reason = "inlier ratio " + figure(r.inlier_ratio) + " within " + figure(distance) + " m below " +
                  figure(settings_.min_inlier_ratio);
-    } else if (!(v.translation_ratio >= settings_.min_translation_ratio) || v.covariance.isZero()) {
+    } else if ((!seeded && !(v.translation_ratio >= settings_.min_translation_ratio)) || v.covariance.isZero()) {
       v.decision = LoopDecision::Degenerate;
       v.reason = "translation information ratio " + figure(v.translation_ratio) + " below " +
                  figure(settings_.min_translation_ratio) + ", weakest along (" + figure(v.weakest_direction.x()) +
@@ -319,7 +319,7 @@ LoopVerification LoopVerifier::verify(const geometry::PointCloud& query, const L
   // the best max_refined_starts are refined, in that order, while the failures are start-dependent.
   std::vector<std::pair<double, Eigen::Isometry3d>> ranked;
   const float coarse_sq = static_cast<float>(settings_.stages.front() * settings_.stages.front());
-  for (std::size_t s = 0; s <= settings_.extra_yaw_starts.size(); ++s) {
+  for (std::size_t s = 0; s <= (seeded ? 0 : settings_.extra_yaw_starts.size()); ++s) {
     const Eigen::Isometry3d start = s == 0 ? initial : yaw_start(initial, settings_.extra_yaw_starts[s - 1]);
     std::size_t hits = 0;
     int index = 0;

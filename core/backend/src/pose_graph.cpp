@@ -5,6 +5,7 @@
 #include <Eigen/Cholesky>
 #include <stdexcept>
 #include <string>
+#include <type_traits>
 
 namespace colrio::backend {
 
@@ -86,6 +87,22 @@ const FactorEntry& PoseGraph::entry(FactorId id) const {
   const auto it = factors_.find(id);
   if (it == factors_.end()) throw std::out_of_range("PoseGraph: unknown factor id " + std::to_string(id));
   return it->second;
+}
+
+void PoseGraph::scale_information(FactorId id, double scale) {
+  if (!(scale > 0.0 && std::isfinite(scale)))
+    throw std::invalid_argument("PoseGraph::scale_information: scale must be positive and finite");
+  const auto it = factors_.find(id);
+  if (it == factors_.end()) throw std::out_of_range("PoseGraph: unknown factor id " + std::to_string(id));
+  std::visit(
+      [scale](auto& f) {
+        using T = std::decay_t<decltype(f)>;
+        if constexpr (std::is_same_v<T, BetweenFactor> || std::is_same_v<T, PriorFactor>)
+          f.information *= scale;
+        else
+          f.variance /= scale;
+      },
+      it->second.factor);
 }
 
 void PoseGraph::set_weight(FactorId id, double weight) {

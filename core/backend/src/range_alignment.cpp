@@ -376,6 +376,7 @@ RangeAlignment align_from_ranges(const std::vector<PosedRange>& ranges, const Ra
     if (!seen) {
       found.push_back(minima[i].p);
       ++result.distinct_minima;
+      result.rivals.push_back({minima[i].p, (minima[i].cost - best.cost) / scale});
     }
     result.cost_gap = std::min(result.cost_gap, (minima[i].cost - best.cost) / scale);
   }

@@ -4,15 +4,18 @@
 #include <chrono>
 #include <cmath>
 #include <fstream>
+#include <limits>
 #include <set>
 #include <stdexcept>
 #include <string>
+#include <unordered_map>
 
 #include <Eigen/Eigenvalues>
 
 #include "colrio/backend/chi_square.hpp"
 #include "colrio/backend/levenberg_marquardt.hpp"
 #include "colrio/backend/pcm.hpp"
+#include "colrio/backend/variance_components.hpp"
 #include "colrio/geometry/so3.hpp"
 #include "colrio/io/g2o.hpp"
 #include "colrio/lidar/voxel_grid.hpp"
@@ -42,6 +45,22 @@ std::size_t nearest_keyframe(const std::vector<double>& stamps, double stamp) {
   if (k == stamps.end()) return stamps.size() - 1;
   if (k != stamps.begin() && stamp - *(k - 1) < *k - stamp) return static_cast<std::size_t>(k - stamps.begin()) - 1;
   return static_cast<std::size_t>(k - stamps.begin());
+}
+
+double wrap_angle(double a) { return std::atan2(std::sin(a), std::cos(a)); }
+
+/// `information` with the unit direction `a` made unobservable (an offset along it marginalised
+/// out), plus (1000 m)^-2 along it so that it stays positive definite, as factors must be.
+Matrix6d without_direction(const Matrix6d& information, const Vector6d& a) {
+  const Vector6d Ia = information * a;
+  const Matrix6d out = information - Ia * Ia.transpose() / a.dot(Ia) + 1e-6 * a * a.transpose();
+  return 0.5 * (out + out.transpose());
+}
+
+/// (x, y, z, yaw) of a transform whose roll and pitch are (nearly) zero.
+Eigen::Vector4d xyz_yaw_of(const Eigen::Isometry3d& T) {
+  const Eigen::Matrix3d& R = T.linear();
+  return {T.translation().x(), T.translation().y(), T.translation().z(), std::atan2(R(1, 0), R(0, 0))};
 }
 
 Eigen::Isometry3d interpolate(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b, double w) {
@@ -78,6 +97,7 @@ struct SwarmMapper::Loop {
   Key a = 0, b = 0;  // candidate, query
   Eigen::Isometry3d a_T_b = Eigen::Isometry3d::Identity();
   Matrix6d information = Matrix6d::Identity();
+  bool weak = false;  // seeded and weak along one horizontal direction, left out of `information`
 };
 
 SwarmMapper::SwarmMapper(SwarmMapperConfig config)
@@ -131,7 +151,8 @@ void SwarmMapper::add_keyframe(MapperKeyframe kf) {
     Matrix6d information = kf.relative_covariance.inverse();
     information = 0.5 * (information + information.transpose()).eval();
     if (!information.allFinite()) information = diagonal_information(1e-2, 1e-1);
-    graph_.add(BetweenFactor{prev, key, prev_T_body, information}, /*known_inlier=*/true);
+    odometry_factors_.push_back(graph_.add(
+        BetweenFactor{prev, key, prev_T_body, counters_.odometry_information_scale * information}, /*known_inlier=*/true));
     t.travelled.push_back(t.travelled.back() + prev_T_body.translation().norm());
   }
   t.position[kf.index] = t.indices.size();
@@ -176,7 +197,8 @@ void SwarmMapper::add_range(const MapperRange& range) {
   pending_ranges_.push_back(range);
 }
 
-std::optional<SwarmMapper::Loop> SwarmMapper::verify(Key query, Key candidate, double yaw, float lateral) {
+std::optional<SwarmMapper::Loop> SwarmMapper::verify(Key query, Key candidate, const Eigen::Isometry3d& initial,
+                                                     bool seeded) {
   const Trajectory& qt = *trajectories_[trajectory_of_key(query)];
   const Trajectory& ct = *trajectories_[trajectory_of_key(candidate)];
   const std::size_t ci = ct.position.at(index_of_key(candidate));
@@ -188,13 +210,21 @@ std::optional<SwarmMapper::Loop> SwarmMapper::verify(Key query, Key candidate, d
   for (std::size_t k = ci >= n ? ci - n : 0; k <= std::min(ct.indices.size() - 1, ci + n); ++k)
     if (k != ci) neighbours.push_back({&ct.clouds[k], candidate_T_world * graph_.pose(ct.key_at(k))});
   const LoopSubmap submap = verifier_.build_submap(ct.clouds[ci], neighbours);
-  const LoopVerification v = verifier_.verify(qt.clouds[qt.position.at(index_of_key(query))], submap, yaw, lateral);
+  const LoopVerification v = verifier_.verify(qt.clouds[qt.position.at(index_of_key(query))], submap, initial, seeded);
   ++counters_.verified;
   if (!v.accepted()) {
     ++counters_.verification_rejections[to_string(v.decision)];
     return std::nullopt;
   }
-  return Loop{candidate, query, v.candidate_T_query, loop_information(v.covariance)};
+  Loop loop{candidate, query, v.candidate_T_query, loop_information(v.covariance), false};
+  if (seeded && v.translation_ratio < config_.verification.min_translation_ratio) {
+    // Weak along the tunnel: whatever the GICP says there is an alias's guess; the ranges decide it.
+    Vector6d a = Vector6d::Zero();
+    a.tail<3>() = v.weakest_direction;
+    loop.information = without_direction(loop.information, a);
+    loop.weak = true;
+  }
+  return loop;
 }
 
 Matrix6d SwarmMapper::loop_information(const Matrix6d& verifier_covariance) const {
@@ -203,6 +233,13 @@ Matrix6d SwarmMapper::loop_information(const Matrix6d& verifier_covariance) cons
   covariance.diagonal().tail<3>().array() += config_.loop_sigma_m * config_.loop_sigma_m;
   const Matrix6d information = covariance.inverse();
   return 0.5 * (information + information.transpose());
+}
+
+void SwarmMapper::add_loop_factor(const Loop& loop, bool known_inlier) {
+  // GNC weighs the loop with the scaled information in the graph; the intra-robot gate, PCM and
+  // the alignment checks keep the stated one with their own tolerances.
+  loop_factors_.push_back(graph_.add(
+      BetweenFactor{loop.a, loop.b, loop.a_T_b, counters_.loop_information_scale * loop.information}, known_inlier));
 }
 
 void SwarmMapper::detect_loops(Key query, MapperUpdate& update) {
@@ -219,7 +256,11 @@ void SwarmMapper::detect_loops(Key query, MapperUpdate& update) {
       ++counters_.skipped_near_loop;
       continue;
     }
-    const std::optional<Loop> loop = verify(query, candidate, c.yaw, c.lateral_offset);
+    // The descriptor's start: its yaw and lateral offset (LoopVerifier::verify).
+    Eigen::Isometry3d initial = Eigen::Isometry3d::Identity();
+    initial.linear() = Eigen::AngleAxisd(c.yaw, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+    initial.translation() = Eigen::Vector3d(0.0, c.lateral_offset, 0.0);
+    const std::optional<Loop> loop = verify(query, candidate, initial);
     if (!loop) {
       ++(intra ? counters_.intra_rejected : counters_.inter_rejected);
       continue;
@@ -246,7 +287,7 @@ void SwarmMapper::accept_loop(const Loop& loop, MapperUpdate& update) {
       ++counters_.intra_rejected;
       return;
     }
-    graph_.add(BetweenFactor{loop.a, loop.b, loop.a_T_b, loop.information}, /*known_inlier=*/true);
+    add_loop_factor(loop, /*known_inlier=*/true);
     last_loop_query_[pair] = index_of_key(loop.b);
     ++counters_.intra_accepted;
     ++update.new_loops;
@@ -255,7 +296,7 @@ void SwarmMapper::accept_loop(const Loop& loop, MapperUpdate& update) {
   }
   last_loop_query_[pair] = index_of_key(loop.b);
   if (qt.aligned && ct.aligned) {
-    graph_.add(BetweenFactor{loop.a, loop.b, loop.a_T_b, loop.information});  // GNC decides
+    add_loop_factor(loop, /*known_inlier=*/false);  // GNC decides
     ++counters_.inter_accepted;
     ++update.new_loops;
     graph_changed_ = true;
@@ -389,7 +430,7 @@ void SwarmMapper::try_align(Trajectory& joining, MapperUpdate& update, Trajector
   std::vector<bool> used(waiting_loops_.size(), false);
   for (const std::size_t c : clique) {
     const Loop& l = *waiting_loops_[hyps[c].loop];
-    graph_.add(BetweenFactor{l.a, l.b, l.a_T_b, l.information});
+    add_loop_factor(l, /*known_inlier=*/false);
     used[hyps[c].loop] = true;
     ++counters_.inter_accepted;
     ++update.new_loops;
@@ -628,9 +669,180 @@ void SwarmMapper::try_align_by_ranges(Trajectory& joining, MapperUpdate& update)
                                    std::to_string(a.median_residual_sigmas) + " sigma, reduced chi2 " +
                                    std::to_string(a.reduced_chi2) + ", cost gap " + std::to_string(a.cost_gap) + ")";
   update.alignment_log.push_back("range alignment " + counters_.last_range_alignment);
-  if (!a.accepted) return;
-  join_world(joining, a.world_T_odom, update);
-  ++counters_.range_alignments;
+  if (a.accepted) {
+    join_world(joining, a.world_T_odom, update);
+    ++counters_.range_alignments;
+    return;
+  }
+  // Fitted but weak in some direction or ambiguous: its minima are seeds for loops verified where
+  // they put the joining robot. (A start that did not converge is still in its minimum's valley,
+  // which is the weak direction.)
+  if (a.median_residual_sigmas <= config_.range_alignment.max_median_residual_sigmas &&
+      a.ranges_used >= config_.range_alignment.min_ranges)
+    align_by_guided_loops(joining, a, update);
+}
+
+struct SwarmMapper::GuidedLoops {
+  struct Measured {
+    Loop loop;
+    Eigen::Vector4d p;  // world_T_odom (x, y, z, yaw) the loop implies
+    Eigen::Matrix4d covariance;
+    double along;  // metres along the joining path at the query
+  };
+  std::vector<Measured> loops;  // consistent with each other and the seed
+  Eigen::Isometry3d world_T_odom = Eigen::Isometry3d::Identity();
+  std::string outcome;  // empty: accepted
+  std::string log;
+};
+
+SwarmMapper::GuidedLoops SwarmMapper::guided_loops(const Trajectory& joining, const Eigen::Vector4d& p_seed,
+                                                   const Eigen::Matrix4d& seed_covariance, const MapperUpdate& update) {
+  GuidedLoops out;
+  // The seed's information over (x, y, z, yaw); z uninformed when it was fixed (known_z: its row
+  // of the covariance is zero, and z is left to the loops).
+  Eigen::Matrix4d seed_information = Eigen::Matrix4d::Zero();
+  {
+    std::vector<int> active;
+    for (int i = 0; i < 4; ++i)
+      if (seed_covariance(i, i) > 0.0) active.push_back(i);
+    Eigen::MatrixXd c(active.size(), active.size());
+    for (std::size_t i = 0; i < active.size(); ++i)
+      for (std::size_t j = 0; j < active.size(); ++j) c(i, j) = seed_covariance(active[i], active[j]);
+    const Eigen::MatrixXd info = c.inverse();
+    for (std::size_t i = 0; i < active.size(); ++i)
+      for (std::size_t j = 0; j < active.size(); ++j) seed_information(active[i], active[j]) = info(i, j);
+  }
+  const Eigen::Isometry3d seed_T = planar_yaw_transform(p_seed);
+  const double gate = chi_square_quantile(config_.pcm_probability, 4);
+
+  // Query keyframes evenly along the joining path, each with the nearest settled keyframe (in
+  // the seed's frame) within reach of the verifier's coarse stage.
+  const double path = joining.travelled.back();
+  const std::size_t n = config_.guided_verifications;
+  std::size_t tried = 0, near = 0, verified = 0;
+  double nearest = std::numeric_limits<double>::infinity();  // horizontal, over the places tried
+  for (std::size_t k = 0, i = 0; k < n && i < joining.indices.size(); ++k) {
+    const double target = path * (static_cast<double>(k) + 0.5) / static_cast<double>(n);
+    while (i + 1 < joining.indices.size() && joining.travelled[i] < target) ++i;
+    const Eigen::Isometry3d world_T_query = seed_T * joining.odom[i];
+    Key best = 0;
+    double best_d = std::numeric_limits<double>::infinity();
+    for (const auto& t : trajectories_) {
+      if (t.get() == &joining || !settled(*t, update)) continue;
+      for (std::size_t c = 0; c < t->indices.size(); ++c) {
+        const double d = (graph_.pose(t->key_at(c)).translation() - world_T_query.translation()).head<2>().norm();
+        if (d < best_d) {
+          best_d = d;
+          best = t->key_at(c);
+        }
+      }
+    }
+    ++tried;
+    nearest = std::min(nearest, best_d);
+    if (best_d >= config_.guided_radius_m) continue;
+    ++near;
+    const std::optional<Loop> loop =
+        verify(joining.key_at(i), best, graph_.pose(best).inverse() * world_T_query, /*seeded=*/true);
+    if (!loop) continue;
+    ++verified;
+    // The frame the loop implies, and its covariance from the loop's (numerically: the loop
+    // perturbed as BetweenFactor's error is, a_T_b * (Exp(d_rot), d_trans)).
+    auto implied = [&](const Eigen::Isometry3d& a_T_b) {
+      return xyz_yaw_of(graph_.pose(best) * a_T_b * joining.odom[i].inverse());
+    };
+    const Eigen::Vector4d p = implied(loop->a_T_b);
+    Eigen::Matrix<double, 4, 6> J;
+    for (int j = 0; j < 6; ++j) {
+      Vector6d d = Vector6d::Zero();
+      d(j) = 1e-6;
+      Eigen::Vector4d dp = implied(loop->a_T_b * geometry::make_pose(geometry::so3_exp(d.head<3>()), d.tail<3>())) - p;
+      dp(3) = wrap_angle(dp(3));
+      J.col(j) = dp / 1e-6;
+    }
+    // The gate's tolerance on top (as for PCM): the candidate's pose estimate has its own error.
+    Eigen::Matrix4d cov = J * loop->information.inverse() * J.transpose();
+    cov.diagonal().head<3>().array() += config_.loop_gate_sigma_m * config_.loop_gate_sigma_m;
+    cov(3, 3) += config_.loop_gate_sigma_rad * config_.loop_gate_sigma_rad;
+    Eigen::Vector4d d = p - p_seed;
+    d(3) = wrap_angle(d(3));
+    // Within the seed's reach: an alias along a repeated structure (a tunnel segment away, a
+    // half turn) is many sigma off in the ranges' strong directions.
+    if (d.dot((seed_covariance + cov).ldlt().solve(d)) > gate) continue;
+    out.loops.push_back({*loop, p_seed + d, cov, joining.travelled[i]});
+  }
+
+  // Fuse the seed and the loops; drop the loop that disagrees most until all agree.
+  Eigen::Vector4d p = p_seed;
+  Eigen::Matrix4d information = seed_information;
+  for (bool agree = false; !agree;) {
+    information = seed_information;
+    Eigen::Vector4d b = seed_information * p_seed;
+    for (const auto& m : out.loops) {
+      const Eigen::Matrix4d I = m.covariance.inverse();
+      information += I;
+      b += I * m.p;
+    }
+    p = information.ldlt().solve(b);
+    std::size_t worst = out.loops.size();
+    double worst_m2 = gate;
+    for (std::size_t k = 0; k < out.loops.size(); ++k) {
+      const Eigen::Vector4d d = p - out.loops[k].p;
+      const double m2 = d.dot(out.loops[k].covariance.ldlt().solve(d));
+      if (m2 > worst_m2) {
+        worst_m2 = m2;
+        worst = k;
+      }
+    }
+    agree = worst == out.loops.size();
+    if (!agree) out.loops.erase(out.loops.begin() + static_cast<std::ptrdiff_t>(worst));
+  }
+  const double min_eigenvalue = Eigen::SelfAdjointEigenSolver<Eigen::Matrix4d>(information).eigenvalues()[0];
+  out.world_T_odom = planar_yaw_transform(p);
+  std::vector<double> along;
+  for (const auto& m : out.loops) along.push_back(m.along);
+  const RangeCheck check = check_ranges(joining, out.world_T_odom, along);
+  if (out.loops.size() < config_.min_loops_to_align)
+    out.outcome = "too few consistent loops";
+  else if (!(min_eigenvalue >= config_.range_alignment.min_information_eigenvalue))
+    out.outcome = "still ill-conditioned";
+  else if (!check.confirms(config_.min_ranges_to_veto))
+    out.outcome = "the ranges do not confirm it";
+  out.log = std::to_string(tried) + " places, " + std::to_string(near) + " near a settled keyframe (nearest " +
+            std::to_string(nearest) + " m), " + std::to_string(verified) + " verified, " +
+            std::to_string(out.loops.size()) + " consistent; smallest information eigenvalue " +
+            std::to_string(min_eigenvalue) + "; " + std::to_string(check.disagree) + " of " +
+            std::to_string(check.used) + " ranges disagree: " + (out.outcome.empty() ? "accepted" : out.outcome);
+  return out;
+}
+
+void SwarmMapper::align_by_guided_loops(Trajectory& joining, const RangeAlignment& alignment, MapperUpdate& update) {
+  if (!alignment.covariance.allFinite() || joining.indices.empty()) return;  // singular: no seed
+  // The best minimum and its rivals (the ones that made it ambiguous) as seeds, each with the
+  // best's covariance: one must lead to loops that fix the frame, and only one.
+  std::vector<Eigen::Vector4d> seeds{alignment.xyz_yaw};
+  for (const auto& r : alignment.rivals)
+    if (r.cost_gap < config_.range_alignment.min_cost_gap) seeds.push_back(r.xyz_yaw);
+  std::optional<GuidedLoops> accepted;
+  std::size_t accepted_seeds = 0;
+  for (std::size_t k = 0; k < seeds.size(); ++k) {
+    GuidedLoops g = guided_loops(joining, seeds[k], alignment.covariance, update);
+    update.alignment_log.push_back("range-guided loops: robot " + std::to_string(joining.robot) + ", seed " +
+                                   std::to_string(k + 1) + " of " + std::to_string(seeds.size()) + ": " + g.log);
+    if (!g.outcome.empty()) continue;
+    ++accepted_seeds;
+    if (!accepted) accepted = std::move(g);
+  }
+  if (accepted_seeds != 1) {
+    if (accepted_seeds > 1) update.alignment_log.push_back("range-guided loops: several seeds fit, none taken");
+    return;
+  }
+  join_world(joining, accepted->world_T_odom, update);
+  for (const auto& m : accepted->loops) {
+    add_loop_factor(m.loop, /*known_inlier=*/false);
+    ++counters_.inter_accepted;
+    ++update.new_loops;
+  }
+  ++counters_.range_guided_alignments;
 }
 
 void SwarmMapper::join_world(Trajectory& joining, const Eigen::Isometry3d& world_T_odom, MapperUpdate& update) {
@@ -708,6 +920,11 @@ MapperUpdate SwarmMapper::finish() {
   MapperUpdate update = this->update();
   const auto t0 = Clock::now();
   solve(update, true);
+  // The noise re-estimate converges in a few steps (each solve moves the residuals less); stop
+  // once no scale moves by more than 5 %, well inside the estimate's own error.
+  constexpr int kCalibrationRounds = 5;
+  for (int round = 0; round < kCalibrationRounds && config_.calibrate_noise && last_calibration_change_ > 0.05; ++round)
+    solve(update, true);
   update.solve_ms += ms_since(t0);
   return update;
 }
@@ -723,7 +940,10 @@ void SwarmMapper::solve(MapperUpdate& update, bool whole_graph) {
   if (whole_graph) {
     solver_.solve_all(graph_);
     last_whole_solve_ms_ = ms_since(t0);
-    ++counters_.whole_graph_solves;  } else {
+    ++counters_.whole_graph_solves;
+    // The new scales take effect in the next solve (the estimate is from this one's residuals).
+    if (config_.calibrate_noise) last_calibration_change_ = calibrate_noise();
+  } else {
     counters_.whole_graph_solves += solver_.update(graph_).whole_graph;
   }
   counters_.gnc_loop_outliers = counters_.gnc_range_outliers = 0;
@@ -734,6 +954,36 @@ void SwarmMapper::solve(MapperUpdate& update, bool whole_graph) {
   update.solve_ms = ms_since(t0);
   ++counters_.solves;
   graph_changed_ = whole_graph_ = false;
+}
+
+double SwarmMapper::calibrate_noise() {
+  std::unordered_map<FactorId, int> group;
+  for (const FactorId id : odometry_factors_) group[id] = 0;
+  for (const FactorId id : loop_factors_) group[id] = 1;
+  std::vector<VarianceComponent> components;
+  try {
+    components = estimate_variance_components(
+        graph_,
+        [&group](FactorId id) {
+          const auto it = group.find(id);
+          return it == group.end() ? -1 : it->second;
+        },
+        2);
+  } catch (const std::runtime_error&) {  // a singular graph: the scales stay as they are
+    ++counters_.noise_calibration_failures;
+    return 0.0;
+  }
+  double change = 0.0;
+  for (int g = 0; g < 2; ++g) {
+    const VarianceComponent& c = components[static_cast<std::size_t>(g)];
+    if (c.redundancy < config_.min_noise_redundancy || !(c.chi2 > 0.0)) continue;
+    const double scale = 1.0 / c.variance_factor();
+    (g == 0 ? counters_.odometry_information_scale : counters_.loop_information_scale) *= scale;
+    for (const FactorId id : g == 0 ? odometry_factors_ : loop_factors_)
+      if (graph_.contains_factor(id)) graph_.scale_information(id, scale);
+    change = std::max(change, std::abs(scale - 1.0));
+  }
+  return change;
 }
 
 std::vector<TrajectoryEstimate> SwarmMapper::estimates() const {

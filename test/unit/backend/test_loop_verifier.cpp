@@ -249,6 +249,50 @@ TEST(LoopVerifier, TunnelAliasingAlongTheAxisIsRejectedAsDegenerate) {
   EXPECT_EQ(degenerate, static_cast<int>(starts.size()));
 }
 
+// A true revisit in the straight east leg: crawler0 at x = 60 on its way west and again on its
+// way back east. Unseeded it is as degenerate as the aliases. Seeded (the start from UWB ranges,
+// here the truth 0.3 m and 2 degrees off across the axis), it is accepted, and the directions it
+// does fix are right: the caller takes the axis from the ranges (SwarmMapper's range-guided loops).
+TEST(LoopVerifier, SeededTunnelRevisitIsAcceptedAndFixesEverythingButTheAxis) {
+  const Keyframes& k = tunnel();
+  LoopVerifier verifier(tunnel_settings());
+  // The way west passes x = 60 at t = 33 s, the way back at t = 113 s.
+  auto first_pass = [&](std::size_t i) { return k.frames[i].stamp < 70.0; };
+  std::size_t c = k.frames.size();
+  for (std::size_t i = 0; i < k.frames.size(); ++i)
+    if (k.frames[i].robot == 0 && first_pass(i) &&
+        (c == k.frames.size() || std::abs(position(k.frames[i]).x() - 60.0) < std::abs(position(k.frames[c]).x() - 60.0)))
+      c = i;
+  ASSERT_LT(c, k.frames.size());
+  std::size_t q = k.frames.size();
+  for (std::size_t i = 0; i < k.frames.size(); ++i)
+    if (k.frames[i].robot == 0 && !first_pass(i) &&
+        (q == k.frames.size() || (position(k.frames[i]) - position(k.frames[c])).head<2>().norm() <
+                                     (position(k.frames[q]) - position(k.frames[c])).head<2>().norm()))
+      q = i;
+  ASSERT_LT(q, k.frames.size());
+  ASSERT_LT((position(k.frames[q]) - position(k.frames[c])).head<2>().norm(), 1.5);
+  const Eigen::Isometry3d T = truth(k.frames[c], k.frames[q]);
+  const Eigen::Isometry3d start = perturbed(T, {0.0, 0.3, 0.0}, 2.0 * kDeg);
+  const LoopSubmap submap = submap_around(verifier, k, c);
+
+  const LoopVerification unseeded = verifier.verify(k.frames[q].cloud, submap, start);
+  print("tunnel revisit, unseeded", unseeded);
+  EXPECT_EQ(unseeded.decision, LoopDecision::Degenerate);
+
+  const LoopVerification v = verifier.verify(k.frames[q].cloud, submap, start, /*seeded=*/true);
+  print("tunnel revisit, seeded", v);
+  ASSERT_TRUE(v.accepted()) << v.reason;
+  EXPECT_EQ(v.starts_tried, 1);  // no other yaw: a half turn is an alias in a tunnel of symmetric segments
+  EXPECT_LT(v.translation_ratio, tunnel_settings().min_translation_ratio);
+  EXPECT_GT(std::abs(v.weakest_direction.x()), 0.9) << v.weakest_direction.transpose();
+  // Across the axis and in height, and in rotation, it is as good as any loop.
+  const Eigen::Vector3d error = v.candidate_T_query.translation() - T.translation();
+  EXPECT_LT(std::abs(error.y()), 0.05) << error.transpose();
+  EXPECT_LT(std::abs(error.z()), 0.05) << error.transpose();
+  EXPECT_LT(rotation_error(v.candidate_T_query, T), 0.5 * kDeg);
+}
+
 // archway3: open ground with a few trees, poles and archways. The ground pins the height far
 // better than the sparse objects pin the horizontal position (3-D information ratio 0.05-0.10,
 // within the tunnel's range), yet the horizontal position is known to millimetres: a crossing

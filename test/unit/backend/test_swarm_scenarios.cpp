@@ -427,6 +427,8 @@ void print_joins(const std::vector<UpdateRecord>& records) {
     if (records[i].counters.range_alignment_attempts != attempts_before)
       std::printf("  t = %.0f s: range alignment attempt %zu: %s\n", records[i].time,
                   records[i].counters.range_alignment_attempts, records[i].counters.last_range_alignment.c_str());
+    for (const std::string& line : records[i].update.alignment_log)
+      if (line.rfind("range-guided", 0) == 0) std::printf("  t = %.0f s: %s\n", records[i].time, line.c_str());
     for (const std::uint16_t robot : records[i].update.newly_aligned) {
       const MapperCounters& before = i > 0 ? records[i - 1].counters : MapperCounters{};
       const MapperCounters& after = records[i].counters;
@@ -489,9 +491,11 @@ constexpr double kJointRmseM = 0.4, kJointMaxM = 1.0;
 // segment alike: Scan Context aliases everywhere), and passes crawler0 at t = 126 s. UWB: crawler0
 // and crawler1 in line of sight along the east tunnel for t < 17 s, crawler0 and crawler2 from
 // t = 90 s; crawler1 and crawler2 only around the junction (elsewhere NLOS, dropped by quality).
-// crawler1 gives the world frame: with crawler0 first, nothing joins it in this window (it shares
-// only the straight east tunnel with the others, docs/BENCHMARKS.md; measured: 17 consistent loops
-// between crawler1 and crawler2 wait, since neither is in the world) and no loop is accepted at all.
+// The world moves to crawler1 and crawler2 (consistent loops at the junction). crawler0 shares
+// only the straight east tunnel with them: its range alignment fixes its place along the axis but
+// is weak across it and ambiguous, and its place candidates alias. It joins by range-guided loops
+// (SwarmMapperConfig::guided_verifications): the loops verified where one of the alignment's
+// minima puts it are consistent, where the other puts it they are not.
 TEST(SwarmScenarios, Tunnel3NoFalseInterRobotLoopSurvives) {
   const auto t0 = std::chrono::steady_clock::now();
   const Outcome o = run_mission("tunnel3", "tunnel3.yaml", 140.0, 1);
@@ -502,6 +506,9 @@ TEST(SwarmScenarios, Tunnel3NoFalseInterRobotLoopSurvives) {
   EXPECT_GT(c.verification_rejections.at("degenerate"), c.verified / 2);
   // True loops were accepted (the junction), none false.
   EXPECT_TRUE(aligned(*o.mapper, 2)) << c.last_alignment;
+  EXPECT_TRUE(aligned(*o.mapper, 0)) << c.last_range_alignment;
+  EXPECT_EQ(c.range_guided_alignments, 1u);
+  EXPECT_EQ(o.error.keyframes, c.keyframes);  // all of them aligned
   EXPECT_GT(o.loops.inter, 0u);
   EXPECT_EQ(o.loops.inter_false, 0u);
   EXPECT_EQ(o.loops.intra_false, 0u);

@@ -200,9 +200,13 @@ class LoopVerifier {
   /// lateral_offset. Never throws on bad data: it is reported as BadInput.
   LoopVerification verify(const geometry::PointCloud& query, const LoopSubmap& submap, double yaw,
                           double lateral_offset = 0.0);
-  /// The same from any initial candidate_T_query (extra starts vary its yaw about z).
+  /// The same from any initial candidate_T_query (extra starts vary its yaw about z). `seeded`:
+  /// the start is known from elsewhere (UWB ranges) to well within an alias, so no other yaw is
+  /// tried, and a loop weak along one horizontal direction (a straight tunnel) is accepted as
+  /// long as it passes the other tests: translation_ratio and weakest_direction tell the caller
+  /// which direction to leave to the ranges.
   LoopVerification verify(const geometry::PointCloud& query, const LoopSubmap& submap,
-                          const Eigen::Isometry3d& initial);
+                          const Eigen::Isometry3d& initial, bool seeded = false);
 
  private:
   LoopVerifierSettings settings_;

@@ -54,6 +54,9 @@ class PoseGraph {
   const Factor& factor(FactorId id) const { return entry(id).factor; }
   double weight(FactorId id) const { return entry(id).weight; }
   void set_weight(FactorId id, double weight);
+  /// Multiplies a factor's information by `scale` > 0 (its variance divided by it), keeping its id
+  /// and weight: a noise model re-estimated from the residuals (variance_components.hpp).
+  void scale_information(FactorId id, double scale);
   const std::map<FactorId, FactorEntry>& factors() const { return factors_; }
   std::size_t num_factors() const { return factors_.size(); }
 

@@ -110,6 +110,12 @@ struct RangeAlignment {
   /// Scaled cost difference to the best distinct second minimum; infinity if none was found.
   double cost_gap = 0.0;
   int distinct_minima = 0;  ///< minima found, counting the best, merged by Mahalanobis distance
+  /// The distinct minima other than the best (xyz_yaw), cheapest first, with their cost gaps.
+  struct Rival {
+    Eigen::Vector4d xyz_yaw = Eigen::Vector4d::Zero();
+    double cost_gap = 0.0;
+  };
+  std::vector<Rival> rivals;
   int starts = 0;
   int unconverged_starts = 0;  ///< stopped at max_iterations: not minima, not in the ambiguity test
   std::size_t ranges_used = 0;

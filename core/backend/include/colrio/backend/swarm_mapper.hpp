@@ -153,6 +153,16 @@ struct SwarmMapperConfig {
   /// yet, retried whenever the ranges to an aligned robot have grown by this factor.
   RangeAlignmentOptions range_alignment;
   double range_alignment_growth = 1.5;
+  /// Range-guided loops, for a range alignment that fits and is unambiguous but weak in some
+  /// direction (tunnel3: a robot in a straight tunnel, whose ranges fix its place along the axis
+  /// but hardly across it, and whose place candidates alias between identical segments). Its
+  /// frame puts the joining robot's keyframes beside settled robots' keyframes: up to
+  /// `guided_verifications` such pairs, evenly along the joining path and at most
+  /// `guided_radius_m` apart (the verifier's coarse stage), are verified by GICP from that frame.
+  /// The loops within the alignment's uncertainty fix the directions the ranges leave weak; an
+  /// alias (a segment away, a half turn) is many sigma off in the ranges' strong directions.
+  std::size_t guided_verifications = 12;
+  double guided_radius_m = 2.0;
   /// Ranges given to one alignment attempt at most, evenly spread over time: the per-pair bias
   /// makes ranges of one pair correlated, so thousands say little more than hundreds.
   std::size_t max_alignment_ranges = 400;
@@ -166,6 +176,19 @@ struct SwarmMapperConfig {
   /// finish().
   IncrementalSolverOptions solver;
   double whole_graph_budget_ms = 250.0;
+  /// Re-estimate the odometry's and the loop closures' noise from the residuals
+  /// (variance_components.hpp) after every whole-graph solve and, to convergence, in finish().
+  /// The front end states one fixed noise model for every scenario, and the verifier's Hessian
+  /// is optimistic: at the true poses the odometry's normalised error per dof is 0.34 on
+  /// ugv3_campus and 2.0 on uav10_rings, the loops' 0.06 on ugv3_campus (colrio_bench
+  /// graph-check). Each class's information is scaled by what its residuals support, once that
+  /// class has `min_noise_redundancy` degrees of freedom checked by the others (the estimate's
+  /// relative error is about sqrt(2 / redundancy): 20 % at 50). The ranges keep range_sigma:
+  /// their errors are correlated along a pair's ranges (a bias that drifts, multipath), so their
+  /// scatter understates them, and scaled to it they outweighed the rest (graph-check re-solves
+  /// of uav10_rings and archway3: 0.092 -> 0.103 m and 0.33 -> 0.37 m).
+  bool calibrate_noise = true;
+  double min_noise_redundancy = 50.0;
 };
 
 struct MapperCounters {
@@ -181,10 +204,15 @@ struct MapperCounters {
   std::size_t ranges_waiting_for_alignment = 0;  ///< of ranges_waiting: an end's robot not yet in the world frame
   std::size_t alignments = 0, range_alignments = 0, range_alignment_attempts = 0;
   std::size_t alignments_vetoed_by_ranges = 0;  ///< consistent loop sets the ranges contradicted
+  std::size_t range_guided_alignments = 0;      ///< by a range alignment and the loops it guided
   std::size_t world_moves = 0;  ///< the world moved from the lone first trajectory to two others
   std::string last_range_alignment;  ///< outcome of the last attempt, with its figures
   std::string last_alignment;        ///< the last consistent loop set found, its range check and outcome
   std::size_t solves = 0, whole_graph_solves = 0;
+  /// Products of the noise re-estimates so far (SwarmMapperConfig::calibrate_noise): the stated
+  /// information of the odometry and of the loop closures is multiplied by these in the graph.
+  double odometry_information_scale = 1.0, loop_information_scale = 1.0;
+  std::size_t noise_calibration_failures = 0;  ///< steps skipped because the graph's information was singular
 };
 
 struct MapperUpdate {
@@ -245,7 +273,10 @@ class SwarmMapper {
   void detect_loops(Key query, MapperUpdate& update);
   void accept_loop(const Loop& loop, MapperUpdate& update);
   Matrix6d loop_information(const Matrix6d& verifier_covariance) const;
-  std::optional<Loop> verify(Key query, Key candidate, double yaw, float lateral);
+  /// GICP of the query keyframe against a submap around the candidate from candidate_T_query = `initial`.
+  /// `seeded` (the start known from the ranges): LoopVerifier's seeded verification, and a loop
+  /// weak along one horizontal direction keeps no information along it.
+  std::optional<Loop> verify(Key query, Key candidate, const Eigen::Isometry3d& initial, bool seeded = false);
   /// Aligned before this update (so its poses have been solved with its factors).
   bool settled(const Trajectory& t, const MapperUpdate& update) const;
   /// Aligns `joining` by a consistent set of its loops with aligned trajectories, or, given
@@ -257,7 +288,20 @@ class SwarmMapper {
   void place_ranges(MapperUpdate& update);
   /// Local solve around the new factors, or the whole graph's GNC-TLS.
   void solve(MapperUpdate& update, bool whole_graph);
+  /// One variance-component step for the odometry and the loops; returns the largest relative
+  /// change of a scale (0 when neither class has the redundancy yet).
+  double calibrate_noise();
+  /// A loop closure into the graph with the current loop information scale.
+  void add_loop_factor(const Loop& loop, bool known_inlier);
   void try_align_by_ranges(Trajectory& joining, MapperUpdate& update);
+  /// See SwarmMapperConfig::guided_verifications: aligns `joining` when the loops verified where
+  /// one of the alignment's minima puts it (and no other) make its frame well conditioned and the
+  /// ranges confirm it.
+  void align_by_guided_loops(Trajectory& joining, const RangeAlignment& alignment, MapperUpdate& update);
+  struct GuidedLoops;
+  /// The loops verified where the frame `seed` (x, y, z, yaw; with covariance) puts `joining`.
+  GuidedLoops guided_loops(const Trajectory& joining, const Eigen::Vector4d& seed, const Eigen::Matrix4d& seed_covariance,
+                           const MapperUpdate& update);
   const Trajectory* peer_trajectory(const MapperRange& range) const;
   Eigen::Vector3d antenna(std::uint16_t robot) const;  ///< lever arm, zero when not configured
   /// Keeps the measuring robot's body pose at the range time (see max_sample_gap_s); false
@@ -296,10 +340,12 @@ class SwarmMapper {
   std::set<std::tuple<std::size_t, std::size_t, std::uint32_t, std::size_t>> range_slots_;
   std::map<std::pair<std::size_t, std::size_t>, std::uint32_t> last_loop_query_;      // spacing
   std::vector<FactorId> range_factors_;
+  std::vector<FactorId> odometry_factors_, loop_factors_;  // for calibrate_noise
   std::map<std::pair<std::uint16_t, std::uint16_t>, Key> range_bias_keys_;  // robot pair -> scalar key
   std::map<std::size_t, std::size_t> range_alignment_tried_;  // joining trajectory -> ranges at its last try
   IncrementalSolver solver_;
   double last_whole_solve_ms_ = 0.0;  // duration of the last whole-graph GNC-TLS
+  double last_calibration_change_ = 0.0;  // of calibrate_noise's last step
   bool graph_changed_ = false, whole_graph_ = false;  // whole_graph_: poses were moved (a robot joined)
   MapperCounters counters_;
 };
