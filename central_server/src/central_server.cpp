@@ -412,6 +412,7 @@ void CentralServer::write_outputs() {
                         {"keyframes_without_descriptor", mc.keyframes_without_descriptor},
                         {"alignments", mc.alignments},
                         {"range_alignments", mc.range_alignments},
+                        {"range_guided_alignments", mc.range_guided_alignments},
                         {"alignments_vetoed_by_ranges", mc.alignments_vetoed_by_ranges},
                         {"world_moves", mc.world_moves},
                         {"range_alignment_attempts", mc.range_alignment_attempts},

@@ -71,6 +71,11 @@ int run_backend(int argc, char** argv) {
       ->check(CLI::IsMember({"incremental", "full"}));
   bool verbose = false;
   app.add_flag("--verbose", verbose, "Ceres' per-iteration log of the full runs on stderr");
+  int coarse_stride = backend::IncrementalSolverOptions{}.coarse_stride;
+  app.add_option("--coarse-stride", coarse_stride,
+                 "full runs on graphs of 2000 poses or more decide GNC's weights on the graph with every n-th "
+                 "odometry pose (gnc_tls_coarse); 1: off")
+      ->check(CLI::PositiveNumber);
   app.add_option("--full-runs", full_runs, "full GNC-TLS runs over the final graph; full_gnc_s is their median")
       ->check(CLI::Range(0, 100));
   CLI11_PARSE(app, argc, argv);
@@ -123,6 +128,7 @@ int run_backend(int argc, char** argv) {
     // runs when a robot joins and at the end).
     backend::IncrementalSolverOptions full_options = solver_options;
     full_options.gnc.lm.verbose = verbose;
+    full_options.coarse_stride = coarse_stride;
     backend::IncrementalSolver full_solver(full_options);
     std::vector<double> full_s, full_cpu_s;
     nlohmann::json last_full;

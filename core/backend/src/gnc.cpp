@@ -5,6 +5,7 @@
 
 #include "colrio/backend/chi_square.hpp"
 #include "colrio/backend/chordal_initialization.hpp"
+#include "colrio/backend/coarse_graph.hpp"
 
 namespace colrio::backend {
 
@@ -99,6 +100,40 @@ GncSummary gnc_tls(PoseGraph& graph, const GncOptions& options) {
       if (graph.weight(g.id) == 0.0) summary.outliers.push_back(g.id);
   }
   if (graduated.empty()) summary.lm_iterations += lm.optimize().iterations;
+  summary.final_cost = graph.weighted_chi2();
+  return summary;
+}
+
+GncSummary gnc_tls_coarse(PoseGraph& graph, const GncOptions& options, int stride) {
+  CoarseGraph coarse = coarsen(graph, stride);
+  GncSummary summary = gnc_tls(coarse.graph, options);
+  expand(coarse, graph);
+  const double c2_pose = chi_square_quantile(options.inlier_probability, 6);
+  const double c2_range = chi_square_quantile(options.inlier_probability, 1);
+  // The expanded coarse solution is inside the whole graph's quadratic basin: one Gauss-Newton
+  // step (one factorisation of the whole graph) per TLS round. On 10 robots x 500 keyframes a
+  // second step lowered the chi2 by 4e-7 of itself and left the rmse unchanged.
+  LevenbergMarquardtOptions final_options = options.lm;
+  final_options.max_iterations = 1;
+  LevenbergMarquardt lm(graph, final_options);
+  summary.lm_iterations += lm.optimize().iterations;
+  summary.tls_rounds = 0;
+  for (int round = 0; round < options.max_tls_rounds; ++round) {
+    bool changed = false;
+    for (const auto& [id, entry] : graph.factors()) {
+      if (entry.known_inlier) continue;
+      const double c2 = factor_dimension(entry.factor) == 1 ? c2_range : c2_pose;
+      const double w = graph.squared_mahalanobis(id) < c2 ? 1.0 : 0.0;
+      changed = changed || w != entry.weight;
+      graph.set_weight(id, w);
+    }
+    if (!changed) break;
+    ++summary.tls_rounds;
+    summary.lm_iterations += lm.optimize().iterations;
+  }
+  summary.outliers.clear();
+  for (const auto& [id, entry] : graph.factors())
+    if (!entry.known_inlier && entry.weight == 0.0) summary.outliers.push_back(id);
   summary.final_cost = graph.weighted_chi2();
   return summary;
 }

@@ -183,6 +183,8 @@ GncSummary IncrementalSolver::solve_all(PoseGraph& graph) {
   // convex region that binary rounds need.
   GncOptions o = options_.gnc;
   o.warm_start = true;
+  if (options_.coarse_stride > 1 && graph.poses().size() >= options_.coarse_min_poses)
+    return gnc_tls_coarse(graph, o, options_.coarse_stride);
   return gnc_tls(graph, o);
 }
 

@@ -693,6 +693,8 @@ struct SwarmMapper::GuidedLoops {
   Eigen::Isometry3d world_T_odom = Eigen::Isometry3d::Identity();
   std::string outcome;  // empty: accepted
   std::string log;
+  std::size_t near = 0;  // places with a settled keyframe within guided_radius_m
+  double nearest = std::numeric_limits<double>::infinity();  // horizontal, over the places tried
 };
 
 SwarmMapper::GuidedLoops SwarmMapper::guided_loops(const Trajectory& joining, const Eigen::Vector4d& p_seed,
@@ -719,8 +721,9 @@ SwarmMapper::GuidedLoops SwarmMapper::guided_loops(const Trajectory& joining, co
   // the seed's frame) within reach of the verifier's coarse stage.
   const double path = joining.travelled.back();
   const std::size_t n = config_.guided_verifications;
-  std::size_t tried = 0, near = 0, verified = 0;
-  double nearest = std::numeric_limits<double>::infinity();  // horizontal, over the places tried
+  std::size_t tried = 0, verified = 0;
+  std::size_t& near = out.near;
+  double& nearest = out.nearest;
   for (std::size_t k = 0, i = 0; k < n && i < joining.indices.size(); ++k) {
     const double target = path * (static_cast<double>(k) + 0.5) / static_cast<double>(n);
     while (i + 1 < joining.indices.size() && joining.travelled[i] < target) ++i;
@@ -823,15 +826,25 @@ void SwarmMapper::align_by_guided_loops(Trajectory& joining, const RangeAlignmen
   for (const auto& r : alignment.rivals)
     if (r.cost_gap < config_.range_alignment.min_cost_gap) seeds.push_back(r.xyz_yaw);
   std::optional<GuidedLoops> accepted;
-  std::size_t accepted_seeds = 0;
+  std::size_t accepted_seeds = 0, far = 0;
+  double nearest = std::numeric_limits<double>::infinity();
   for (std::size_t k = 0; k < seeds.size(); ++k) {
     GuidedLoops g = guided_loops(joining, seeds[k], alignment.covariance, update);
+    nearest = std::min(nearest, g.nearest);
+    if (g.near == 0) {  // nothing to verify: summarised below
+      ++far;
+      continue;
+    }
     update.alignment_log.push_back("range-guided loops: robot " + std::to_string(joining.robot) + ", seed " +
                                    std::to_string(k + 1) + " of " + std::to_string(seeds.size()) + ": " + g.log);
     if (!g.outcome.empty()) continue;
     ++accepted_seeds;
     if (!accepted) accepted = std::move(g);
   }
+  if (far > 0)
+    update.alignment_log.push_back("range-guided loops: robot " + std::to_string(joining.robot) + ": " +
+                                   std::to_string(far) + " of " + std::to_string(seeds.size()) +
+                                   " seeds put it near no settled keyframe (nearest " + std::to_string(nearest) + " m)");
   if (accepted_seeds != 1) {
     if (accepted_seeds > 1) update.alignment_log.push_back("range-guided loops: several seeds fit, none taken");
     return;

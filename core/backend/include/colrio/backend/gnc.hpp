@@ -59,6 +59,12 @@ struct GncSummary {
 /// the final solve over the inliers in the graph.
 GncSummary gnc_tls(PoseGraph& graph, const GncOptions& options = {});
 
+/// gnc_tls on the graph with its odometry chains thinned to every `stride`-th pose (coarse_graph.hpp),
+/// then the original graph from the expanded solution: solved with those weights, and binary TLS
+/// rounds (full solves) to a fixed point. The graduated run costs factorisations of a much smaller
+/// system; the summary's outer iterations are the coarse run's, its LM iterations both.
+GncSummary gnc_tls_coarse(PoseGraph& graph, const GncOptions& options, int stride);
+
 /// GNC-TLS on the chordal rotation relaxation alone: each step is one sparse linear solve (no LM),
 /// the residual of a between factor is e_rot' Omega_RR e_rot with the chi-square(3) barrier. As
 /// the relaxation is convex, its least-squares start is global, and rotations separate random

@@ -13,7 +13,7 @@
 // outlier or a true loop that needs more room: it is decided once the touched trajectories are
 // free from end to end, by TLS from the solution without it. Still strained there, the update
 // solves the whole graph. solve_all() is the full GNC-TLS run: every graduated factor
-// re-weighted, over the whole graph.
+// re-weighted, over the whole graph (decided on its coarsened copy when it is large).
 #include <cstddef>
 #include <unordered_map>
 #include <unordered_set>
@@ -37,6 +37,14 @@ struct IncrementalSolverOptions {
   /// (about a second here), and an unbounded GNC there once held the server for minutes.
   int whole_graph_iterations = 10;
   GncOptions gnc;
+  /// solve_all on graphs of at least `coarse_min_poses` poses decides GNC's weights on the graph
+  /// with its odometry chains thinned to every `coarse_stride`-th pose (gnc_tls_coarse), then
+  /// solves the whole graph with them (1: off). `colrio_bench backend --robots 10 --keyframes 500`:
+  /// 8.2 s -> 0.85 s per full run with 20, the same outliers found (all 28 false loops, 68 of 71
+  /// NLOS ranges; loop precision 0.90 -> 0.97) and rmse 0.0250 -> 0.0248 m. Below 2000 poses a
+  /// whole-graph run takes well under a second anyway.
+  int coarse_stride = 20;
+  std::size_t coarse_min_poses = 2000;
 };
 
 struct IncrementalSummary {
@@ -56,7 +64,8 @@ class IncrementalSolver {
   /// not near them are not changed unless the border test sends the update to the whole graph.
   IncrementalSummary update(PoseGraph& graph);
   /// Full GNC-TLS over the whole graph from its current poses and weights (gnc_tls with
-  /// warm_start): every graduated factor re-weighted, a wrongly rejected one can come back.
+  /// warm_start; gnc_tls_coarse from coarse_min_poses on): every graduated factor re-weighted, a
+  /// wrongly rejected one can come back.
   GncSummary solve_all(PoseGraph& graph);
 
  private:
