@@ -49,6 +49,23 @@ std::size_t nearest_keyframe(const std::vector<double>& stamps, double stamp) {
 
 double wrap_angle(double a) { return std::atan2(std::sin(a), std::cos(a)); }
 
+/// The body's height above the ground under it, from a keyframe's cloud (body frame) turned
+/// upright by the odometry's gravity-aligned rotation: the ground (or floor) is the lowest surface
+/// a LiDAR sees, at the cloud's 10th percentile of height; objects and walls lie above it. nullopt
+/// for fewer than 100 points.
+std::optional<double> height_above_ground(const geometry::PointCloud& cloud, const Eigen::Matrix3d& odom_R_body) {
+  std::vector<double> z;
+  z.reserve(cloud.size());
+  for (const Eigen::Vector3f& p : cloud.xyz) {
+    const double up = (odom_R_body * p.cast<double>()).z();
+    if (std::isfinite(up)) z.push_back(up);
+  }
+  if (z.size() < 100) return std::nullopt;
+  const auto k = z.begin() + static_cast<std::ptrdiff_t>(z.size() / 10);
+  std::nth_element(z.begin(), k, z.end());
+  return -*k;
+}
+
 /// `information` with the unit direction `a` made unobservable (an offset along it marginalised
 /// out), plus (1000 m)^-2 along it so that it stays positive definite, as factors must be.
 Matrix6d without_direction(const Matrix6d& information, const Vector6d& a) {
@@ -82,6 +99,7 @@ struct SwarmMapper::Trajectory {
   std::vector<Eigen::Isometry3d> odom;  // odom_T_body as the robot sent it
   std::vector<double> travelled;        // metres along the odometry up to each keyframe
   std::vector<geometry::PointCloud> clouds;
+  std::optional<double> height_above_ground;  // of the first keyframe, from its cloud
   std::map<std::uint32_t, std::size_t> position;  // index -> position in the vectors above
   // Body poses by time: each keyframe, and each range this robot measured (SwarmMapperConfig::max_sample_gap_s).
   struct Sample {
@@ -143,6 +161,7 @@ void SwarmMapper::add_keyframe(MapperKeyframe kf) {
     graph_.insert(key, kf.odom_T_body);
     graph_.fix(key);  // the gauge of this trajectory's component until it is aligned
     t.travelled.push_back(0.0);
+    t.height_above_ground = height_above_ground(kf.cloud, kf.odom_T_body.linear());
   } else {
     // The new keyframe continues from its predecessor's current estimate, so corrections carry on.
     const Key prev = t.key_at(t.indices.size() - 1);
@@ -615,6 +634,7 @@ void SwarmMapper::try_align_by_ranges(Trajectory& joining, MapperUpdate& update)
   // last with a residual rms of 8 m).
   std::vector<PosedRange> ranges;
   std::set<std::uint16_t> references;
+  std::set<const Trajectory*> reference_trajectories;
   for (const MapperRange& r : pending_ranges_) {
     const auto it = trajectory_ids_.find({r.robot, r.session});
     if (it == trajectory_ids_.end()) continue;
@@ -636,6 +656,7 @@ void SwarmMapper::try_align_by_ranges(Trajectory& joining, MapperUpdate& update)
     p.peer_odom = *joining_odom;
     ranges.push_back(p);
     references.insert(reference->robot);
+    reference_trajectories.insert(reference);
   }
   if (ranges.size() < config_.range_alignment.min_ranges) return;
   std::size_t& tried = range_alignment_tried_[joining.id];
@@ -650,21 +671,25 @@ void SwarmMapper::try_align_by_ranges(Trajectory& joining, MapperUpdate& update)
       thinned.push_back(ranges[i * ranges.size() / config_.max_alignment_ranges]);
     ranges = std::move(thinned);
   }
-  // Robots moving at one height leave the z offset unobservable: then z = 0 (both odometry
-  // frames start on the ground) is assumed, and loops or later ranges refine it in the graph.
+  // Robots moving at one height leave the z offset unobservable: then it is taken from the
+  // ground, as both robots' LiDARs saw it under their first keyframes (the joining robot's start
+  // that far above the references' ground), and loops or later ranges refine it in the graph.
+  // Without the heights both starts are taken as level: right for ground robots on flat ground,
+  // but uav10_rings' drones start 0.5 to 5.6 m apart in height, and a drone aligned under that
+  // assumption fitted its ranges at a mirrored place (x +26.0 m for a true -27.5 m).
   RangeAlignment a = align_from_ranges(ranges, config_.range_alignment);
   std::string with_z;
   if (!a.accepted) {
-    with_z = "with z " + a.reason + "; ";
     RangeAlignmentOptions planar = config_.range_alignment;
-    planar.known_z = 0.0;
+    planar.known_z = start_height_offset(joining, reference_trajectories);
+    with_z = "with z " + a.reason + "; z = " + std::to_string(*planar.known_z) + " ";
     a = align_from_ranges(ranges, planar);
   }
   std::string to;
   for (const std::uint16_t r : references) to += (to.empty() ? "" : ", ") + std::to_string(r);
   counters_.last_range_alignment = "robot " + std::to_string(joining.robot) + " to robots " + to + " from " +
                                    std::to_string(a.ranges_used) + " ranges: " + with_z +
-                                   (with_z.empty() ? "" : "z = 0 ") + (a.accepted ? "accepted" : a.reason) +
+                                   (a.accepted ? "accepted" : a.reason) +
                                    " (residual rms " + std::to_string(a.residual_rms_m) + " m, median " +
                                    std::to_string(a.median_residual_sigmas) + " sigma, reduced chi2 " +
                                    std::to_string(a.reduced_chi2) + ", cost gap " + std::to_string(a.cost_gap) + ")";
@@ -856,6 +881,20 @@ void SwarmMapper::align_by_guided_loops(Trajectory& joining, const RangeAlignmen
     ++update.new_loops;
   }
   ++counters_.range_guided_alignments;
+}
+
+double SwarmMapper::start_height_offset(const Trajectory& joining, const std::set<const Trajectory*>& references) const {
+  // The ground under each reference's start in the world (its first keyframe's estimate less its
+  // height above ground), averaged: the joining robot's start is its own height above that.
+  double ground = 0.0;
+  std::size_t n = 0;
+  for (const Trajectory* r : references)
+    if (r->height_above_ground) {
+      ground += graph_.pose(r->key_at(0)).translation().z() - *r->height_above_ground;
+      ++n;
+    }
+  if (n == 0 || !joining.height_above_ground) return 0.0;
+  return ground / static_cast<double>(n) + *joining.height_above_ground - joining.odom[0].translation().z();
 }
 
 void SwarmMapper::join_world(Trajectory& joining, const Eigen::Isometry3d& world_T_odom, MapperUpdate& update) {

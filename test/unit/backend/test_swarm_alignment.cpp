@@ -190,6 +190,10 @@ struct TwoCircles {
   int robot1_stops_at = -1;
   int ranges_per_second = 9;  ///< 0.1 s apart, the two radios taking turns
   double first_range_s = 0.06;  ///< after each keyframe
+  /// Robot 1 flies this high (m, both circles level); with `clouds`, each keyframe carries a cloud
+  /// of the flat ground at z = -0.5 (a 21 x 21 m grid) and of a pole beside it.
+  double robot1_height = 0.0;
+  bool clouds = false;
 
   int last_keyframe(int robot, int k) const { return robot == 1 && robot1_stops_at >= 0 ? std::min(k, robot1_stops_at) : k; }
   Eigen::Isometry3d truth(int robot, double t) const {
@@ -197,7 +201,8 @@ struct TwoCircles {
     const Eigen::Vector2d centre = robot == 0 ? Eigen::Vector2d(0.0, 0.0) : Eigen::Vector2d(15.0, 5.0);
     const double radius = robot == 0 ? 10.0 : 8.0, rate = robot == 0 ? 0.1 : -0.12, a = rate * t;
     Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-    T.translation() = Eigen::Vector3d(centre.x() + radius * std::cos(a), centre.y() + radius * std::sin(a), 0.0);
+    T.translation() = Eigen::Vector3d(centre.x() + radius * std::cos(a), centre.y() + radius * std::sin(a),
+                                      robot == 1 ? robot1_height : 0.0);
     if (hills) T.translation().z() = robot == 0 ? 1.0 - std::cos(0.15 * t) : 1.5 * std::sin(0.2 * t);
     T.linear() = Eigen::AngleAxisd(a + (rate > 0 ? M_PI / 2 : -M_PI / 2), Eigen::Vector3d::UnitZ()).toRotationMatrix();
     return T;
@@ -218,6 +223,12 @@ struct TwoCircles {
         kf.index = static_cast<std::uint32_t>(k);
         kf.stamp = k;
         kf.odom_T_body = odom(robot, k);
+        if (clouds) {
+          const double h = truth(robot, k).translation().z() + 0.5;  // above the ground
+          for (int x = -10; x <= 10; ++x)
+            for (int y = -10; y <= 10; ++y) kf.cloud.xyz.emplace_back(float(x), float(y), float(-h));
+          for (int z = 0; z < 40; ++z) kf.cloud.xyz.emplace_back(3.0f, 0.0f, float(-h + 0.1 * z));
+        }
         m.add_keyframe(kf);
       }
       for (int j = 0; k + 1 < keyframes && j < ranges_per_second; ++j) {
@@ -256,6 +267,24 @@ TEST(SwarmMapperAlignment, RangesBetweenKeyframesAlignARobotByTheirOwnPoseSample
         << "keyframe " << i;
   EXPECT_GT(m.counters().ranges_added, 0u);  // then placed in the graph, peers from their samples
   EXPECT_EQ(m.counters().ranges_unsampled, 0u);
+}
+
+TEST(SwarmMapperAlignment, ARobotStartingHigherIsAlignedAtTheHeightItsLidarSeesAboveTheGround) {
+  // Both fly level circles, so the ranges leave the height offset unobservable; robot 1 flies 4 m
+  // higher. Each LiDAR saw the ground under its first keyframe: the offset is taken from there.
+  TwoCircles s;
+  s.robot1_height = 4.0;
+  s.clouds = true;
+  backend::SwarmMapper m;
+  s.feed(m, 0.0);
+  ASSERT_TRUE(robot1_aligned(m)) << m.counters().last_range_alignment;
+  EXPECT_NE(m.counters().last_range_alignment.find("z = 4.0"), std::string::npos) << m.counters().last_range_alignment;
+  const auto e = m.estimates();
+  const Eigen::Isometry3d world_T_truth = s.truth(0, 0.0).inverse();
+  for (std::size_t i = 0; i < e[1].world_T_body.size(); ++i)
+    EXPECT_LT((e[1].world_T_body[i].translation() - (world_T_truth * s.truth(1, e[1].stamps[i])).translation()).norm(),
+              0.02)
+        << "keyframe " << i;
 }
 
 TEST(SwarmMapperAlignment, RangesToAndFromARobotThatStoppedArePlacedOncePerKeyframeOfTheMover) {

@@ -294,6 +294,9 @@ class SwarmMapper {
   /// A loop closure into the graph with the current loop information scale.
   void add_loop_factor(const Loop& loop, bool known_inlier);
   void try_align_by_ranges(Trajectory& joining, MapperUpdate& update);
+  /// The z of world_T_odom that puts `joining`'s start as high above the ground as its LiDAR saw
+  /// it, over the ground under the references' starts; 0 when a height is unknown.
+  double start_height_offset(const Trajectory& joining, const std::set<const Trajectory*>& references) const;
   /// See SwarmMapperConfig::guided_verifications: aligns `joining` when the loops verified where
   /// one of the alignment's minima puts it (and no other) make its frame well conditioned and the
   /// ranges confirm it.
