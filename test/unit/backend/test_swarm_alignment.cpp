@@ -249,6 +249,16 @@ struct TwoCircles {
   }
 };
 
+// Every keyframe of robot 1 within 2 cm of its truth in robot 0's frame.
+void expect_robot1_on_its_truth(const backend::SwarmMapper& m, const TwoCircles& s) {
+  const auto e = m.estimates();
+  const Eigen::Isometry3d world_T_truth = s.truth(0, 0.0).inverse();
+  for (std::size_t i = 0; i < e[1].world_T_body.size(); ++i)
+    EXPECT_LT((e[1].world_T_body[i].translation() - (world_T_truth * s.truth(1, e[1].stamps[i])).translation()).norm(),
+              0.02)
+        << "keyframe " << i;
+}
+
 }  // namespace
 
 TEST(SwarmMapperAlignment, RangesBetweenKeyframesAlignARobotByTheirOwnPoseSamples) {
@@ -259,12 +269,7 @@ TEST(SwarmMapperAlignment, RangesBetweenKeyframesAlignARobotByTheirOwnPoseSample
   s.feed(m, 0.0);
   ASSERT_TRUE(robot1_aligned(m)) << m.counters().last_range_alignment;
   EXPECT_EQ(m.counters().range_alignments, 1u);
-  const auto e = m.estimates();
-  const Eigen::Isometry3d world_T_truth = s.truth(0, 0.0).inverse();
-  for (std::size_t i = 0; i < e[1].world_T_body.size(); ++i)
-    EXPECT_LT((e[1].world_T_body[i].translation() - (world_T_truth * s.truth(1, e[1].stamps[i])).translation()).norm(),
-              0.02)
-        << "keyframe " << i;
+  expect_robot1_on_its_truth(m, s);
   EXPECT_GT(m.counters().ranges_added, 0u);  // then placed in the graph, peers from their samples
   EXPECT_EQ(m.counters().ranges_unsampled, 0u);
 }
@@ -279,12 +284,7 @@ TEST(SwarmMapperAlignment, ARobotStartingHigherIsAlignedAtTheHeightItsLidarSeesA
   s.feed(m, 0.0);
   ASSERT_TRUE(robot1_aligned(m)) << m.counters().last_range_alignment;
   EXPECT_NE(m.counters().last_range_alignment.find("z = 4.0"), std::string::npos) << m.counters().last_range_alignment;
-  const auto e = m.estimates();
-  const Eigen::Isometry3d world_T_truth = s.truth(0, 0.0).inverse();
-  for (std::size_t i = 0; i < e[1].world_T_body.size(); ++i)
-    EXPECT_LT((e[1].world_T_body[i].translation() - (world_T_truth * s.truth(1, e[1].stamps[i])).translation()).norm(),
-              0.02)
-        << "keyframe " << i;
+  expect_robot1_on_its_truth(m, s);
 }
 
 TEST(SwarmMapperAlignment, RangesToAndFromARobotThatStoppedArePlacedOncePerKeyframeOfTheMover) {
