@@ -11,6 +11,7 @@
 #include <unordered_map>
 
 #include <Eigen/Eigenvalues>
+#include <Eigen/LU>
 
 #include "colrio/backend/chi_square.hpp"
 #include "colrio/backend/levenberg_marquardt.hpp"
@@ -659,10 +660,17 @@ void SwarmMapper::try_align_by_ranges(Trajectory& joining, MapperUpdate& update)
     reference_trajectories.insert(reference);
   }
   if (ranges.size() < config_.range_alignment.min_ranges) return;
+  // Retried when the ranges have grown, or, after range-guided loops that came close (consistent
+  // but not yet conditioned), when the joining robot has driven on: the overlap it shares with
+  // the others grows with its path, not with the ranges.
   std::size_t& tried = range_alignment_tried_[joining.id];
-  if (tried > 0 && static_cast<double>(ranges.size()) < config_.range_alignment_growth * static_cast<double>(tried))
+  const auto guided = guided_retry_at_.find(joining.id);
+  const bool drove_on = guided != guided_retry_at_.end() && joining.indices.size() >= guided->second;
+  if (tried > 0 && !drove_on &&
+      static_cast<double>(ranges.size()) < config_.range_alignment_growth * static_cast<double>(tried))
     return;
   tried = ranges.size();
+  guided_retry_at_.erase(joining.id);
   ++counters_.range_alignment_attempts;
   std::sort(ranges.begin(), ranges.end(), [](const PosedRange& x, const PosedRange& y) { return x.range.time < y.range.time; });
   if (ranges.size() > config_.max_alignment_ranges) {
@@ -718,6 +726,8 @@ struct SwarmMapper::GuidedLoops {
   Eigen::Isometry3d world_T_odom = Eigen::Isometry3d::Identity();
   std::string outcome;  // empty: accepted
   std::string log;
+  Eigen::Vector4d p = Eigen::Vector4d::Zero();  // the fused frame (x, y, z, yaw) and its information
+  Eigen::Matrix4d information = Eigen::Matrix4d::Zero();
   std::size_t near = 0;  // places with a settled keyframe within guided_radius_m
   double nearest = std::numeric_limits<double>::infinity();  // horizontal, over the places tried
 };
@@ -747,6 +757,7 @@ SwarmMapper::GuidedLoops SwarmMapper::guided_loops(const Trajectory& joining, co
   const double path = joining.travelled.back();
   const std::size_t n = config_.guided_verifications;
   std::size_t tried = 0, verified = 0;
+  double beyond_reach = std::numeric_limits<double>::infinity();  // smallest squared distance of a loop refused by it
   std::size_t& near = out.near;
   double& nearest = out.nearest;
   for (std::size_t k = 0, i = 0; k < n && i < joining.indices.size(); ++k) {
@@ -795,7 +806,11 @@ SwarmMapper::GuidedLoops SwarmMapper::guided_loops(const Trajectory& joining, co
     d(3) = wrap_angle(d(3));
     // Within the seed's reach: an alias along a repeated structure (a tunnel segment away, a
     // half turn) is many sigma off in the ranges' strong directions.
-    if (d.dot((seed_covariance + cov).ldlt().solve(d)) > gate) continue;
+    const double reach_m2 = d.dot((seed_covariance + cov).ldlt().solve(d));
+    if (reach_m2 > gate) {
+      beyond_reach = std::min(beyond_reach, reach_m2);
+      continue;
+    }
     out.loops.push_back({*loop, p_seed + d, cov, joining.travelled[i]});
   }
 
@@ -825,18 +840,39 @@ SwarmMapper::GuidedLoops SwarmMapper::guided_loops(const Trajectory& joining, co
     if (!agree) out.loops.erase(out.loops.begin() + static_cast<std::ptrdiff_t>(worst));
   }
   const double min_eigenvalue = Eigen::SelfAdjointEigenSolver<Eigen::Matrix4d>(information).eigenvalues()[0];
+  out.p = p;
+  out.information = information;
   out.world_T_odom = planar_yaw_transform(p);
   std::vector<double> along;
   for (const auto& m : out.loops) along.push_back(m.along);
   const RangeCheck check = check_ranges(joining, out.world_T_odom, along);
+  // How well the frame places the joining robot's keyframes: the worst axis of the worst one, at
+  // one sigma. The frame's yaw acts through the lever of the whole path (two loops close together
+  // leave it weak, and 0.07 rad over a 100 m tunnel are metres), so a bound in mixed units on the
+  // frame's own information would not do.
+  double worst_sigma = std::numeric_limits<double>::infinity();
+  if (Eigen::FullPivLU<Eigen::Matrix4d>(information).isInvertible()) {
+    const Eigen::Matrix4d covariance = information.inverse();
+    worst_sigma = 0.0;
+    const double c = std::cos(p(3)), s = std::sin(p(3));
+    for (const Eigen::Isometry3d& odom : joining.odom) {
+      const Eigen::Vector3d q = odom.translation();
+      Eigen::Matrix<double, 3, 4> J = Eigen::Matrix<double, 3, 4>::Zero();
+      J.leftCols<3>().setIdentity();
+      J.col(3) << -s * q.x() - c * q.y(), c * q.x() - s * q.y(), 0.0;
+      worst_sigma = std::max(worst_sigma, std::sqrt((J * covariance * J.transpose()).diagonal().maxCoeff()));
+    }
+  }
+  const double max_sigma = config_.guided_max_keyframe_sigma_m;
   if (out.loops.size() < config_.min_loops_to_align)
     out.outcome = "too few consistent loops";
-  else if (!(min_eigenvalue >= config_.range_alignment.min_information_eigenvalue))
-    out.outcome = "still ill-conditioned";
+  else if (!(min_eigenvalue >= config_.range_alignment.min_information_eigenvalue) || !(worst_sigma <= max_sigma))
+    out.outcome = "still ill-conditioned (a keyframe placed to " + std::to_string(worst_sigma) + " m)";
   else if (!check.confirms(config_.min_ranges_to_veto))
     out.outcome = "the ranges do not confirm it";
   out.log = std::to_string(tried) + " places, " + std::to_string(near) + " near a settled keyframe (nearest " +
-            std::to_string(nearest) + " m), " + std::to_string(verified) + " verified, " +
+            std::to_string(nearest) + " m), " + std::to_string(verified) + " verified (closest beyond the seed's reach: " +
+            std::to_string(beyond_reach) + "), " +
             std::to_string(out.loops.size()) + " consistent; smallest information eigenvalue " +
             std::to_string(min_eigenvalue) + "; " + std::to_string(check.disagree) + " of " +
             std::to_string(check.used) + " ranges disagree: " + (out.outcome.empty() ? "accepted" : out.outcome);
@@ -847,14 +883,18 @@ void SwarmMapper::align_by_guided_loops(Trajectory& joining, const RangeAlignmen
   if (!alignment.covariance.allFinite() || joining.indices.empty()) return;  // singular: no seed
   // The best minimum and its rivals (the ones that made it ambiguous) as seeds, each with the
   // best's covariance: one must lead to loops that fix the frame, and only one.
-  std::vector<Eigen::Vector4d> seeds{alignment.xyz_yaw};
+  std::vector<std::pair<Eigen::Vector4d, Eigen::Matrix4d>> seeds{{alignment.xyz_yaw, alignment.covariance}};
   for (const auto& r : alignment.rivals)
-    if (r.cost_gap < config_.range_alignment.min_cost_gap) seeds.push_back(r.xyz_yaw);
-  std::optional<GuidedLoops> accepted;
-  std::size_t accepted_seeds = 0, far = 0;
+    if (r.cost_gap < config_.range_alignment.min_cost_gap) seeds.emplace_back(r.xyz_yaw, alignment.covariance);
+  // The frame that the last try's consistent loops gave (not yet conditioned): a better seed than
+  // the ranges' weak direction, which wanders from one alignment to the next.
+  if (const auto last = guided_last_.find(joining.id); last != guided_last_.end()) seeds.push_back(last->second);
+  std::vector<GuidedLoops> accepted;
+  std::size_t far = 0;
+  bool close = false;  // a seed's loops agreed but did not yet condition the frame
   double nearest = std::numeric_limits<double>::infinity();
   for (std::size_t k = 0; k < seeds.size(); ++k) {
-    GuidedLoops g = guided_loops(joining, seeds[k], alignment.covariance, update);
+    GuidedLoops g = guided_loops(joining, seeds[k].first, seeds[k].second, update);
     nearest = std::min(nearest, g.nearest);
     if (g.near == 0) {  // nothing to verify: summarised below
       ++far;
@@ -862,20 +902,39 @@ void SwarmMapper::align_by_guided_loops(Trajectory& joining, const RangeAlignmen
     }
     update.alignment_log.push_back("range-guided loops: robot " + std::to_string(joining.robot) + ", seed " +
                                    std::to_string(k + 1) + " of " + std::to_string(seeds.size()) + ": " + g.log);
-    if (!g.outcome.empty()) continue;
-    ++accepted_seeds;
-    if (!accepted) accepted = std::move(g);
+    if (g.outcome.rfind("still ill-conditioned", 0) == 0 && Eigen::FullPivLU<Eigen::Matrix4d>(g.information).isInvertible()) {
+      close = true;
+      guided_last_[joining.id] = {g.p, g.information.inverse()};
+    }
+    if (g.outcome.empty()) accepted.push_back(std::move(g));
   }
   if (far > 0)
     update.alignment_log.push_back("range-guided loops: robot " + std::to_string(joining.robot) + ": " +
                                    std::to_string(far) + " of " + std::to_string(seeds.size()) +
                                    " seeds put it near no settled keyframe (nearest " + std::to_string(nearest) + " m)");
-  if (accepted_seeds != 1) {
-    if (accepted_seeds > 1) update.alignment_log.push_back("range-guided loops: several seeds fit, none taken");
+  if (accepted.empty()) {
+    if (close) guided_retry_at_[joining.id] = joining.indices.size() + config_.guided_retry_keyframes;
     return;
   }
-  join_world(joining, accepted->world_T_odom, update);
-  for (const auto& m : accepted->loops) {
+  // Seeds a few decimetres apart (distinct under the ranges' weak information) lead to the same
+  // loops and the same frame: one answer. Frames that disagree are an ambiguity the loops did not
+  // resolve.
+  const auto best = std::max_element(accepted.begin(), accepted.end(), [](const GuidedLoops& a, const GuidedLoops& b) {
+    return a.loops.size() < b.loops.size();
+  });
+  const double gate = chi_square_quantile(config_.pcm_probability, 4);
+  for (const GuidedLoops& g : accepted) {
+    Eigen::Vector4d d = g.p - best->p;
+    d(3) = wrap_angle(d(3));
+    const Eigen::Matrix4d both = Eigen::Matrix4d(g.information.inverse()) + Eigen::Matrix4d(best->information.inverse());
+    if (d.dot(both.ldlt().solve(d)) > gate) {
+      update.alignment_log.push_back("range-guided loops: robot " + std::to_string(joining.robot) +
+                                     ": seeds fit with different frames, none taken");
+      return;
+    }
+  }
+  join_world(joining, best->world_T_odom, update);
+  for (const auto& m : best->loops) {
     add_loop_factor(m.loop, /*known_inlier=*/false);
     ++counters_.inter_accepted;
     ++update.new_loops;

@@ -161,8 +161,16 @@ struct SwarmMapperConfig {
   /// `guided_radius_m` apart (the verifier's coarse stage), are verified by GICP from that frame.
   /// The loops within the alignment's uncertainty fix the directions the ranges leave weak; an
   /// alias (a segment away, a half turn) is many sigma off in the ranges' strong directions.
+  /// The frame is accepted when it places every keyframe of the joining robot to this (metres,
+  /// worst axis, one sigma): 3 sigma well inside the verifier's 2 m coarse stage, so that the
+  /// loops found after it verify and the joint solve with them converges. Its yaw acts through the
+  /// lever of the whole path: two loops close together in a 160 m tunnel leave metres at its ends.
   std::size_t guided_verifications = 12;
   double guided_radius_m = 2.0;
+  double guided_max_keyframe_sigma_m = 0.3;
+  /// After consistent loops that did not yet condition the frame, the alignment is retried once
+  /// the joining robot has this many keyframes more (its shared path has grown).
+  std::size_t guided_retry_keyframes = 10;
   /// Ranges given to one alignment attempt at most, evenly spread over time: the per-pair bias
   /// makes ranges of one pair correlated, so thousands say little more than hundreds.
   std::size_t max_alignment_ranges = 400;
@@ -346,6 +354,8 @@ class SwarmMapper {
   std::vector<FactorId> odometry_factors_, loop_factors_;  // for calibrate_noise
   std::map<std::pair<std::uint16_t, std::uint16_t>, Key> range_bias_keys_;  // robot pair -> scalar key
   std::map<std::size_t, std::size_t> range_alignment_tried_;  // joining trajectory -> ranges at its last try
+  std::map<std::size_t, std::size_t> guided_retry_at_;  // joining trajectory -> keyframes for the next guided try
+  std::map<std::size_t, std::pair<Eigen::Vector4d, Eigen::Matrix4d>> guided_last_;  // its last close frame, covariance
   IncrementalSolver solver_;
   double last_whole_solve_ms_ = 0.0;  // duration of the last whole-graph GNC-TLS
   double last_calibration_change_ = 0.0;  // of calibrate_noise's last step
