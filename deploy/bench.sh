@@ -138,10 +138,17 @@ run_mission() {
     sleep 2
   done
   echo >&2
-  # Every keyframe sent must reach the server before it stops (reliable, transient local).
+  # Every keyframe sent must reach the server before it stops (reliable, transient local). Replayed
+  # faster than real time, the server can be minutes behind: wait while it takes keyframes, and
+  # give up only when it has taken none for a minute.
   local sent; sent=$(python3 -c 'import json,sys; print(sum(json.load(open(f))["keyframes_sent"] for f in sys.argv[1:]))' "$dir"/robot*/done.json)
-  local waited=0
-  while [ $(( $(wc -l < "$dir/server/keyframes.csv") - 1 )) -lt "$sent" ] && [ $waited -lt 120 ]; do sleep 1; waited=$((waited + 1)); done
+  local idle=0 taken last=-1
+  while taken=$(( $(wc -l < "$dir/server/keyframes.csv") - 1 )); [ "$taken" -lt "$sent" ] && [ $idle -lt 60 ]; do
+    if [ "$taken" -gt "$last" ]; then idle=0; last=$taken; else idle=$((idle + 1)); fi
+    printf '\rbench: server has taken %d of %d keyframes   ' "$taken" "$sent" >&2
+    sleep 1
+  done
+  echo >&2
   sleep 3  # one more back-end update for the last keyframes
   kill -TERM "$server"; wait "$server" || { echo "bench: central_server failed; see $dir/server.log" >&2; stop_all; exit 1; }
   local failed=0

@@ -116,7 +116,6 @@ struct SwarmMapper::Loop {
   Key a = 0, b = 0;  // candidate, query
   Eigen::Isometry3d a_T_b = Eigen::Isometry3d::Identity();
   Matrix6d information = Matrix6d::Identity();
-  bool weak = false;  // seeded and weak along one horizontal direction, left out of `information`
 };
 
 SwarmMapper::SwarmMapper(SwarmMapperConfig config)
@@ -236,13 +235,12 @@ std::optional<SwarmMapper::Loop> SwarmMapper::verify(Key query, Key candidate, c
     ++counters_.verification_rejections[to_string(v.decision)];
     return std::nullopt;
   }
-  Loop loop{candidate, query, v.candidate_T_query, loop_information(v.covariance), false};
+  Loop loop{candidate, query, v.candidate_T_query, loop_information(v.covariance)};
   if (seeded && v.translation_ratio < config_.verification.min_translation_ratio) {
     // Weak along the tunnel: whatever the GICP says there is an alias's guess; the ranges decide it.
     Vector6d a = Vector6d::Zero();
     a.tail<3>() = v.weakest_direction;
     loop.information = without_direction(loop.information, a);
-    loop.weak = true;
   }
   return loop;
 }
@@ -882,7 +880,7 @@ SwarmMapper::GuidedLoops SwarmMapper::guided_loops(const Trajectory& joining, co
 void SwarmMapper::align_by_guided_loops(Trajectory& joining, const RangeAlignment& alignment, MapperUpdate& update) {
   if (!alignment.covariance.allFinite() || joining.indices.empty()) return;  // singular: no seed
   // The best minimum and its rivals (the ones that made it ambiguous) as seeds, each with the
-  // best's covariance: one must lead to loops that fix the frame, and only one.
+  // best's covariance: the frames their loops fix must agree.
   std::vector<std::pair<Eigen::Vector4d, Eigen::Matrix4d>> seeds{{alignment.xyz_yaw, alignment.covariance}};
   for (const auto& r : alignment.rivals)
     if (r.cost_gap < config_.range_alignment.min_cost_gap) seeds.emplace_back(r.xyz_yaw, alignment.covariance);
