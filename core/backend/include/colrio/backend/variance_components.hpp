@@ -39,7 +39,8 @@ struct VarianceComponentOptions {
 /// is taken as given (priors, the gauge): those shape H but get no estimate. Factors of zero
 /// weight are left out. The gauge is the graph's fixed poses, or the smallest key if none is fixed
 /// and there is no prior factor (as in LevenbergMarquardt). Throws std::runtime_error when H is
-/// singular (a pose not tied to the gauge).
+/// singular (a pose not tied to the gauge), std::out_of_range for a group outside [-1, groups),
+/// std::invalid_argument for groups < 0 or probes < 1.
 std::vector<VarianceComponent> estimate_variance_components(const PoseGraph& graph,
                                                             const std::function<int(FactorId)>& group_of, int groups,
                                                             const VarianceComponentOptions& options = {});
