@@ -15,7 +15,6 @@
 #include "../unit/backend/synthetic_swarm.hpp"
 #include "bench_command.hpp"
 #include "colrio/backend/incremental_solver.hpp"
-#include "colrio/eval/statistics.hpp"
 
 namespace {
 
@@ -23,17 +22,6 @@ using namespace colrio;
 
 // Position error of every pose against the truth, in the world frame the priors fix (no alignment:
 // robot 0's prior is the gauge).
-double position_rmse(const backend::PoseGraph& graph, const backend::testing::SyntheticSwarm& swarm) {
-  std::vector<double> errors;
-  for (std::size_t r = 0; r < swarm.truth.size(); ++r)
-    for (std::size_t k = 0; k < swarm.truth[r].size(); ++k) {
-      const backend::Key key = backend::testing::swarm_key(static_cast<int>(r), static_cast<int>(k));
-      if (graph.contains(key))
-        errors.push_back((graph.pose(key).translation() - swarm.truth[r][k].translation()).norm());
-    }
-  return eval::compute_statistics(errors).rmse;
-}
-
 // Precision and recall of the outlier decisions (weight zero) over graduated factors.
 nlohmann::json outlier_scores(const backend::PoseGraph& graph, const std::set<backend::FactorId>& outliers) {
   std::size_t loops_rejected = 0, loops_true_rejected = 0, loops_false = 0;
@@ -122,7 +110,7 @@ int run_backend(int argc, char** argv) {
     const std::vector<double> last(update_ms.end() - std::min<std::size_t>(update_ms.size(), 100), update_ms.end());
     out["update_ms_median_last_100"] = bench::median(last);
     out["whole_graph_updates"] = whole_graph_updates;
-    out["online_rmse_m"] = position_rmse(graph, swarm);
+    out["online_rmse_m"] = backend::testing::position_rmse(graph, swarm);
     out["online"] = outlier_scores(graph, outliers);
     // Full GNC-TLS runs over the whole graph from the on-line estimate (solve_all: what the server
     // runs when a robot joins and at the end).
@@ -142,7 +130,7 @@ int run_backend(int argc, char** argv) {
       last_full = {{"lm_iterations", g.lm_iterations},
                    {"outer_iterations", g.outer_iterations},
                    {"tls_rounds", g.tls_rounds},
-                   {"rmse_m", position_rmse(copy, swarm)},
+                   {"rmse_m", backend::testing::position_rmse(copy, swarm)},
                    {"outliers", outlier_scores(copy, outliers)}};
     }
     if (full_runs > 0) {

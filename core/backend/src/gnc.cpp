@@ -34,23 +34,41 @@ double tls_weight(double r2, double c2, double mu) {
   return std::clamp(std::sqrt(c2 / r2) * std::sqrt(mu * (mu + 1.0)) - mu, 0.0, 1.0);
 }
 
+namespace {
+
+// A factor GNC re-weights, with its chi-square barrier.
+struct Graduated {
+  FactorId id;
+  double c2;
+};
+
+std::vector<Graduated> graduated_factors(const PoseGraph& graph, double inlier_probability) {
+  const double c2_pose = chi_square_quantile(inlier_probability, 6);
+  const double c2_range = chi_square_quantile(inlier_probability, 1);
+  std::vector<Graduated> out;
+  for (const auto& [id, entry] : graph.factors())
+    if (!entry.known_inlier) out.push_back({id, factor_dimension(entry.factor) == 1 ? c2_range : c2_pose});
+  return out;
+}
+
+// TLS's binary weights, w = [r2 < c2], at the current estimate; true if one changed.
+bool set_tls_weights(PoseGraph& graph, const std::vector<Graduated>& graduated) {
+  bool changed = false;
+  for (const Graduated& g : graduated) {
+    const double w = graph.squared_mahalanobis(g.id) < g.c2 ? 1.0 : 0.0;
+    changed = changed || w != graph.weight(g.id);
+    graph.set_weight(g.id, w);
+  }
+  return changed;
+}
+
+}  // namespace
+
 GncSummary gnc_tls(PoseGraph& graph, const GncOptions& options) {
   GncSummary summary;
-  struct Graduated {
-    FactorId id;
-    double c2;
-  };
-  std::vector<Graduated> graduated;
-  const double c2_pose = chi_square_quantile(options.inlier_probability, 6);
-  const double c2_range = chi_square_quantile(options.inlier_probability, 1);
-  for (const auto& [id, entry] : graph.factors()) {
-    if (entry.known_inlier) {
-      graph.set_weight(id, 1.0);
-      continue;
-    }
-    graduated.push_back({id, factor_dimension(entry.factor) == 1 ? c2_range : c2_pose});
-    if (!options.warm_start) graph.set_weight(id, 1.0);
-  }
+  const std::vector<Graduated> graduated = graduated_factors(graph, options.inlier_probability);
+  for (const auto& [id, entry] : graph.factors())
+    if (entry.known_inlier || !options.warm_start) graph.set_weight(id, 1.0);
 
   LevenbergMarquardt lm(graph, options.lm);
   // The convex start: least squares over everything (or over the warm start's weights).
@@ -86,12 +104,7 @@ GncSummary gnc_tls(PoseGraph& graph, const GncOptions& options) {
     // was still poor are re-admitted once the accepted ones have pulled it into place.
     lm.options() = options.lm;
     for (int round = 0; round <= options.max_tls_rounds; ++round) {
-      bool changed = false;
-      for (const Graduated& g : graduated) {
-        const double w = graph.squared_mahalanobis(g.id) < g.c2 ? 1.0 : 0.0;
-        changed = changed || w != graph.weight(g.id);
-        graph.set_weight(g.id, w);
-      }
+      const bool changed = set_tls_weights(graph, graduated);
       if (!changed && round > 0) break;  // a fixed point, after at least one full solve
       if (changed) ++summary.tls_rounds;
       summary.lm_iterations += lm.optimize().iterations;
@@ -108,8 +121,7 @@ GncSummary gnc_tls_coarse(PoseGraph& graph, const GncOptions& options, int strid
   CoarseGraph coarse = coarsen(graph, stride);
   GncSummary summary = gnc_tls(coarse.graph, options);
   expand(coarse, graph);
-  const double c2_pose = chi_square_quantile(options.inlier_probability, 6);
-  const double c2_range = chi_square_quantile(options.inlier_probability, 1);
+  const std::vector<Graduated> graduated = graduated_factors(graph, options.inlier_probability);
   // The expanded coarse solution is inside the whole graph's quadratic basin: one Gauss-Newton
   // step (one factorisation of the whole graph) per TLS round. On 10 robots x 500 keyframes a
   // second step lowered the chi2 by 4e-7 of itself and left the rmse unchanged.
@@ -118,22 +130,13 @@ GncSummary gnc_tls_coarse(PoseGraph& graph, const GncOptions& options, int strid
   LevenbergMarquardt lm(graph, final_options);
   summary.lm_iterations += lm.optimize().iterations;
   summary.tls_rounds = 0;
-  for (int round = 0; round < options.max_tls_rounds; ++round) {
-    bool changed = false;
-    for (const auto& [id, entry] : graph.factors()) {
-      if (entry.known_inlier) continue;
-      const double c2 = factor_dimension(entry.factor) == 1 ? c2_range : c2_pose;
-      const double w = graph.squared_mahalanobis(id) < c2 ? 1.0 : 0.0;
-      changed = changed || w != entry.weight;
-      graph.set_weight(id, w);
-    }
-    if (!changed) break;
+  for (int round = 0; round < options.max_tls_rounds && set_tls_weights(graph, graduated); ++round) {
     ++summary.tls_rounds;
     summary.lm_iterations += lm.optimize().iterations;
   }
   summary.outliers.clear();
-  for (const auto& [id, entry] : graph.factors())
-    if (!entry.known_inlier && entry.weight == 0.0) summary.outliers.push_back(id);
+  for (const Graduated& g : graduated)
+    if (graph.weight(g.id) == 0.0) summary.outliers.push_back(g.id);
   summary.final_cost = graph.weighted_chi2();
   return summary;
 }

@@ -154,14 +154,7 @@ TEST_P(CoarseGnc, FindsTheOutliersOfGncOnTheWholeGraph) {
   PoseGraph whole = g, coarse = g;
   gnc_tls(whole, {});
   const GncSummary s = gnc_tls_coarse(coarse, {}, GetParam());
-  auto rmse = [&](const PoseGraph& graph) {
-    double sse = 0.0;
-    std::size_t count = 0;
-    for (int r = 0; r < o.robots; ++r)
-      for (int k = 0; k < o.keyframes; ++k, ++count)
-        sse += (graph.pose(testing::swarm_key(r, k)).translation() - swarm.truth[r][k].translation()).squaredNorm();
-    return std::sqrt(sse / static_cast<double>(count));
-  };
+  auto rmse = [&](const PoseGraph& graph) { return testing::position_rmse(graph, swarm); };
   std::size_t false_kept = 0, true_dropped = 0, disagree = 0;
   for (const auto& [id, e] : coarse.factors()) {
     if (e.known_inlier) continue;

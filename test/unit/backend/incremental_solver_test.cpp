@@ -131,14 +131,7 @@ TEST(IncrementalSolver, OnlineSwarmMatchesABatchSolveAndRejectsItsOutliers) {
     whole += solver.update(g).whole_graph;
   }
   EXPECT_LT(whole, swarm.steps.size() / 2);  // most updates stay local
-  auto rmse = [&](const PoseGraph& graph) {
-    double sse = 0.0;
-    std::size_t n = 0;
-    for (int r = 0; r < o.robots; ++r)
-      for (int k = 0; k < o.keyframes; ++k, ++n)
-        sse += (graph.pose(swarm_key(r, k)).translation() - swarm.truth[r][k].translation()).squaredNorm();
-    return std::sqrt(sse / static_cast<double>(n));
-  };
+  auto rmse = [&](const PoseGraph& graph) { return testing::position_rmse(graph, swarm); };
   // Outliers found on-line: every false loop and most NLOS ranges weighted zero, few true factors.
   std::size_t false_kept = 0, true_dropped = 0, nlos_dropped = 0;
   for (const auto& [id, e] : g.factors()) {

@@ -210,4 +210,18 @@ inline std::vector<FactorId> apply_step(const SyntheticStep& step, PoseGraph& gr
   return outliers;
 }
 
+/// RMS position error against the truth over the swarm's keyframes in `graph`.
+inline double position_rmse(const PoseGraph& graph, const SyntheticSwarm& swarm) {
+  double sse = 0.0;
+  std::size_t n = 0;
+  for (std::size_t r = 0; r < swarm.truth.size(); ++r)
+    for (std::size_t k = 0; k < swarm.truth[r].size(); ++k) {
+      const Key key = swarm_key(static_cast<int>(r), static_cast<int>(k));
+      if (!graph.contains(key)) continue;
+      sse += (graph.pose(key).translation() - swarm.truth[r][k].translation()).squaredNorm();
+      ++n;
+    }
+  return n > 0 ? std::sqrt(sse / static_cast<double>(n)) : 0.0;
+}
+
 }  // namespace colrio::backend::testing
