@@ -61,7 +61,11 @@ std::vector<float> range_image(const std::vector<Eigen::Vector3f>& points, const
 }
 
 // Adds to *tested and *conflicts: points (already in the image's frame) that have returns in
-// the 3 x 3 bins around them, and those lying more than `margin` in front of all of them.
+// the bins around them both above and below their elevation, and those lying more than `margin`
+// in front of all of them. Returns on one side only mean the point is at the edge of the other
+// sensor's vertical field of view, not in its free space: a drone 8 m up sees ground at -17
+// degrees from another drone's sensor, whose lowest beam is at -15 and hit the ground further
+// out (uav10_rings: true revisits had 1.4-6.6 % such "conflicts").
 void count_conflicts(const std::vector<Eigen::Vector3f>& points, const Eigen::Isometry3f& T,
                      const std::vector<float>& image, const Eigen::Vector3f& origin, float margin,
                      std::size_t* tested, std::size_t* conflicts) {
@@ -71,17 +75,21 @@ void count_conflicts(const std::vector<Eigen::Vector3f>& points, const Eigen::Is
     if (bin < 0) continue;
     const int e0 = bin / kAzimuthBins, a0 = bin % kAzimuthBins;
     float nearest = std::numeric_limits<float>::infinity();
-    bool any = false;
+    bool below = false, above = false;
     for (int de = -kNeighbourBins; de <= kNeighbourBins; ++de) {
       const int e = e0 + de;
       if (e < 0 || e >= kElevationBins) continue;
       for (int da = -kNeighbourBins; da <= kNeighbourBins; ++da) {
         const int a = (a0 + da + kAzimuthBins) % kAzimuthBins;
         const float r = image[static_cast<std::size_t>(e * kAzimuthBins + a)];
-        if (r > 0.f) any = true, nearest = std::min(nearest, r);
+        if (r > 0.f) {
+          below |= de <= 0;
+          above |= de >= 0;
+          nearest = std::min(nearest, r);
+        }
       }
     }
-    if (!any) continue;
+    if (!below || !above) continue;
     ++*tested;
     *conflicts += range + margin < nearest;
   }

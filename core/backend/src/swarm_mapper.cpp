@@ -916,15 +916,21 @@ void SwarmMapper::align_by_guided_loops(Trajectory& joining, const RangeAlignmen
   }
   // Seeds a few decimetres apart (distinct under the ranges' weak information) lead to the same
   // loops and the same frame: one answer. Frames that disagree are an ambiguity the loops did not
-  // resolve.
+  // resolve. The loops' information is optimistic (independent points), so the comparison has
+  // the loop gate's tolerance on top: on tunnel3 two seeds once gave frames 6 cm and 0.9 degrees
+  // apart, 6 sigma of the loops alone (with 8 submap neighbours), where an alias is a 12 m
+  // segment away.
   const auto best = std::max_element(accepted.begin(), accepted.end(), [](const GuidedLoops& a, const GuidedLoops& b) {
     return a.loops.size() < b.loops.size();
   });
   const double gate = chi_square_quantile(config_.pcm_probability, 4);
+  const double tolerance_m = config_.loop_gate_sigma_m * config_.loop_gate_sigma_m;
+  const double tolerance_rad = config_.loop_gate_sigma_rad * config_.loop_gate_sigma_rad;
   for (const GuidedLoops& g : accepted) {
     Eigen::Vector4d d = g.p - best->p;
     d(3) = wrap_angle(d(3));
-    const Eigen::Matrix4d both = Eigen::Matrix4d(g.information.inverse()) + Eigen::Matrix4d(best->information.inverse());
+    Eigen::Matrix4d both = Eigen::Matrix4d(g.information.inverse()) + Eigen::Matrix4d(best->information.inverse());
+    both.diagonal() += Eigen::Vector4d(tolerance_m, tolerance_m, tolerance_m, tolerance_rad);
     if (d.dot(both.ldlt().solve(d)) > gate) {
       update.alignment_log.push_back("range-guided loops: robot " + std::to_string(joining.robot) +
                                      ": seeds fit with different frames, none taken");

@@ -11,6 +11,7 @@
 #include <cstdio>
 #include <limits>
 #include <map>
+#include <optional>
 #include <utility>
 #include <stdexcept>
 #include <string>
@@ -321,6 +322,67 @@ TEST(LoopVerifier, ArchwayCrossingsAreAcceptedThoughTheGroundOutweighsTheTrees) 
       EXPECT_LT(v.covariance.diagonal().tail<3>().cwiseSqrt().maxCoeff(), 0.05);
     }
   }
+}
+
+// uav10_rings: drones 2.5-12 m up see the ground only beyond 10-45 m, where the 16 rings lie
+// metres apart, and revisit places at other heights. Keyframes 1 m apart as the odometry makes
+// them, submaps of SwarmMapper's size (8 either side). True revisits (within 2 m horizontally,
+// another drone or the same one 30 s later), started 0.6 m and 5 degrees off, are mostly
+// accepted; starts at zero offset from a keyframe 8-40 m away (what a retrieval that aliases
+// would ask) are rejected, or accepted only where GICP found the true pose (drones see far).
+TEST(LoopVerifier, DroneRevisitsAcrossHeightsAreAcceptedAndNoWrongPoseIs) {
+  const Keyframes& k = [] () -> const Keyframes& {
+    static const Keyframes frames = render("uav10_rings.yaml", {{0, 0.0, 120.0}, {1, 0.0, 120.0}, {2, 0.0, 120.0}}, 1.0);
+    return frames;
+  }();
+  LoopVerifierSettings settings;
+  settings.sensor_origin = {0.0, 0.0, 0.12};  // uav10_rings body_T_lidar
+  LoopVerifier verifier(settings);
+  const int neighbours = 8;  // MapperConfig::submap_neighbours
+  int revisits = 0, revisits_accepted = 0, far = 0, far_accepted = 0;
+  double height_change = 0.0;
+  for (std::size_t c = 0; c < k.frames.size(); c += 3) {
+    const SimKeyframe& candidate = k.frames[c];
+    bool revisit_done = false, far_done = false;
+    std::optional<LoopSubmap> submap;
+    for (std::size_t q = c + 1; q < k.frames.size() && !(revisit_done && far_done); ++q) {
+      const SimKeyframe& query = k.frames[q];
+      if (query.robot == candidate.robot && query.stamp - candidate.stamp < 30.0) continue;
+      const Eigen::Isometry3d expected = truth(candidate, query);
+      const double apart = (position(query) - position(candidate)).head<2>().norm();
+      const bool revisit = apart < 2.0 && !revisit_done;
+      if (!revisit && !(apart > 8.0 && apart < 40.0 && !far_done && q % 7 == 0)) continue;
+      if (!submap) submap = submap_around(verifier, k, c, neighbours);
+      Eigen::Isometry3d start = perturbed(expected, {0.5, -0.3, 0.0}, 5.0 * kDeg);
+      if (!revisit) start.translation() = Eigen::Vector3d(0.0, 0.0, expected.translation().z());
+      const LoopVerification v = verifier.verify(query.cloud, *submap, start);
+      const double error = translation_error(v.candidate_T_query, expected);
+      if (revisit) {
+        revisit_done = true;
+        ++revisits;
+        revisits_accepted += v.accepted();
+        height_change = std::max(height_change, std::abs(expected.translation().z()));
+        print("drone revisit", v);
+      } else {
+        far_done = true;
+        ++far;
+        far_accepted += v.accepted();
+      }
+      if (v.accepted()) {
+        EXPECT_LT(error, 0.1) << "wrong pose accepted: drone " << query.robot << " keyframe " << query.index
+                              << " against drone " << candidate.robot << " keyframe " << candidate.index;
+        EXPECT_LT(rotation_error(v.candidate_T_query, expected), 1.0 * kDeg);
+      }
+    }
+  }
+  std::printf("uav10 drones 0-2: %d revisits (height changes up to %.1f m), %d accepted; %d starts 8-40 m away, "
+              "%d accepted (at the true pose)\n",
+              revisits, height_change, revisits_accepted, far, far_accepted);
+  ASSERT_GE(revisits, 20);
+  ASSERT_GE(far, 50);
+  // Measured: 15 of 26 (the rest have too little overlap within 0.5 m); none before the
+  // free-space test ignored the other sensor's field-of-view edge (1.4-6.6 % "conflicts").
+  EXPECT_GE(revisits_accepted, revisits / 2);
 }
 
 TEST(LoopVerifier, NoFalseLoopSurvivesOnTunnel3) {

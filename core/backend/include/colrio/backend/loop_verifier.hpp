@@ -67,10 +67,13 @@ struct LoopVerifierSettings {
   double min_inlier_ratio = 0.7;
   /// m^2, mean squared inlier distance (final stage, point to point). Two sparse 16-beam sweeps
   /// of the same place do not sample the same surface points (rings lie metres apart on the
-  /// ground), so even a perfect alignment has in-plane gaps: true loops measure 0.009-0.031 m^2
-  /// (RMS 0.1-0.18 m). 0.04 (RMS 0.2 m) leaves a margin above that and stays below a uniform
-  /// spread over the 0.5 m ball (0.15 m^2). The overlap test does most of the separating.
-  double max_fitness = 0.04;
+  /// ground), so even a perfect alignment has in-plane gaps: true loops of ground robots measure
+  /// 0.009-0.031 m^2 (RMS 0.1-0.18 m), and drones, which see the ground only far out where the
+  /// rings are sparsest, 0.038-0.059 (uav10_rings revisits at up to 6 m of height change). 0.07
+  /// (RMS 0.26 m) leaves a margin above that and stays below a uniform spread over the 0.5 m
+  /// ball (0.15 m^2); wrong drone poses that got through the overlap test measured 0.16-0.25.
+  /// The overlap test does most of the separating.
+  double max_fitness = 0.07;
   /// Smallest over largest eigenvalue of the marginal horizontal translation information
   /// (rotation and height marginalised out, so a lever-arm coupling cannot hide a weak
   /// direction), in the candidate's body frame. Measured (LoopVerifier tests): tunnel3 aliases
@@ -82,12 +85,16 @@ struct LoopVerifierSettings {
   double min_translation_ratio = 0.15;
   /// Free-space consistency (after the tests above): an aligned point of one cloud that lies
   /// more than `free_space_margin` in front of everything the other keyframe's sensor saw around
-  /// its direction (every return within 2 degrees of it went further) is a conflict: one robot
-  /// saw a surface where the other saw through. Both directions are counted, over the points that
-  /// have returns around them. A true alignment of a static scene has almost none (measured
-  /// 0-0.3%: campus revisits and tunnel3 corner revisits); an alias whose local overlap looks
-  /// fine puts walls into openings (the tunnel3 corner chamber seen from the east leg aligned
-  /// into the north leg: 89-91% inliers, a well-conditioned Hessian, but 1.8-4.4% conflicts).
+  /// its direction (every return within 2 degrees of it, above and below it, went further) is a
+  /// conflict: one robot saw a surface where the other saw through. Both directions are counted,
+  /// over the points that have returns around them on both sides in elevation (a point beyond the
+  /// edge of the other sensor's vertical field of view was not looked at, not seen through: drones
+  /// at different heights see much of each other's ground there). A true alignment of a static
+  /// scene has almost none (measured 0-0.3%: campus revisits and tunnel3 corner revisits; 0-1.5%
+  /// on uav10_rings revisits); an alias whose local overlap looks fine puts walls into openings
+  /// (the tunnel3 corner chamber seen from the east leg aligned into the north leg: 89-91%
+  /// inliers, a well-conditioned Hessian, but 1.8-4.4% conflicts, measured before points were
+  /// required to have returns on both sides; the tunnel3 tests still reject every alias).
   /// Moving objects also conflict: on real data with traffic this threshold needs data of its own.
   double max_free_space_conflicts = 0.01;
   /// Metres: more than the final correspondence distance plus a voxel, so surface noise, voxel

@@ -94,7 +94,11 @@ struct SwarmMapperConfig {
   std::uint32_t loop_spacing = 3;
   /// Loop verification (loop_verifier.hpp) of the query keyframe against the candidate and this
   /// many keyframes on each side of it, placed with the candidate trajectory's current estimate.
-  int submap_neighbours = 3;
+  /// Keyframes are about 1 m apart, so the submap spans some 16 m of path. Drones need that much:
+  /// their clouds hold ground only far out, in rings metres apart, and the neighbours fill the
+  /// gaps (uav10_rings revisits: overlap within 0.5 m 0.37-0.78 with 3 either side, 0.63-0.89
+  /// with 8; LoopVerifier tests). It doubles the submap's cost (about 30 -> 60 ms).
+  int submap_neighbours = 8;
   LoopVerifierSettings verification;
   /// Added to every verified loop's covariance, metres and radians: the verifier treats points
   /// as independent and is optimistic. Measured on the whole ugv3_campus mission (colrio_bench
