@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <fstream>
 #include <limits>
 #include <set>
@@ -24,6 +25,13 @@
 namespace colrio::backend {
 
 namespace {
+
+/// "(a, b, c, d)" with four significant digits, for the alignment log.
+std::string vector_text(const Eigen::Vector4d& v) {
+  char buffer[96];
+  std::snprintf(buffer, sizeof buffer, "(%.4g, %.4g, %.4g, %.4g)", v(0), v(1), v(2), v(3));
+  return buffer;
+}
 
 using Clock = std::chrono::steady_clock;
 
@@ -124,6 +132,8 @@ SwarmMapper::SwarmMapper(SwarmMapperConfig config)
       verifier_(config_.verification),
       solver_(config_.solver) {
   if (config_.submap_neighbours < 0) throw std::invalid_argument("swarm mapper: submap_neighbours must be >= 0");
+  if (config_.guided_submap_neighbours < 0)
+    throw std::invalid_argument("swarm mapper: guided_submap_neighbours must be >= 0");
   if (!(config_.loop_sigma_m > 0.0) || !(config_.loop_sigma_rad > 0.0) || !(config_.loop_gate_sigma_m > 0.0) ||
       !(config_.loop_gate_sigma_rad > 0.0) || !(config_.range_sigma > 0.0) || !(config_.range_bias_sigma >= 0.0))
     throw std::invalid_argument("swarm mapper: sigmas must be positive (range_bias_sigma may be 0)");
@@ -225,7 +235,7 @@ std::optional<SwarmMapper::Loop> SwarmMapper::verify(Key query, Key candidate, c
   // The candidate and its neighbours, placed with the current estimate in the candidate's frame.
   const Eigen::Isometry3d candidate_T_world = graph_.pose(candidate).inverse();
   std::vector<SubmapCloud> neighbours;
-  const std::size_t n = static_cast<std::size_t>(config_.submap_neighbours);
+  const std::size_t n = static_cast<std::size_t>(seeded ? config_.guided_submap_neighbours : config_.submap_neighbours);
   for (std::size_t k = ci >= n ? ci - n : 0; k <= std::min(ct.indices.size() - 1, ci + n); ++k)
     if (k != ci) neighbours.push_back({&ct.clouds[k], candidate_T_world * graph_.pose(ct.key_at(k))});
   const LoopSubmap submap = verifier_.build_submap(ct.clouds[ci], neighbours);
@@ -728,6 +738,8 @@ struct SwarmMapper::GuidedLoops {
   Eigen::Matrix4d information = Eigen::Matrix4d::Zero();
   std::size_t near = 0;  // places with a settled keyframe within guided_radius_m
   double nearest = std::numeric_limits<double>::infinity();  // horizontal, over the places tried
+  /// The frame of loops that agree with each other but not with the seed, to seed another try.
+  std::optional<std::pair<Eigen::Vector4d, Eigen::Matrix4d>> reseed;
 };
 
 SwarmMapper::GuidedLoops SwarmMapper::guided_loops(const Trajectory& joining, const Eigen::Vector4d& p_seed,
@@ -756,6 +768,8 @@ SwarmMapper::GuidedLoops SwarmMapper::guided_loops(const Trajectory& joining, co
   const std::size_t n = config_.guided_verifications;
   std::size_t tried = 0, verified = 0;
   double beyond_reach = std::numeric_limits<double>::infinity();  // smallest squared distance of a loop refused by it
+  Eigen::Vector4d beyond_offset = Eigen::Vector4d::Zero(), beyond_sigma = Eigen::Vector4d::Zero();  // of that loop
+  std::vector<GuidedLoops::Measured> beyond;  // the loops refused by it
   std::size_t& near = out.near;
   double& nearest = out.nearest;
   for (std::size_t k = 0, i = 0; k < n && i < joining.indices.size(); ++k) {
@@ -806,36 +820,55 @@ SwarmMapper::GuidedLoops SwarmMapper::guided_loops(const Trajectory& joining, co
     // half turn) is many sigma off in the ranges' strong directions.
     const double reach_m2 = d.dot((seed_covariance + cov).ldlt().solve(d));
     if (reach_m2 > gate) {
-      beyond_reach = std::min(beyond_reach, reach_m2);
+      if (reach_m2 < beyond_reach) {
+        beyond_reach = reach_m2;
+        beyond_offset = d;
+        beyond_sigma = (seed_covariance + cov).diagonal().cwiseMax(0.0).cwiseSqrt();
+      }
+      beyond.push_back({*loop, p_seed + d, cov, joining.travelled[i]});
       continue;
     }
     out.loops.push_back({*loop, p_seed + d, cov, joining.travelled[i]});
   }
 
   // Fuse the seed and the loops; drop the loop that disagrees most until all agree.
-  Eigen::Vector4d p = p_seed;
-  Eigen::Matrix4d information = seed_information;
-  for (bool agree = false; !agree;) {
-    information = seed_information;
-    Eigen::Vector4d b = seed_information * p_seed;
-    for (const auto& m : out.loops) {
-      const Eigen::Matrix4d I = m.covariance.inverse();
-      information += I;
-      b += I * m.p;
-    }
-    p = information.ldlt().solve(b);
-    std::size_t worst = out.loops.size();
-    double worst_m2 = gate;
-    for (std::size_t k = 0; k < out.loops.size(); ++k) {
-      const Eigen::Vector4d d = p - out.loops[k].p;
-      const double m2 = d.dot(out.loops[k].covariance.ldlt().solve(d));
-      if (m2 > worst_m2) {
-        worst_m2 = m2;
-        worst = k;
+  const auto fuse = [&](std::vector<GuidedLoops::Measured>& loops, Eigen::Vector4d* p, Eigen::Matrix4d* information) {
+    for (bool agree = false; !agree;) {
+      *information = seed_information;
+      Eigen::Vector4d b = seed_information * p_seed;
+      for (const auto& m : loops) {
+        const Eigen::Matrix4d I = m.covariance.inverse();
+        *information += I;
+        b += I * m.p;
       }
+      *p = information->ldlt().solve(b);
+      std::size_t worst = loops.size();
+      double worst_m2 = gate;
+      for (std::size_t k = 0; k < loops.size(); ++k) {
+        const Eigen::Vector4d d = *p - loops[k].p;
+        const double m2 = d.dot(loops[k].covariance.ldlt().solve(d));
+        if (m2 > worst_m2) {
+          worst_m2 = m2;
+          worst = k;
+        }
+      }
+      agree = worst == loops.size();
+      if (!agree) loops.erase(loops.begin() + static_cast<std::ptrdiff_t>(worst));
     }
-    agree = worst == out.loops.size();
-    if (!agree) out.loops.erase(out.loops.begin() + static_cast<std::ptrdiff_t>(worst));
+  };
+  Eigen::Vector4d p;
+  Eigen::Matrix4d information;
+  fuse(out.loops, &p, &information);
+  // Loops beyond the seed's reach that agree with each other say the seed is off (tunnel3: a
+  // range alignment 3.5 degrees off in yaw at a stated 0.7): their frame, which keeps the
+  // seed's information where the loops have none (along a tunnel), seeds another try, whose
+  // loops and ranges must then confirm it as any seed's.
+  if (out.loops.size() < config_.min_loops_to_align && beyond.size() >= config_.min_loops_to_align) {
+    Eigen::Vector4d q;
+    Eigen::Matrix4d q_information;
+    fuse(beyond, &q, &q_information);
+    if (beyond.size() >= config_.min_loops_to_align && Eigen::FullPivLU<Eigen::Matrix4d>(q_information).isInvertible())
+      out.reseed.emplace(q, q_information.inverse());
   }
   const double min_eigenvalue = Eigen::SelfAdjointEigenSolver<Eigen::Matrix4d>(information).eigenvalues()[0];
   out.p = p;
@@ -870,7 +903,8 @@ SwarmMapper::GuidedLoops SwarmMapper::guided_loops(const Trajectory& joining, co
     out.outcome = "the ranges do not confirm it";
   out.log = std::to_string(tried) + " places, " + std::to_string(near) + " near a settled keyframe (nearest " +
             std::to_string(nearest) + " m), " + std::to_string(verified) + " verified (closest beyond the seed's reach: " +
-            std::to_string(beyond_reach) + "), " +
+            std::to_string(beyond_reach) + ", off by x y z yaw " + vector_text(beyond_offset) + " at sigmas " +
+            vector_text(beyond_sigma) + "), " +
             std::to_string(out.loops.size()) + " consistent; smallest information eigenvalue " +
             std::to_string(min_eigenvalue) + "; " + std::to_string(check.disagree) + " of " +
             std::to_string(check.used) + " ranges disagree: " + (out.outcome.empty() ? "accepted" : out.outcome);
@@ -891,15 +925,24 @@ void SwarmMapper::align_by_guided_loops(Trajectory& joining, const RangeAlignmen
   std::size_t far = 0;
   bool close = false;  // a seed's loops agreed but did not yet condition the frame
   double nearest = std::numeric_limits<double>::infinity();
+  const std::size_t given = seeds.size();  // a reseed (below) is tried once, not reseeded again
+  std::vector<std::size_t> reseeded_from;
   for (std::size_t k = 0; k < seeds.size(); ++k) {
     GuidedLoops g = guided_loops(joining, seeds[k].first, seeds[k].second, update);
+    if (g.reseed && k < given) {
+      seeds.push_back(*g.reseed);
+      reseeded_from.push_back(k);
+    }
     nearest = std::min(nearest, g.nearest);
     if (g.near == 0) {  // nothing to verify: summarised below
       ++far;
       continue;
     }
-    update.alignment_log.push_back("range-guided loops: robot " + std::to_string(joining.robot) + ", seed " +
-                                   std::to_string(k + 1) + " of " + std::to_string(seeds.size()) + ": " + g.log);
+    update.alignment_log.push_back(
+        "range-guided loops: robot " + std::to_string(joining.robot) +
+        (k < given ? ", seed " + std::to_string(k + 1) + " of " + std::to_string(given)
+                   : ", the frame of seed " + std::to_string(reseeded_from[k - given] + 1) + "'s loops") +
+        ": " + g.log);
     if (g.outcome.rfind("still ill-conditioned", 0) == 0 && Eigen::FullPivLU<Eigen::Matrix4d>(g.information).isInvertible()) {
       close = true;
       guided_last_[joining.id] = {g.p, g.information.inverse()};
@@ -916,7 +959,7 @@ void SwarmMapper::align_by_guided_loops(Trajectory& joining, const RangeAlignmen
   }
   // Seeds a few decimetres apart (distinct under the ranges' weak information) lead to the same
   // loops and the same frame: one answer. Frames that disagree are an ambiguity the loops did not
-  // resolve. The loops' information is optimistic (independent points), so the comparison has
+  // resolve yet: tried again as the robot drives on. The loops' information is optimistic (independent points), so the comparison has
   // the loop gate's tolerance on top: on tunnel3 two seeds once gave frames 6 cm and 0.9 degrees
   // apart, 6 sigma of the loops alone (with 8 submap neighbours), where an alias is a 12 m
   // segment away.
@@ -934,6 +977,7 @@ void SwarmMapper::align_by_guided_loops(Trajectory& joining, const RangeAlignmen
     if (d.dot(both.ldlt().solve(d)) > gate) {
       update.alignment_log.push_back("range-guided loops: robot " + std::to_string(joining.robot) +
                                      ": seeds fit with different frames, none taken");
+      guided_retry_at_[joining.id] = joining.indices.size() + config_.guided_retry_keyframes;  // more loops may tell
       return;
     }
   }

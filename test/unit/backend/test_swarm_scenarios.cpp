@@ -574,5 +574,36 @@ TEST(SwarmScenarios, Archway3RangesJoinTheRobotsBeforeAnyInterRobotLoop) {
   }
 }
 
+// The robot that reaches the server first gives the world frame; the network decides which. The
+// tests above each take one order; here the others. tunnel3 runs 20 s longer: with crawler2 first,
+// crawler0's range-guided seeds first fit with different frames at t = 134 s, and the try ten
+// keyframes on joins it (t = 143 s).
+void expect_every_robot_joins(const char* name, const std::string& scenario, double duration,
+                              std::initializer_list<std::uint16_t> firsts) {
+  for (const std::uint16_t first : firsts) {
+    SCOPED_TRACE(std::string(name) + ", robot " + std::to_string(first) + " first");
+    const Outcome o = run_mission(name, scenario, duration, first);
+    const MapperCounters& c = o.mapper->counters();
+    for (const std::uint16_t robot : {0, 1, 2})
+      EXPECT_TRUE(aligned(*o.mapper, robot)) << "robot " << robot << ": " << c.last_alignment << "; "
+                                             << c.last_range_alignment;
+    EXPECT_EQ(o.error.keyframes, c.keyframes);
+    EXPECT_EQ(o.loops.inter_false, 0u);
+    EXPECT_EQ(o.loops.intra_false, 0u);
+    EXPECT_LT(o.error.rmse_m, kJointRmseM);
+    EXPECT_LT(o.error.max_m, kJointMaxM);
+  }
+}
+
+TEST(SwarmScenarios, Tunnel3EveryRobotJoinsWhicheverComesFirst) {
+  expect_every_robot_joins("tunnel3", "tunnel3.yaml", 160.0, {0, 2});
+}
+TEST(SwarmScenarios, Campus3EveryRobotJoinsWhicheverComesFirst) {
+  expect_every_robot_joins("ugv3_campus", "ugv3_campus.yaml", 140.0, {1, 2});
+}
+TEST(SwarmScenarios, Archway3EveryRobotJoinsWhicheverComesFirst) {
+  expect_every_robot_joins("archway3", "archway3.yaml", 145.0, {1, 2});
+}
+
 }  // namespace
 }  // namespace colrio::backend
