@@ -132,8 +132,6 @@ SwarmMapper::SwarmMapper(SwarmMapperConfig config)
       verifier_(config_.verification),
       solver_(config_.solver) {
   if (config_.submap_neighbours < 0) throw std::invalid_argument("swarm mapper: submap_neighbours must be >= 0");
-  if (config_.guided_submap_neighbours < 0)
-    throw std::invalid_argument("swarm mapper: guided_submap_neighbours must be >= 0");
   if (!(config_.loop_sigma_m > 0.0) || !(config_.loop_sigma_rad > 0.0) || !(config_.loop_gate_sigma_m > 0.0) ||
       !(config_.loop_gate_sigma_rad > 0.0) || !(config_.range_sigma > 0.0) || !(config_.range_bias_sigma >= 0.0))
     throw std::invalid_argument("swarm mapper: sigmas must be positive (range_bias_sigma may be 0)");
@@ -235,7 +233,7 @@ std::optional<SwarmMapper::Loop> SwarmMapper::verify(Key query, Key candidate, c
   // The candidate and its neighbours, placed with the current estimate in the candidate's frame.
   const Eigen::Isometry3d candidate_T_world = graph_.pose(candidate).inverse();
   std::vector<SubmapCloud> neighbours;
-  const std::size_t n = static_cast<std::size_t>(seeded ? config_.guided_submap_neighbours : config_.submap_neighbours);
+  const std::size_t n = static_cast<std::size_t>(config_.submap_neighbours);
   for (std::size_t k = ci >= n ? ci - n : 0; k <= std::min(ct.indices.size() - 1, ci + n); ++k)
     if (k != ci) neighbours.push_back({&ct.clouds[k], candidate_T_world * graph_.pose(ct.key_at(k))});
   const LoopSubmap submap = verifier_.build_submap(ct.clouds[ci], neighbours);
@@ -861,14 +859,14 @@ SwarmMapper::GuidedLoops SwarmMapper::guided_loops(const Trajectory& joining, co
   fuse(out.loops, &p, &information);
   // Loops beyond the seed's reach that agree with each other say the seed is off (tunnel3: a
   // range alignment 3.5 degrees off in yaw at a stated 0.7): their frame, which keeps the
-  // seed's information where the loops have none (along a tunnel), seeds another try, whose
-  // loops and ranges must then confirm it as any seed's.
+  // seed's where the loops say nothing (along a tunnel), seeds another try with the seed's own
+  // covariance. Not with the fused one: that try finds the same loops again, and counting them
+  // twice once accepted a frame 2 m off along the tunnel.
   if (out.loops.size() < config_.min_loops_to_align && beyond.size() >= config_.min_loops_to_align) {
     Eigen::Vector4d q;
     Eigen::Matrix4d q_information;
     fuse(beyond, &q, &q_information);
-    if (beyond.size() >= config_.min_loops_to_align && Eigen::FullPivLU<Eigen::Matrix4d>(q_information).isInvertible())
-      out.reseed.emplace(q, q_information.inverse());
+    if (beyond.size() >= config_.min_loops_to_align) out.reseed.emplace(q, seed_covariance);
   }
   const double min_eigenvalue = Eigen::SelfAdjointEigenSolver<Eigen::Matrix4d>(information).eigenvalues()[0];
   out.p = p;

@@ -169,13 +169,8 @@ struct SwarmMapperConfig {
   /// worst axis, one sigma): 3 sigma well inside the verifier's 2 m coarse stage, so that the
   /// loops found after it verify and the joint solve with them converges. Its yaw acts through the
   /// lever of the whole path: two loops close together in a 160 m tunnel leave metres at its ends.
-  /// The guided verifications use submaps of `guided_submap_neighbours` keyframes either side,
-  /// not submap_neighbours: where a place is weak along one direction, a longer submap holds more
-  /// of the repeated structure along it for GICP to slide to (tunnel3 robot 0 with 8 either side:
-  /// every loop off the seed, robot 0 unaligned in two missions; with 3: 3/3 in three).
   std::size_t guided_verifications = 12;
   double guided_radius_m = 2.0;
-  int guided_submap_neighbours = 3;
   double guided_max_keyframe_sigma_m = 0.3;
   /// After consistent loops that did not yet condition the frame, the alignment is retried once
   /// the joining robot has this many keyframes more (its shared path has grown).
