@@ -864,8 +864,8 @@ SwarmMapper::GuidedLoops SwarmMapper::guided_loops(const Trajectory& joining, co
   // twice once accepted a frame 2 m off along the tunnel.
   if (out.loops.size() < config_.min_loops_to_align && beyond.size() >= config_.min_loops_to_align) {
     Eigen::Vector4d q;
-    Eigen::Matrix4d q_information;
-    fuse(beyond, &q, &q_information);
+    Eigen::Matrix4d unused;
+    fuse(beyond, &q, &unused);
     if (beyond.size() >= config_.min_loops_to_align) out.reseed.emplace(q, seed_covariance);
   }
   const double min_eigenvalue = Eigen::SelfAdjointEigenSolver<Eigen::Matrix4d>(information).eigenvalues()[0];
@@ -901,8 +901,10 @@ SwarmMapper::GuidedLoops SwarmMapper::guided_loops(const Trajectory& joining, co
     out.outcome = "the ranges do not confirm it";
   out.log = std::to_string(tried) + " places, " + std::to_string(near) + " near a settled keyframe (nearest " +
             std::to_string(nearest) + " m), " + std::to_string(verified) + " verified (closest beyond the seed's reach: " +
-            std::to_string(beyond_reach) + ", off by x y z yaw " + vector_text(beyond_offset) + " at sigmas " +
-            vector_text(beyond_sigma) + "), " +
+            (std::isfinite(beyond_reach) ? std::to_string(beyond_reach) + ", off by x y z yaw " +
+                                               vector_text(beyond_offset) + " at sigmas " + vector_text(beyond_sigma)
+                                         : std::string("none")) +
+            "), " +
             std::to_string(out.loops.size()) + " consistent; smallest information eigenvalue " +
             std::to_string(min_eigenvalue) + "; " + std::to_string(check.disagree) + " of " +
             std::to_string(check.used) + " ranges disagree: " + (out.outcome.empty() ? "accepted" : out.outcome);
@@ -957,10 +959,10 @@ void SwarmMapper::align_by_guided_loops(Trajectory& joining, const RangeAlignmen
   }
   // Seeds a few decimetres apart (distinct under the ranges' weak information) lead to the same
   // loops and the same frame: one answer. Frames that disagree are an ambiguity the loops did not
-  // resolve yet: tried again as the robot drives on. The loops' information is optimistic (independent points), so the comparison has
-  // the loop gate's tolerance on top: on tunnel3 two seeds once gave frames 6 cm and 0.9 degrees
-  // apart, 6 sigma of the loops alone (with 8 submap neighbours), where an alias is a 12 m
-  // segment away.
+  // resolve yet: tried again as the robot drives on. The loops' information is optimistic
+  // (independent points), so the comparison has the loop gate's tolerance on top: on tunnel3 two
+  // seeds once gave frames 6 cm and 0.9 degrees apart, 6 sigma of the loops alone, where an alias
+  // is a 12 m segment away.
   const auto best = std::max_element(accepted.begin(), accepted.end(), [](const GuidedLoops& a, const GuidedLoops& b) {
     return a.loops.size() < b.loops.size();
   });

@@ -1,6 +1,7 @@
 // LoopVerifier on simulated keyframes: ugv3_campus (a true inter-robot revisit, and streets 60 m
 // apart), tunnel3 (aliasing along the axis of a tunnel of identical 12 m segments, and Scan
-// Context retrieval over a whole robot's run there), and bad input. Keyframe clouds are rendered
+// Context retrieval over a whole robot's run there), archway3 crossings, uav10_rings drone
+// revisits across heights, and bad input. Keyframe clouds are rendered
 // in memory at the true poses, moved into the body frame and voxelised at 0.25 m as a robot sends
 // them; submaps place the candidate's neighbours with their true poses.
 #include "colrio/backend/loop_verifier.hpp"
@@ -20,6 +21,7 @@
 #include <gtest/gtest.h>
 
 #include "../place/sim_keyframes.hpp"
+#include "colrio/backend/swarm_mapper.hpp"
 #include "colrio/lidar/voxel_grid.hpp"
 #include "colrio/place/alignment.hpp"
 #include "colrio/place/place_database.hpp"
@@ -331,14 +333,11 @@ TEST(LoopVerifier, ArchwayCrossingsAreAcceptedThoughTheGroundOutweighsTheTrees) 
 // accepted; starts at zero offset from a keyframe 8-40 m away (what a retrieval that aliases
 // would ask) are rejected, or accepted only where GICP found the true pose (drones see far).
 TEST(LoopVerifier, DroneRevisitsAcrossHeightsAreAcceptedAndNoWrongPoseIs) {
-  const Keyframes& k = [] () -> const Keyframes& {
-    static const Keyframes frames = render("uav10_rings.yaml", {{0, 0.0, 120.0}, {1, 0.0, 120.0}, {2, 0.0, 120.0}}, 1.0);
-    return frames;
-  }();
+  static const Keyframes k = render("uav10_rings.yaml", {{0, 0.0, 120.0}, {1, 0.0, 120.0}, {2, 0.0, 120.0}}, 1.0);
   LoopVerifierSettings settings;
   settings.sensor_origin = {0.0, 0.0, 0.12};  // uav10_rings body_T_lidar
   LoopVerifier verifier(settings);
-  const int neighbours = 8;  // MapperConfig::submap_neighbours
+  const int neighbours = SwarmMapperConfig{}.submap_neighbours;
   int revisits = 0, revisits_accepted = 0, far = 0, far_accepted = 0;
   double height_change = 0.0;
   for (std::size_t c = 0; c < k.frames.size(); c += 3) {

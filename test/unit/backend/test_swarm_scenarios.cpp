@@ -575,9 +575,9 @@ TEST(SwarmScenarios, Archway3RangesJoinTheRobotsBeforeAnyInterRobotLoop) {
 }
 
 // The robot that reaches the server first gives the world frame; the network decides which. The
-// tests above each take one order; here the others. tunnel3 runs 20 s longer: with crawler2 first,
-// crawler0's range-guided seeds first fit with different frames at t = 134 s, and the try ten
-// keyframes on joins it (t = 143 s).
+// tests above each take one order; here the others. tunnel3 runs 20 s longer: with crawler0 or
+// crawler2 first, crawler0's range-guided seeds first fit different frames at t = 134 s, and the
+// try ten keyframes on joins it (t = 143 s).
 void expect_every_robot_joins(const char* name, const std::string& scenario, double duration,
                               std::initializer_list<std::uint16_t> firsts) {
   for (const std::uint16_t first : firsts) {
