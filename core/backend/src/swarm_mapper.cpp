@@ -10,6 +10,7 @@
 #include <stdexcept>
 #include <string>
 #include <unordered_map>
+#include <utility>
 
 #include <Eigen/Eigenvalues>
 #include <Eigen/LU>
@@ -829,21 +830,24 @@ SwarmMapper::GuidedLoops SwarmMapper::guided_loops(const Trajectory& joining, co
     out.loops.push_back({*loop, p_seed + d, cov, joining.travelled[i]});
   }
 
-  // Fuse the seed and the loops; drop the loop that disagrees most until all agree.
-  const auto fuse = [&](std::vector<GuidedLoops::Measured>& loops, Eigen::Vector4d* p, Eigen::Matrix4d* information) {
+  // Fuse the seed and the loops into a frame and its information; drop the loop that disagrees
+  // most until all agree.
+  const auto fuse = [&](std::vector<GuidedLoops::Measured>& loops) {
+    Eigen::Vector4d p;
+    Eigen::Matrix4d information;
     for (bool agree = false; !agree;) {
-      *information = seed_information;
+      information = seed_information;
       Eigen::Vector4d b = seed_information * p_seed;
       for (const auto& m : loops) {
         const Eigen::Matrix4d I = m.covariance.inverse();
-        *information += I;
+        information += I;
         b += I * m.p;
       }
-      *p = information->ldlt().solve(b);
+      p = information.ldlt().solve(b);
       std::size_t worst = loops.size();
       double worst_m2 = gate;
       for (std::size_t k = 0; k < loops.size(); ++k) {
-        const Eigen::Vector4d d = *p - loops[k].p;
+        const Eigen::Vector4d d = p - loops[k].p;
         const double m2 = d.dot(loops[k].covariance.ldlt().solve(d));
         if (m2 > worst_m2) {
           worst_m2 = m2;
@@ -853,19 +857,16 @@ SwarmMapper::GuidedLoops SwarmMapper::guided_loops(const Trajectory& joining, co
       agree = worst == loops.size();
       if (!agree) loops.erase(loops.begin() + static_cast<std::ptrdiff_t>(worst));
     }
+    return std::make_pair(p, information);
   };
-  Eigen::Vector4d p;
-  Eigen::Matrix4d information;
-  fuse(out.loops, &p, &information);
+  const auto [p, information] = fuse(out.loops);
   // Loops beyond the seed's reach that agree with each other say the seed is off (tunnel3: a
   // range alignment 3.5 degrees off in yaw at a stated 0.7): their frame, which keeps the
   // seed's where the loops say nothing (along a tunnel), seeds another try with the seed's own
   // covariance. Not with the fused one: that try finds the same loops again, and counting them
   // twice once accepted a frame 2 m off along the tunnel.
   if (out.loops.size() < config_.min_loops_to_align && beyond.size() >= config_.min_loops_to_align) {
-    Eigen::Vector4d q;
-    Eigen::Matrix4d unused;
-    fuse(beyond, &q, &unused);
+    const Eigen::Vector4d q = fuse(beyond).first;
     if (beyond.size() >= config_.min_loops_to_align) out.reseed.emplace(q, seed_covariance);
   }
   const double min_eigenvalue = Eigen::SelfAdjointEigenSolver<Eigen::Matrix4d>(information).eigenvalues()[0];

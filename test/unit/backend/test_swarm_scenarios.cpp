@@ -575,9 +575,8 @@ TEST(SwarmScenarios, Archway3RangesJoinTheRobotsBeforeAnyInterRobotLoop) {
 }
 
 // The robot that reaches the server first gives the world frame; the network decides which. The
-// tests above each take one order; here the others. tunnel3 runs 20 s longer: with crawler0 or
-// crawler2 first, crawler0's range-guided seeds first fit different frames at t = 134 s, and the
-// try ten keyframes on joins it (t = 143 s).
+// tests above each take one order; here the others. With crawler0 or crawler2 first, crawler0
+// joins at t = 134 s by the frame of loops that lay beyond one seed's reach (its yaw was off).
 void expect_every_robot_joins(const char* name, const std::string& scenario, double duration,
                               std::initializer_list<std::uint16_t> firsts) {
   for (const std::uint16_t first : firsts) {
@@ -596,7 +595,7 @@ void expect_every_robot_joins(const char* name, const std::string& scenario, dou
 }
 
 TEST(SwarmScenarios, Tunnel3EveryRobotJoinsWhicheverComesFirst) {
-  expect_every_robot_joins("tunnel3", "tunnel3.yaml", 160.0, {0, 2});
+  expect_every_robot_joins("tunnel3", "tunnel3.yaml", 140.0, {0, 2});
 }
 TEST(SwarmScenarios, Campus3EveryRobotJoinsWhicheverComesFirst) {
   expect_every_robot_joins("ugv3_campus", "ugv3_campus.yaml", 140.0, {1, 2});
