@@ -11,23 +11,12 @@
 #include <colrio/qos/node_status.hpp>
 #include <colrio/qos/participant.hpp>
 
+#include "test_participant.hpp"
+
 namespace fdds = eprosima::fastdds::dds;
 using namespace colrio::qos;
 
-namespace {
-// One participant per process, as in robot_node and central_server.
-fdds::DomainParticipant* participant() {
-  static fdds::DomainParticipant* p = [] {
-    ParticipantConfig config;
-    config.name = "qos_test";
-    config.domain_id = 231;
-    config.transport = "udp";
-    config.keyframe_rate_kBps = 500.0;
-    return create_participant(config);
-  }();
-  return p;
-}
-}  // namespace
+using colrio::qos::testing::participant;
 
 TEST(QosProfiles, EveryEndpointProfileLoads) {
   auto* publisher = participant()->create_publisher(fdds::PUBLISHER_QOS_DEFAULT);

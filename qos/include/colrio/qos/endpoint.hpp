@@ -11,6 +11,7 @@
 #include <mutex>
 #include <string>
 
+#include <fastdds/dds/core/LoanableSequence.hpp>
 #include <fastdds/dds/domain/DomainParticipant.hpp>
 #include <fastdds/dds/publisher/DataWriter.hpp>
 #include <fastdds/dds/publisher/Publisher.hpp>
@@ -174,10 +175,20 @@ class Reader : public eprosima::fastdds::dds::DataReaderListener {
         std::lock_guard<std::mutex> lock(queue_mutex_);
         if (queue_.size() >= capacity_) return;
       }
-      Received<Msg> item;
-      eprosima::fastdds::dds::SampleInfo info;
-      if (reader_->take_next_sample(&item.msg, &info) != ReturnCode_t::RETCODE_OK) return;
+      // One sample of the instance (robot) after the one taken last, or of the first: robots take
+      // turns. take_next_sample takes from the smallest instance handle while it has samples: a
+      // server behind on keyframes took one robot's whole history before another's first.
+      data_.length(0);  // take appends to an owned collection
+      infos_.length(0);
+      auto rc = reader_->take_next_instance(data_, infos_, 1, last_instance_);
+      if (rc == ReturnCode_t::RETCODE_NO_DATA && last_instance_ != eprosima::fastdds::dds::HANDLE_NIL)
+        rc = reader_->take_next_instance(data_, infos_, 1, eprosima::fastdds::dds::HANDLE_NIL);
+      if (rc != ReturnCode_t::RETCODE_OK || data_.length() == 0) return;
+      const eprosima::fastdds::dds::SampleInfo& info = infos_[0];
+      last_instance_ = info.instance_handle;
       if (!info.valid_data) continue;  // instance state change, no payload
+      Received<Msg> item;
+      item.msg = std::move(data_[0]);
       counter_.received(serialized_size<PubSubType>(item.msg));
       item.publication = info.publication_handle;
       item.transit_ns = std::chrono::duration_cast<std::chrono::nanoseconds>(
@@ -201,6 +212,10 @@ class Reader : public eprosima::fastdds::dds::DataReaderListener {
   mutable std::mutex queue_mutex_;
   std::condition_variable ready_;
   std::deque<Received<Msg>> queue_;
+  // One sample the reader deserialises into (owned, not loaned); the pumping thread's only.
+  eprosima::fastdds::dds::LoanableSequence<Msg> data_{1};
+  eprosima::fastdds::dds::SampleInfoSeq infos_{1};
+  eprosima::fastdds::dds::InstanceHandle_t last_instance_ = eprosima::fastdds::dds::HANDLE_NIL;
 };
 
 }  // namespace colrio::qos
