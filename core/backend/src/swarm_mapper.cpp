@@ -357,7 +357,13 @@ void SwarmMapper::try_align(Trajectory& joining, MapperUpdate& update, Trajector
     Eigen::Isometry3d world_T_odom;
     double along_joining, along_other;  // metres travelled at the two ends (for the drift)
     std::size_t other;
-    Eigen::Vector3d joining_position;  // the joining end in its odometry frame
+    Eigen::Vector2d joining_axis;  // horizontal direction of travel at the joining end (zero if none)
+  };
+  // Over the keyframes either side (1 m apart); at a turn on the spot there is no direction.
+  const auto travel_axis = [&joining](std::size_t p) -> Eigen::Vector2d {
+    const std::size_t before = p > 0 ? p - 1 : p, after = std::min(p + 1, joining.odom.size() - 1);
+    const Eigen::Vector2d d = (joining.odom[after].translation() - joining.odom[before].translation()).head<2>();
+    return d.norm() < 1.0 ? Eigen::Vector2d::Zero() : Eigen::Vector2d(d.normalized());
   };
   std::vector<Hypothesis> hyps;
   for (std::size_t i = 0; i < waiting_loops_.size(); ++i) {
@@ -373,7 +379,7 @@ void SwarmMapper::try_align(Trajectory& joining, MapperUpdate& update, Trajector
     hyps.push_back({i, graph_.pose(ko) * other_T_joining * odom_pose(kj).inverse(),
                     joining.travelled[joining.position.at(index_of_key(kj))],
                     other.travelled[other.position.at(index_of_key(ko))], other.id,
-                    odom_pose(kj).translation()});
+                    travel_axis(joining.position.at(index_of_key(kj)))});
   }
   if (hyps.size() < config_.min_loops_to_align) return;
 
@@ -398,17 +404,16 @@ void SwarmMapper::try_align(Trajectory& joining, MapperUpdate& update, Trajector
   const std::vector<std::size_t> clique = maximum_clique(adjacency, hyps.size() <= 64);
   if (clique.size() < config_.min_loops_to_align) return;
   // Loops along one straight stretch cannot tell a place from its repetition further along (a
-  // tunnel, a corridor): such a set waits until it spreads in two directions or the UWB ranges
-  // confirm it.
-  Eigen::Vector3d centre = Eigen::Vector3d::Zero();
-  for (const std::size_t c : clique) centre += hyps[c].joining_position;
-  centre /= static_cast<double>(clique.size());
-  Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
-  for (const std::size_t c : clique)
-    scatter += (hyps[c].joining_position - centre) * (hyps[c].joining_position - centre).transpose();
-  const Eigen::Vector3d spread = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(scatter / static_cast<double>(clique.size()))
-                                     .eigenvalues().cwiseMax(0.0).cwiseSqrt();  // ascending
-  const bool along_one_stretch = spread(1) < config_.min_loop_spread_m;
+  // tunnel, a corridor): all of them shift alike along its axis. Where the path turns between
+  // them, one shift would have to lie along two axes, and PCM splits such a set. A set on one
+  // straight stretch waits until the path turns or the UWB ranges confirm it.
+  double turn = 0.0;  // the largest angle between the axes of travel at the loops
+  for (std::size_t i = 0; i < clique.size(); ++i)
+    for (std::size_t j = i + 1; j < clique.size(); ++j) {
+      const Eigen::Vector2d &u = hyps[clique[i]].joining_axis, &v = hyps[clique[j]].joining_axis;
+      if (!u.isZero() && !v.isZero()) turn = std::max(turn, std::acos(std::min(1.0, std::abs(u.dot(v)))));
+    }
+  const bool along_one_stretch = turn < config_.min_loop_turn_rad;
   if (along_one_stretch && !config_.ranges) return;  // waits for a turn
 
   // The frame: mean of the consistent estimates in the tangent space of the first.

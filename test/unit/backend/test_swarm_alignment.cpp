@@ -1,12 +1,13 @@
 // SwarmMapper's checks before a set of inter-robot loops fixes a robot's frame: a set along one
-// straight stretch (where repeated structure aliases) waits for a turn or for the UWB ranges to
-// confirm it, and a set the ranges contradict is refused. Loops come pre-verified (add_loop).
+// straight stretch or along parallel ones (where repeated structure aliases) waits for a turn or
+// for the UWB ranges to confirm it, and a set the ranges contradict is refused. Loops come pre-verified (add_loop).
 // Then a robot joined by ranges alone: the ranges' own pose samples, and its gravity prior.
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <cmath>
 #include <functional>
+#include <initializer_list>
 #include <random>
 #include <stdexcept>
 #include <string>
@@ -61,6 +62,14 @@ struct TwoRobots {
 
 Eigen::Vector3d straight(int i) { return {1.0 * i, 0.0, 0.0}; }
 Eigen::Vector3d with_turn(int i) { return i < 20 ? Eigen::Vector3d(i, 0.0, 0.0) : Eigen::Vector3d(20.0, i - 20.0, 0.0); }
+// East along y = 0, 6 m north, back west along y = 6: two parallel stretches.
+Eigen::Vector3d there_and_back(int i) {
+  if (i < 15) return {1.0 * i, 0.0, 0.0};
+  if (i < 21) return {14.0, i - 14.0, 0.0};
+  return {14.0 - (i - 20), 6.0, 0.0};
+}
+// A circle of 20 m radius (a drone's loop): the direction of travel turns 2.9 degrees per metre.
+Eigen::Vector3d arc(int i) { return {20.0 * std::sin(i / 20.0), 20.0 * (1.0 - std::cos(i / 20.0)), 0.0}; }
 
 bool robot1_aligned(const backend::SwarmMapper& m) {
   for (const auto& e : m.estimates())
@@ -74,19 +83,29 @@ backend::SwarmMapperConfig no_range_alignment() {
   return c;
 }
 
-}  // namespace
-
-TEST(SwarmMapperAlignment, LoopsAlongOneStraightStretchWaitWithoutRanges) {
-  const TwoRobots s{straight};
+/// Robot 1 after one update with loops at keyframes `at`, each claiming the true offset, and no
+/// UWB.
+struct LoopsAlone {
+  bool aligned = false;
+  backend::MapperCounters counters;
+};
+LoopsAlone loops_alone(const TwoRobots& s, std::initializer_list<int> at) {
   backend::SwarmMapperConfig config = no_range_alignment();
   config.ranges = false;
   backend::SwarmMapper m(config);
   s.add_keyframes(m);
-  for (const int i : {10, 15, 20, 25}) m.add_loop(s.loop(i, s.offset));
+  for (const int i : at) m.add_loop(s.loop(i, s.offset));
   m.update();
-  EXPECT_FALSE(robot1_aligned(m));
-  EXPECT_EQ(m.counters().alignments, 0u);
-  EXPECT_EQ(m.counters().inter_waiting, 4u);  // kept for a later turn, not thrown away
+  return {robot1_aligned(m), m.counters()};
+}
+
+}  // namespace
+
+TEST(SwarmMapperAlignment, LoopsAlongOneStraightStretchWaitWithoutRanges) {
+  const LoopsAlone o = loops_alone(TwoRobots{straight}, {10, 15, 20, 25});
+  EXPECT_FALSE(o.aligned);
+  EXPECT_EQ(o.counters.alignments, 0u);
+  EXPECT_EQ(o.counters.inter_waiting, 4u);  // kept for a later turn, not thrown away
 }
 
 TEST(SwarmMapperAlignment, LoopsAlongOneStraightStretchJoinWhenTheRangesConfirm) {
@@ -102,16 +121,23 @@ TEST(SwarmMapperAlignment, LoopsAlongOneStraightStretchJoinWhenTheRangesConfirm)
   EXPECT_NEAR((e[1].world_T_body[30].translation() - (straight(30) - straight(0) + s.offset)).norm(), 0.0, 1e-3);
 }
 
-TEST(SwarmMapperAlignment, SpreadLoopsJoinWithoutRanges) {
-  const TwoRobots s{with_turn};
-  backend::SwarmMapperConfig config = no_range_alignment();
-  config.ranges = false;
-  backend::SwarmMapper m(config);
-  s.add_keyframes(m);
-  for (const int i : {5, 12, 28, 36}) m.add_loop(s.loop(i, s.offset));
-  m.update();
-  EXPECT_TRUE(robot1_aligned(m));
-  EXPECT_EQ(m.counters().world_moves, 0u);
+TEST(SwarmMapperAlignment, LoopsAcrossATurnJoinWithoutRanges) {
+  const LoopsAlone o = loops_alone(TwoRobots{with_turn}, {12, 28});  // one on either side of the corner
+  EXPECT_TRUE(o.aligned);
+  EXPECT_EQ(o.counters.world_moves, 0u);
+}
+
+TEST(SwarmMapperAlignment, LoopsAlongAnArcJoinWithoutRanges) {
+  // 17 m of arc apart, so their directions differ by 49 degrees, while across the line through
+  // them they spread by 0.8 m (standard deviation), as the uav10 drones' loop sets do.
+  EXPECT_TRUE(loops_alone(TwoRobots{arc}, {5, 14, 22}).aligned);
+}
+
+TEST(SwarmMapperAlignment, LoopsOnParallelStretchesWaitWithoutRanges) {
+  // 6 m apart across the direction of travel, but a shift along it would fit both stretches.
+  const LoopsAlone o = loops_alone(TwoRobots{there_and_back}, {5, 10, 26, 32});
+  EXPECT_FALSE(o.aligned);
+  EXPECT_EQ(o.counters.inter_waiting, 4u);
 }
 
 TEST(SwarmMapperAlignment, TwoRobotsThatShareAFrameTakeTheWorldFromALoneFirstRobot) {

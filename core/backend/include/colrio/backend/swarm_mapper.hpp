@@ -113,10 +113,14 @@ struct SwarmMapperConfig {
   double loop_gate_sigma_m = 0.1, loop_gate_sigma_rad = 0.01;
   /// Inter-robot loops in one consistent set needed before a robot's frame is fixed by them.
   std::size_t min_loops_to_align = 2;
-  /// Metres: a set of loops spread less than this across its main direction (standard deviation
-  /// of their positions on the joining robot's path) lies along one straight stretch, where
-  /// repeated structure aliases: it waits until a turn or the UWB ranges confirm it.
-  double min_loop_spread_m = 2.0;
+  /// Radians: a set of loops where the joining robot's direction of travel differs by less than
+  /// this lies along one straight stretch, where repeated structure aliases: it waits until a turn
+  /// or the UWB ranges confirm it. On tunnel3's straight tunnels the direction between keyframes
+  /// wanders by up to 7 degrees; at its junction and along the drones' loops the sets span 50-90.
+  /// A false shift of one tunnel segment (12 m) along one axis is 6 m across another 30 degrees
+  /// away, where PCM allows decimetres. (A ring-shaped tunnel, which aliases by a rotation, would
+  /// defeat this test; no scenario has one.)
+  double min_loop_turn_rad = 0.5236;  // 30 degrees
   /// A consistent set of loops is refused when most of at least this many UWB ranges between the
   /// joining robot and aligned robots disagree with the frame it gives, and confirmed when most
   /// of them agree.
