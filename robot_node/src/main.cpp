@@ -36,7 +36,7 @@ int main(int argc, char** argv) {
                  "--dataset implies dataset)");
   app.add_option("--dataset", dataset_dir, "dataset directory (colrio_sim output): run the odometry on this robot's "
                  "streams")->check(CLI::ExistingDirectory);
-  app.add_option("--rate-factor", rate_factor, "dataset: 0 = as fast as possible, 1 = real time (default 0)")
+  app.add_option("--rate-factor", rate_factor, "dataset: 0 = as fast as the odometry runs and the server acknowledges keyframes, 1 = real time (default 0)")
       ->check(CLI::Range(0.0, 1000.0));
   app.add_option("--duration", duration, "dataset: seconds of data to run (default: all)")->check(CLI::NonNegativeNumber);
   app.add_option("--cloud-step", cloud_step, "dataset: keyframe cloud quantisation step in metres, 0 = lossless "

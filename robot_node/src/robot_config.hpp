@@ -19,7 +19,7 @@ struct GeneratorConfig {
 /// its own IMU and LiDAR streams and publishes the keyframes and UWB ranges it produces.
 struct DatasetSourceConfig {
   std::string dir;             ///< dataset directory
-  double rate_factor = 0.0;    ///< 0: as fast as the odometry runs; 1: real time; 2: twice as fast
+  double rate_factor = 0.0;    ///< 0: as fast as the odometry runs and the server acknowledges keyframes; 1: real time; 2: twice as fast
   double duration = 0.0;       ///< seconds of data from the start, 0 = all
   double scan_voxel = 0.5;     ///< metres: registration and keyframe cloud resolution
   bool use_intensity = true;   ///< intensity-aided correspondences

@@ -273,6 +273,18 @@ void RobotNode::publish_keyframe(const odometry::OdometryFrame& frame) {
   previous_keyframe_pose_ = frame.world_T_body;
 }
 
+void RobotNode::wait_for_keyframe_acks(const std::atomic<bool>& stop) {
+  // Fast DDS 2.9 sends a writer's new samples before any repair, and the server takes a robot's
+  // keyframes in order. Replayed faster than the keyframes leave, they queued in the writer, and
+  // one lost fragment held back every later keyframe of that robot until the queue had drained
+  // (at 2 % loss a campus mission's server took 12 of 1195 keyframes). So a replay as fast as
+  // possible writes a keyframe only once the ones before it are acknowledged: it goes as fast as
+  // the link, the repairs and the server allow. (No reader matched: nothing to wait for.)
+  const eprosima::fastrtps::Duration_t slice(0, 100000000);
+  while (!stop && keyframes_->raw()->wait_for_acknowledgments(slice) != ReturnCode_t::RETCODE_OK) {
+  }
+}
+
 double RobotNode::wire_overhead() const {
   // Bytes on the wire per payload byte, from the link counters when the participant has them;
   // otherwise the ratio measured on a clean link (docs/QOS.md: 1.24).
@@ -327,7 +339,10 @@ void RobotNode::publish_dataset(const std::atomic<bool>& stop) {
       if (!f.registered) ++registrations_failed_;
       if (!f.warning.empty()) spdlog::warn("robot {}: t {:.2f}: {}", config_.robot_id, f.t, f.warning);
       const auto index = static_cast<std::uint32_t>(f.keyframe_id);
-      if (f.keyframe) publish_keyframe(f);
+      if (f.keyframe) {
+        if (config_.dataset.rate_factor == 0.0) wait_for_keyframe_acks(stop);
+        publish_keyframe(f);
+      }
       tagger.add_pose(f.t, f.world_T_body, f.keyframe ? &index : nullptr, tagged);
       trajectory.stamps.push_back(f.t);
       trajectory.poses.push_back(f.world_T_body);

@@ -44,6 +44,8 @@ class RobotNode {
   /// Runs the odometry over the dataset's streams and publishes its keyframes and ranges.
   void publish_dataset(const std::atomic<bool>& stop);
   void publish_keyframe(const odometry::OdometryFrame& frame);
+  /// Until the server has acknowledged every keyframe written, or stop.
+  void wait_for_keyframe_acks(const std::atomic<bool>& stop);
   void correction_worker();
   void publish_status();
   double wire_overhead() const;

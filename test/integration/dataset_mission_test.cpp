@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <csignal>
+#include <cstdio>
 #include <cstdlib>
 #include <memory>
 #include <string>
@@ -30,19 +31,42 @@ std::string run_eval(const std::string& gt, const std::string& est, const std::s
   return std::system(cmd.c_str()) == 0 ? read_file(json) : std::string();
 }
 
+/// The first kSeconds of ugv3_campus simulated into dir/ugv3_campus; empty on failure.
+std::string simulate_campus(const std::string& dir) {
+  const std::string dataset = dir + "/ugv3_campus";
+  Process sim({COLRIO_SIM, "--scenario", COLRIO_SOURCE_DIR "/deploy/scenarios/ugv3_campus.yaml", "--out", dataset,
+               "--duration", std::to_string(kSeconds), "--quiet"},
+              dir + "/sim.log");
+  int code = -1;
+  return sim.wait(120s, &code) && code == 0 ? dataset : std::string();
+}
+
+/// Waits for every robot's done.json; the keyframes they sent, or -1.
+long wait_for_robots(const std::string& dir) {
+  const bool done = wait_until([&] {
+    for (int r = 0; r < kRobots; ++r)
+      if (read_file(dir + "/robot" + std::to_string(r) + "/done.json").empty()) return false;
+    return true;
+  }, 150s);
+  if (!done) return -1;
+  long sent = 0;
+  for (int r = 0; r < kRobots; ++r)
+    sent += nlohmann::json::parse(read_file(dir + "/robot" + std::to_string(r) + "/done.json"))["keyframes_sent"].get<long>();
+  return sent;
+}
+
+/// Lines of the server's keyframe journal (one per keyframe taken).
+long journal_lines(const std::string& dir) {
+  const std::string j = read_file(dir + "/server/keyframes.csv");
+  return std::max(0L, static_cast<long>(std::count(j.begin(), j.end(), '\n')) - 1);
+}
+
 }  // namespace
 
 TEST(DatasetMission, RobotsPublishKeyframesThatTrackTheTruth) {
   const std::string dir = colrio::test::make_temp_dir("colrio_ds_");
-  const std::string dataset = dir + "/ugv3_campus";
-  {
-    Process sim({COLRIO_SIM, "--scenario", COLRIO_SOURCE_DIR "/deploy/scenarios/ugv3_campus.yaml", "--out", dataset,
-                 "--duration", std::to_string(kSeconds), "--quiet"},
-                dir + "/sim.log");
-    int code = -1;
-    ASSERT_TRUE(sim.wait(120s, &code)) << read_file(dir + "/sim.log");
-    ASSERT_EQ(code, 0) << read_file(dir + "/sim.log");
-  }
+  const std::string dataset = simulate_campus(dir);
+  ASSERT_FALSE(dataset.empty()) << read_file(dir + "/sim.log");
   const int domain = colrio::test::random_domain();
   Process server({CENTRAL_SERVER, "--domain", std::to_string(domain), "--out", dir + "/server", "--dataset", dataset},
                  dir + "/server.log");
@@ -54,24 +78,16 @@ TEST(DatasetMission, RobotsPublishKeyframesThatTrackTheTruth) {
         dir + "/robot" + std::to_string(r) + ".log"));
 
   // Each robot writes done.json when its streams are consumed.
-  ASSERT_TRUE(wait_until([&] {
-    for (int r = 0; r < kRobots; ++r)
-      if (read_file(dir + "/robot" + std::to_string(r) + "/done.json").empty()) return false;
-    return true;
-  }, 150s)) << read_file(dir + "/robot0.log");
-  long sent = 0;
+  const long sent = wait_for_robots(dir);
+  ASSERT_GE(sent, 0) << read_file(dir + "/robot0.log");
   for (int r = 0; r < kRobots; ++r) {
     const auto done = nlohmann::json::parse(read_file(dir + "/robot" + std::to_string(r) + "/done.json"));
     EXPECT_GE(done["keyframes_sent"].get<long>(), 15) << "robot " << r;  // about 1 per metre
     EXPECT_GT(done["ranges_sent"].get<long>(), 0) << "robot " << r;
     EXPECT_FALSE(done["interrupted"].get<bool>());
-    sent += done["keyframes_sent"].get<long>();
   }
-  // Every keyframe reaches the server (journal: one line per keyframe plus the header).
-  ASSERT_TRUE(wait_until([&] {
-    const std::string j = read_file(dir + "/server/keyframes.csv");
-    return static_cast<long>(std::count(j.begin(), j.end(), '\n')) >= sent + 1;
-  }, 30s)) << read_file(dir + "/server.log");
+  // Every keyframe reaches the server.
+  ASSERT_TRUE(wait_until([&] { return journal_lines(dir) >= sent; }, 30s)) << read_file(dir + "/server.log");
   server.signal(SIGTERM);
   int code = -1;
   ASSERT_TRUE(server.wait(60s, &code));
@@ -110,4 +126,54 @@ TEST(DatasetMission, RobotsPublishKeyframesThatTrackTheTruth) {
   EXPECT_GT(check["factors"]["odometry"]["count"].get<long>(), 3 * 15);
   EXPECT_LT(odometry_nees, 1.0);
   EXPECT_GT(odometry_nees, 0.1);
+}
+
+// Replayed as fast as possible over links that lose 5 % of their datagrams, with a keyframe budget
+// of 20 kB/s, below what the replay produces. Fast DDS sends a writer's new samples before any
+// repair, and the server takes a robot's keyframes in order: while keyframes queued in the writer,
+// one lost fragment held back every later keyframe of that robot until the queue had drained (a
+// 304 s campus mission at 2 % loss: 12 of 1195 keyframes taken). robot_node's ReplayPacer holds
+// the replay below the budget, so the queue empties between keyframes and repairs go out.
+TEST(DatasetMission, OnLossyLinksKeyframesArriveWhileTheRobotsReplay) {
+  const std::string dir = colrio::test::make_temp_dir("colrio_lossy_");
+  const std::string dataset = simulate_campus(dir);
+  ASSERT_FALSE(dataset.empty()) << read_file(dir + "/sim.log");
+  const int domain = colrio::test::random_domain();
+  const std::string link = "loss=0.05,seed=3";
+  Process server({CENTRAL_SERVER, "--domain", std::to_string(domain), "--out", dir + "/server", "--dataset", dataset,
+                  "--link", link},
+                 dir + "/server.log");
+  std::vector<std::unique_ptr<Process>> robots;
+  for (int r = 0; r < kRobots; ++r)
+    robots.push_back(std::make_unique<Process>(
+        std::vector<std::string>{ROBOT_NODE, "--robot-id", std::to_string(r), "--domain", std::to_string(domain),
+                                 "--dataset", dataset, "--out", dir + "/robot" + std::to_string(r), "--link", link,
+                                 "--keyframe-rate-kBps", "20"},
+        dir + "/robot" + std::to_string(r) + ".log"));
+  const long sent = wait_for_robots(dir);
+  ASSERT_GE(sent, 0) << read_file(dir + "/robot0.log");
+  ASSERT_TRUE(wait_until([&] { return journal_lines(dir) >= sent; }, 60s))
+      << journal_lines(dir) << " of " << sent << " keyframes taken\n" << read_file(dir + "/server.log");
+
+  // Transit (server's take minus the keyframe's source time), from the journal.
+  std::vector<double> transit;
+  const std::string journal = read_file(dir + "/server/keyframes.csv");
+  for (std::size_t pos = journal.find('\n'); pos != std::string::npos && pos + 1 < journal.size();) {
+    const std::size_t end = journal.find('\n', pos + 1);
+    const std::string line = journal.substr(pos + 1, end - pos - 1);
+    transit.push_back(std::stod(line.substr(line.rfind(',') + 1)));
+    pos = end;
+  }
+  ASSERT_EQ(static_cast<long>(transit.size()), sent);
+  std::sort(transit.begin(), transit.end());
+  const double median_ms = transit[transit.size() / 2];
+  std::printf("lossy links: %ld keyframes, transit median %.0f ms, max %.0f ms\n", sent, median_ms, transit.back());
+  EXPECT_LT(median_ms, 5000.0) << "keyframes waited behind lost fragments";
+
+  server.signal(SIGTERM);
+  int code = -1;
+  ASSERT_TRUE(server.wait(60s, &code));
+  EXPECT_EQ(code, 0) << read_file(dir + "/server.log");
+  for (auto& r : robots) r->signal(SIGTERM);
+  for (auto& r : robots) ASSERT_TRUE(r->wait(20s, &code));
 }
