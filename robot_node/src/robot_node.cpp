@@ -281,7 +281,13 @@ void RobotNode::wait_for_keyframe_acks(const std::atomic<bool>& stop) {
   // possible writes a keyframe only once the ones before it are acknowledged: it goes as fast as
   // the link, the repairs and the server allow. (No reader matched: nothing to wait for.)
   const eprosima::fastrtps::Duration_t slice(0, 100000000);
+  const auto start = std::chrono::steady_clock::now();
+  auto next_log = start + 10s;
   while (!stop && keyframes_->raw()->wait_for_acknowledgments(slice) != ReturnCode_t::RETCODE_OK) {
+    if (std::chrono::steady_clock::now() < next_log) continue;
+    spdlog::info("robot {}: waiting {:.0f} s for the server to acknowledge the {} keyframes sent", config_.robot_id,
+                 std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(), keyframes_sent_.load());
+    next_log += 10s;
   }
 }
 

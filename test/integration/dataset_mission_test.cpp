@@ -175,5 +175,8 @@ TEST(DatasetMission, OnLossyLinksKeyframesArriveWhileTheRobotsReplay) {
   ASSERT_TRUE(server.wait(60s, &code));
   EXPECT_EQ(code, 0) << read_file(dir + "/server.log");
   for (auto& r : robots) r->signal(SIGTERM);
-  for (auto& r : robots) ASSERT_TRUE(r->wait(20s, &code));
+  for (int r = 0; r < kRobots; ++r) {
+    ASSERT_TRUE(robots[r]->wait(20s, &code));
+    EXPECT_EQ(code, 0) << read_file(dir + "/robot" + std::to_string(r) + ".log");
+  }
 }
