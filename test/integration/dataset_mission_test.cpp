@@ -61,21 +61,47 @@ long journal_lines(const std::string& dir) {
   return std::max(0L, static_cast<long>(std::count(j.begin(), j.end(), '\n')) - 1);
 }
 
+/// central_server and kRobots robot_node processes on the dataset, in a fresh domain; `extra`
+/// arguments go to the server (`server_extra`) and to every robot (`robot_extra`).
+struct Swarm {
+  std::unique_ptr<Process> server;
+  std::vector<std::unique_ptr<Process>> robots;
+
+  Swarm(const std::string& dir, const std::string& dataset, const std::vector<std::string>& server_extra = {},
+        const std::vector<std::string>& robot_extra = {}) {
+    const std::string domain = std::to_string(colrio::test::random_domain());
+    std::vector<std::string> args{CENTRAL_SERVER, "--domain", domain, "--out", dir + "/server", "--dataset", dataset};
+    args.insert(args.end(), server_extra.begin(), server_extra.end());
+    server = std::make_unique<Process>(args, dir + "/server.log");
+    for (int r = 0; r < kRobots; ++r) {
+      const std::string name = "/robot" + std::to_string(r);
+      args = {ROBOT_NODE, "--robot-id", std::to_string(r), "--domain", domain, "--dataset", dataset, "--out", dir + name};
+      args.insert(args.end(), robot_extra.begin(), robot_extra.end());
+      robots.push_back(std::make_unique<Process>(args, dir + name + ".log"));
+    }
+  }
+
+  /// SIGTERM to the server, then to the robots; each must exit with 0.
+  void stop(const std::string& dir) {
+    server->signal(SIGTERM);
+    int code = -1;
+    ASSERT_TRUE(server->wait(60s, &code));
+    EXPECT_EQ(code, 0) << read_file(dir + "/server.log");
+    for (auto& r : robots) r->signal(SIGTERM);
+    for (int r = 0; r < kRobots; ++r) {
+      ASSERT_TRUE(robots[r]->wait(20s, &code));
+      EXPECT_EQ(code, 0) << read_file(dir + "/robot" + std::to_string(r) + ".log");
+    }
+  }
+};
+
 }  // namespace
 
 TEST(DatasetMission, RobotsPublishKeyframesThatTrackTheTruth) {
   const std::string dir = colrio::test::make_temp_dir("colrio_ds_");
   const std::string dataset = simulate_campus(dir);
   ASSERT_FALSE(dataset.empty()) << read_file(dir + "/sim.log");
-  const int domain = colrio::test::random_domain();
-  Process server({CENTRAL_SERVER, "--domain", std::to_string(domain), "--out", dir + "/server", "--dataset", dataset},
-                 dir + "/server.log");
-  std::vector<std::unique_ptr<Process>> robots;
-  for (int r = 0; r < kRobots; ++r)
-    robots.push_back(std::make_unique<Process>(
-        std::vector<std::string>{ROBOT_NODE, "--robot-id", std::to_string(r), "--domain", std::to_string(domain),
-                                 "--dataset", dataset, "--out", dir + "/robot" + std::to_string(r)},
-        dir + "/robot" + std::to_string(r) + ".log"));
+  Swarm swarm(dir, dataset);
 
   // Each robot writes done.json when its streams are consumed.
   const long sent = wait_for_robots(dir);
@@ -88,15 +114,8 @@ TEST(DatasetMission, RobotsPublishKeyframesThatTrackTheTruth) {
   }
   // Every keyframe reaches the server.
   ASSERT_TRUE(wait_until([&] { return journal_lines(dir) >= sent; }, 30s)) << read_file(dir + "/server.log");
-  server.signal(SIGTERM);
-  int code = -1;
-  ASSERT_TRUE(server.wait(60s, &code));
-  EXPECT_EQ(code, 0) << read_file(dir + "/server.log");
-  for (auto& r : robots) r->signal(SIGTERM);
-  for (int r = 0; r < kRobots; ++r) {
-    ASSERT_TRUE(robots[r]->wait(20s, &code));
-    EXPECT_EQ(code, 0) << read_file(dir + "/robot" + std::to_string(r) + ".log");
-  }
+  swarm.stop(dir);
+  if (HasFatalFailure()) return;
 
   const auto summary = nlohmann::json::parse(read_file(dir + "/server/summary.json"));
   EXPECT_EQ(summary["keyframes"].get<long>(), sent);
@@ -132,24 +151,14 @@ TEST(DatasetMission, RobotsPublishKeyframesThatTrackTheTruth) {
 // of 20 kB/s, below what the replay produces. Fast DDS sends a writer's new samples before any
 // repair, and the server takes a robot's keyframes in order: while keyframes queued in the writer,
 // one lost fragment held back every later keyframe of that robot until the queue had drained (a
-// 304 s campus mission at 2 % loss: 12 of 1195 keyframes taken). robot_node's ReplayPacer holds
-// the replay below the budget, so the queue empties between keyframes and repairs go out.
+// 304 s campus mission at 2 % loss: 12 of 1195 keyframes taken). A replay as fast as possible now
+// writes a keyframe only once the ones before it are acknowledged, so repairs go out at once.
 TEST(DatasetMission, OnLossyLinksKeyframesArriveWhileTheRobotsReplay) {
   const std::string dir = colrio::test::make_temp_dir("colrio_lossy_");
   const std::string dataset = simulate_campus(dir);
   ASSERT_FALSE(dataset.empty()) << read_file(dir + "/sim.log");
-  const int domain = colrio::test::random_domain();
   const std::string link = "loss=0.05,seed=3";
-  Process server({CENTRAL_SERVER, "--domain", std::to_string(domain), "--out", dir + "/server", "--dataset", dataset,
-                  "--link", link},
-                 dir + "/server.log");
-  std::vector<std::unique_ptr<Process>> robots;
-  for (int r = 0; r < kRobots; ++r)
-    robots.push_back(std::make_unique<Process>(
-        std::vector<std::string>{ROBOT_NODE, "--robot-id", std::to_string(r), "--domain", std::to_string(domain),
-                                 "--dataset", dataset, "--out", dir + "/robot" + std::to_string(r), "--link", link,
-                                 "--keyframe-rate-kBps", "20"},
-        dir + "/robot" + std::to_string(r) + ".log"));
+  Swarm swarm(dir, dataset, {"--link", link}, {"--link", link, "--keyframe-rate-kBps", "20"});
   const long sent = wait_for_robots(dir);
   ASSERT_GE(sent, 0) << read_file(dir + "/robot0.log");
   ASSERT_TRUE(wait_until([&] { return journal_lines(dir) >= sent; }, 60s))
@@ -169,14 +178,5 @@ TEST(DatasetMission, OnLossyLinksKeyframesArriveWhileTheRobotsReplay) {
   const double median_ms = transit[transit.size() / 2];
   std::printf("lossy links: %ld keyframes, transit median %.0f ms, max %.0f ms\n", sent, median_ms, transit.back());
   EXPECT_LT(median_ms, 5000.0) << "keyframes waited behind lost fragments";
-
-  server.signal(SIGTERM);
-  int code = -1;
-  ASSERT_TRUE(server.wait(60s, &code));
-  EXPECT_EQ(code, 0) << read_file(dir + "/server.log");
-  for (auto& r : robots) r->signal(SIGTERM);
-  for (int r = 0; r < kRobots; ++r) {
-    ASSERT_TRUE(robots[r]->wait(20s, &code));
-    EXPECT_EQ(code, 0) << read_file(dir + "/robot" + std::to_string(r) + ".log");
-  }
+  swarm.stop(dir);
 }
