@@ -46,6 +46,10 @@ int run_odometry(int argc, char** argv) {
       ->check(CLI::PositiveNumber);
   app.add_option("--gicp-iterations", config.gicp.max_iterations, "GICP passes before giving up")
       ->check(CLI::Range(1, 1000));
+  app.add_option("--translation-epsilon", config.gicp.translation_epsilon, "GICP stops at a step below this, metres")
+      ->check(CLI::PositiveNumber);
+  app.add_option("--rotation-epsilon", config.gicp.rotation_epsilon, "GICP stops at a step below this, radians")
+      ->check(CLI::PositiveNumber);
   app.add_option("--turn-bias-scale", config.turn_bias_scale,
                  "accelerometer bias freedom across turns, in initial bias sigmas (0: off)")
       ->check(CLI::NonNegativeNumber);

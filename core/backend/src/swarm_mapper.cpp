@@ -749,20 +749,22 @@ struct SwarmMapper::GuidedLoops {
 SwarmMapper::GuidedLoops SwarmMapper::guided_loops(const Trajectory& joining, const Eigen::Vector4d& p_seed,
                                                    const Eigen::Matrix4d& seed_covariance, const MapperUpdate& update) {
   GuidedLoops out;
-  // The seed's information over (x, y, z, yaw); z uninformed when it was fixed (known_z: its row
-  // of the covariance is zero, and z is left to the loops).
-  Eigen::Matrix4d seed_information = Eigen::Matrix4d::Zero();
-  {
+  // The seed's information over (x, y, z, yaw); an axis whose row of the covariance is zero is
+  // uninformed and left to the loops (z when it was fixed, known_z; yaw in a reseed, below).
+  const auto information_of = [](const Eigen::Matrix4d& covariance) {
+    Eigen::Matrix4d information = Eigen::Matrix4d::Zero();
     std::vector<int> active;
     for (int i = 0; i < 4; ++i)
-      if (seed_covariance(i, i) > 0.0) active.push_back(i);
+      if (covariance(i, i) > 0.0) active.push_back(i);
     Eigen::MatrixXd c(active.size(), active.size());
     for (std::size_t i = 0; i < active.size(); ++i)
-      for (std::size_t j = 0; j < active.size(); ++j) c(i, j) = seed_covariance(active[i], active[j]);
+      for (std::size_t j = 0; j < active.size(); ++j) c(i, j) = covariance(active[i], active[j]);
     const Eigen::MatrixXd info = c.inverse();
     for (std::size_t i = 0; i < active.size(); ++i)
-      for (std::size_t j = 0; j < active.size(); ++j) seed_information(active[i], active[j]) = info(i, j);
-  }
+      for (std::size_t j = 0; j < active.size(); ++j) information(active[i], active[j]) = info(i, j);
+    return information;
+  };
+  const Eigen::Matrix4d seed_information = information_of(seed_covariance);
   const Eigen::Isometry3d seed_T = planar_yaw_transform(p_seed);
   const double gate = chi_square_quantile(config_.pcm_probability, 4);
 
@@ -837,12 +839,12 @@ SwarmMapper::GuidedLoops SwarmMapper::guided_loops(const Trajectory& joining, co
 
   // Fuse the seed and the loops into a frame and its information; drop the loop that disagrees
   // most until all agree.
-  const auto fuse = [&](std::vector<GuidedLoops::Measured>& loops) {
+  const auto fuse = [&](std::vector<GuidedLoops::Measured>& loops, const Eigen::Matrix4d& prior) {
     Eigen::Vector4d p;
     Eigen::Matrix4d information;
     for (bool agree = false; !agree;) {
-      information = seed_information;
-      Eigen::Vector4d b = seed_information * p_seed;
+      information = prior;
+      Eigen::Vector4d b = prior * p_seed;
       for (const auto& m : loops) {
         const Eigen::Matrix4d I = m.covariance.inverse();
         information += I;
@@ -864,15 +866,21 @@ SwarmMapper::GuidedLoops SwarmMapper::guided_loops(const Trajectory& joining, co
     }
     return std::make_pair(p, information);
   };
-  const auto [p, information] = fuse(out.loops);
+  const auto [p, information] = fuse(out.loops, seed_information);
   // Loops beyond the seed's reach that agree with each other say the seed is off (tunnel3: a
-  // range alignment 3.5 degrees off in yaw at a stated 0.7): their frame, which keeps the
-  // seed's where the loops say nothing (along a tunnel), seeds another try with the seed's own
-  // covariance. Not with the fused one: that try finds the same loops again, and counting them
-  // twice once accepted a frame 2 m off along the tunnel.
+  // range alignment 3.5 degrees off in yaw at a stated 0.7): their frame seeds another try. The
+  // ranges' yaw, which they contradict, is left out of it and of that try, and the seed's
+  // covariance keeps the rest, where the loops say nothing (along a tunnel). Not the fused
+  // covariance: that try finds the same loops again, and counting them twice once accepted a frame
+  // 2 m off along the tunnel. Not the seed's yaw either: fused with it, the frame lay between the
+  // two, 2-3 degrees off in two tunnel3 missions of eight, and the robot joined there (3 m off at
+  // the far end of the tunnel; its true loops, later, were GNC outliers against it).
   if (out.loops.size() < config_.min_loops_to_align && beyond.size() >= config_.min_loops_to_align) {
-    const Eigen::Vector4d q = fuse(beyond).first;
-    if (beyond.size() >= config_.min_loops_to_align) out.reseed.emplace(q, seed_covariance);
+    Eigen::Matrix4d without_yaw = seed_covariance;
+    without_yaw.row(3).setZero();
+    without_yaw.col(3).setZero();
+    const Eigen::Vector4d q = fuse(beyond, information_of(without_yaw)).first;
+    if (beyond.size() >= config_.min_loops_to_align) out.reseed.emplace(q, without_yaw);
   }
   const double min_eigenvalue = Eigen::SelfAdjointEigenSolver<Eigen::Matrix4d>(information).eigenvalues()[0];
   out.p = p;
