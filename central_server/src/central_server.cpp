@@ -385,6 +385,8 @@ void CentralServer::write_outputs() {
   summary["uptime_s"] = process_.uptime_s();
   const auto estimates = mapper_->estimates();
   const auto& mc = mapper_->counters();
+  nlohmann::json odometry_scales = nlohmann::json::object();  // robot id -> scale
+  for (const auto& [robot, scale] : mc.odometry_information_scale) odometry_scales[std::to_string(robot)] = scale;
   summary["backend"] = {{"loops",
                          {{"candidates", mc.candidates},
                           {"verified", mc.verified},
@@ -418,7 +420,7 @@ void CentralServer::write_outputs() {
                         {"range_alignment_attempts", mc.range_alignment_attempts},
                         {"solves", mc.solves},
                         {"whole_graph_solves", mc.whole_graph_solves},
-                        {"odometry_information_scale", mc.odometry_information_scale},
+                        {"odometry_information_scale", odometry_scales},
                         {"loop_information_scale", mc.loop_information_scale},
                         {"noise_calibration_failures", mc.noise_calibration_failures}};
   nlohmann::json biases = nlohmann::json::object();  // "a-b": metres, what a range of the pair reads too long

@@ -117,6 +117,8 @@ struct SwarmMapper::Trajectory {
     Eigen::Isometry3d keyframe_T_body;
   };
   std::map<double, Sample> samples;
+  std::vector<FactorId> odometry_factors;  // for calibrate_noise
+  double odometry_information_scale = 1.0;  // its product so far
 
   Key key_at(std::size_t i) const { return make_key(id, indices[i]); }
 };
@@ -179,8 +181,8 @@ void SwarmMapper::add_keyframe(MapperKeyframe kf) {
     Matrix6d information = kf.relative_covariance.inverse();
     information = 0.5 * (information + information.transpose()).eval();
     if (!information.allFinite()) information = diagonal_information(1e-2, 1e-1);
-    odometry_factors_.push_back(graph_.add(
-        BetweenFactor{prev, key, prev_T_body, counters_.odometry_information_scale * information}, /*known_inlier=*/true));
+    t.odometry_factors.push_back(graph_.add(
+        BetweenFactor{prev, key, prev_T_body, t.odometry_information_scale * information}, /*known_inlier=*/true));
     t.travelled.push_back(t.travelled.back() + prev_T_body.translation().norm());
   }
   t.position[kf.index] = t.indices.size();
@@ -1130,9 +1132,14 @@ void SwarmMapper::solve(MapperUpdate& update, bool whole_graph) {
 }
 
 double SwarmMapper::calibrate_noise() {
+  // Classes: the loop closures (0) and each trajectory's odometry (1 + its id). One scale for all
+  // the odometry let the robots with the best odometry stiffen that of a robot whose scans hold
+  // its motion weakly (tunnel3 robot 2 along the tunnel's plainest stretch), whose loops then
+  // became GNC outliers against it.
   std::unordered_map<FactorId, int> group;
-  for (const FactorId id : odometry_factors_) group[id] = 0;
-  for (const FactorId id : loop_factors_) group[id] = 1;
+  for (const FactorId id : loop_factors_) group[id] = 0;
+  for (const auto& t : trajectories_)
+    for (const FactorId id : t->odometry_factors) group[id] = 1 + static_cast<int>(t->id);
   std::vector<VarianceComponent> components;
   try {
     components = estimate_variance_components(
@@ -1141,18 +1148,20 @@ double SwarmMapper::calibrate_noise() {
           const auto it = group.find(id);
           return it == group.end() ? -1 : it->second;
         },
-        2);
+        1 + static_cast<int>(trajectories_.size()));
   } catch (const std::runtime_error&) {  // a singular graph: the scales stay as they are
     ++counters_.noise_calibration_failures;
     return 0.0;
   }
   double change = 0.0;
-  for (int g = 0; g < 2; ++g) {
-    const VarianceComponent& c = components[static_cast<std::size_t>(g)];
+  for (std::size_t g = 0; g < components.size(); ++g) {
+    const VarianceComponent& c = components[g];
     if (c.redundancy < config_.min_noise_redundancy || !(c.chi2 > 0.0)) continue;
     const double scale = 1.0 / c.variance_factor();
-    (g == 0 ? counters_.odometry_information_scale : counters_.loop_information_scale) *= scale;
-    for (const FactorId id : g == 0 ? odometry_factors_ : loop_factors_)
+    Trajectory* t = g == 0 ? nullptr : trajectories_[g - 1].get();
+    (t ? t->odometry_information_scale : counters_.loop_information_scale) *= scale;
+    if (t) counters_.odometry_information_scale[t->robot] = t->odometry_information_scale;
+    for (const FactorId id : t ? t->odometry_factors : loop_factors_)
       if (graph_.contains_factor(id)) graph_.scale_information(id, scale);
     change = std::max(change, std::abs(scale - 1.0));
   }

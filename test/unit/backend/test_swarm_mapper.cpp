@@ -1,10 +1,12 @@
 // SwarmMapper input handling without clouds: odometry chains, what is kept aside (keyframes
 // without a descriptor, ranges to robots that never appear), what is refused, and the gates that
-// drop ranges before they reach the graph.
+// drop ranges before they reach the graph, and the noise calibration of each robot's odometry.
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <limits>
+#include <random>
 
 #include "colrio/backend/swarm_mapper.hpp"
 
@@ -93,4 +95,71 @@ TEST(SwarmMapper, RefusesNonFinitePosesAndIndicesThatDoNotIncrease) {
   next.session = 2;
   EXPECT_NO_THROW(mapper.add_keyframe(next));
   EXPECT_EQ(mapper.estimates().size(), 2u);
+}
+
+// Two robots drive three laps of a circle, loops tie each keyframe of the later laps to its place
+// on the first, and both state the same odometry noise; robot 1's true noise is four times robot
+// 0's. Calibrated as one class, the better robot would stiffen the worse one's odometry; each is
+// calibrated on its own, to what its own residuals support.
+TEST(SwarmMapper, EachRobotsOdometryNoiseIsCalibratedOnItsOwn) {
+  backend::SwarmMapperConfig config;
+  config.ranges = false;
+  backend::SwarmMapper mapper(config);
+  constexpr int kPerLap = 40, kLaps = 3;
+  constexpr double kRadius = 10.0, kStatedM = 0.01, kStatedRad = 0.0005;
+  const double true_m[2] = {0.005, 0.02}, true_rad[2] = {0.00025, 0.001};
+  std::mt19937 rng(7);
+  std::normal_distribution<double> unit(0.0, 1.0);
+  const auto on_circle = [&](int k) {
+    const double a = 2.0 * M_PI * k / kPerLap;
+    Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+    T.linear() = Eigen::AngleAxisd(a + M_PI / 2.0, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+    T.translation() = Eigen::Vector3d(kRadius * std::cos(a), kRadius * std::sin(a), 0.0);
+    return T;
+  };
+  for (std::uint16_t robot : {0, 1}) {
+    Eigen::Isometry3d odom = on_circle(0);
+    for (int k = 0; k < kPerLap * kLaps; ++k) {
+      if (k > 0) {
+        const Eigen::Isometry3d step = on_circle(k - 1).inverse() * on_circle(k);
+        Eigen::Isometry3d noise = Eigen::Isometry3d::Identity();
+        noise.linear() = Eigen::AngleAxisd(true_rad[robot] * unit(rng), Eigen::Vector3d::UnitZ()).toRotationMatrix() *
+                         Eigen::AngleAxisd(true_rad[robot] * unit(rng), Eigen::Vector3d::UnitY()).toRotationMatrix() *
+                         Eigen::AngleAxisd(true_rad[robot] * unit(rng), Eigen::Vector3d::UnitX()).toRotationMatrix();
+        noise.translation() = true_m[robot] * Eigen::Vector3d(unit(rng), unit(rng), unit(rng));
+        odom = odom * step * noise;
+      }
+      backend::MapperKeyframe kf;
+      kf.robot = robot;
+      kf.session = 1;
+      kf.index = static_cast<std::uint32_t>(k);
+      kf.stamp = k;
+      kf.odom_T_body = odom;
+      kf.relative_covariance.diagonal() << Eigen::Vector3d::Constant(kStatedRad * kStatedRad),
+          Eigen::Vector3d::Constant(kStatedM * kStatedM);
+      mapper.add_keyframe(kf);
+    }
+    for (int k = kPerLap; k < kPerLap * kLaps; ++k) {  // exact loops to the first lap
+      backend::MapperLoop loop;
+      loop.robot_a = loop.robot_b = robot;
+      loop.session_a = loop.session_b = 1;
+      loop.index_a = static_cast<std::uint32_t>(k % kPerLap);
+      loop.index_b = static_cast<std::uint32_t>(k);
+      loop.covariance = backend::Matrix6d::Identity() * 1e-6;
+      mapper.add_loop(loop);
+    }
+  }
+  mapper.finish();
+  const auto& c = mapper.counters();
+  EXPECT_EQ(c.intra_accepted, 2u * kPerLap * (kLaps - 1));
+  ASSERT_EQ(c.odometry_information_scale.count(0), 1u);
+  ASSERT_EQ(c.odometry_information_scale.count(1), 1u);
+  // Information scales to the stated noise: (0.01 / 0.005)^2 = 4 for robot 0, (0.01 / 0.02)^2 =
+  // 0.25 for robot 1 (rotation alike), so 16 between them.
+  const double s0 = c.odometry_information_scale.at(0), s1 = c.odometry_information_scale.at(1);
+  std::printf("odometry information scales: robot 0 %.3f, robot 1 %.3f\n", s0, s1);
+  EXPECT_GT(s0, 2.0);
+  EXPECT_LT(s0, 8.0);
+  EXPECT_GT(s1, 0.125);
+  EXPECT_LT(s1, 0.5);
 }

@@ -197,9 +197,11 @@ struct SwarmMapperConfig {
   /// The front end states one fixed noise model for every scenario, and the verifier's Hessian
   /// is optimistic: at the true poses the odometry's normalised error per dof is 0.34 on
   /// ugv3_campus and 2.0 on uav10_rings, the loops' 0.06 on ugv3_campus (colrio_bench
-  /// graph-check). Each class's information is scaled by what its residuals support, once that
-  /// class has `min_noise_redundancy` degrees of freedom checked by the others (the estimate's
-  /// relative error is about sqrt(2 / redundancy): 20 % at 50). The ranges keep range_sigma:
+  /// graph-check). Each class (the loops, and each robot's odometry on its own: scans that hold
+  /// a robot's motion weakly, along a plain tunnel, make its odometry worse than the others') is
+  /// scaled by what its residuals support, once that class has `min_noise_redundancy` degrees of
+  /// freedom checked by the others (the estimate's relative error is about sqrt(2 / redundancy):
+  /// 20 % at 50). The ranges keep range_sigma:
   /// their errors are correlated along a pair's ranges (a bias that drifts, multipath), so their
   /// scatter understates them, and scaled to it they outweighed the rest (graph-check re-solves
   /// of uav10_rings and archway3: 0.092 -> 0.103 m and 0.33 -> 0.37 m).
@@ -226,8 +228,10 @@ struct MapperCounters {
   std::string last_alignment;        ///< the last consistent loop set found, its range check and outcome
   std::size_t solves = 0, whole_graph_solves = 0;
   /// Products of the noise re-estimates so far (SwarmMapperConfig::calibrate_noise): the stated
-  /// information of the odometry and of the loop closures is multiplied by these in the graph.
-  double odometry_information_scale = 1.0, loop_information_scale = 1.0;
+  /// information of each robot's odometry (its latest session; robots not calibrated yet are
+  /// absent) and of the loop closures is multiplied by these in the graph.
+  std::map<std::uint16_t, double> odometry_information_scale;
+  double loop_information_scale = 1.0;
   std::size_t noise_calibration_failures = 0;  ///< steps skipped because the graph's information was singular
 };
 
@@ -359,7 +363,7 @@ class SwarmMapper {
   std::set<std::tuple<std::size_t, std::size_t, std::uint32_t, std::size_t>> range_slots_;
   std::map<std::pair<std::size_t, std::size_t>, std::uint32_t> last_loop_query_;      // spacing
   std::vector<FactorId> range_factors_;
-  std::vector<FactorId> odometry_factors_, loop_factors_;  // for calibrate_noise
+  std::vector<FactorId> loop_factors_;  // for calibrate_noise (the odometry's: per trajectory)
   std::map<std::pair<std::uint16_t, std::uint16_t>, Key> range_bias_keys_;  // robot pair -> scalar key
   std::map<std::size_t, std::size_t> range_alignment_tried_;  // joining trajectory -> ranges at its last try
   std::map<std::size_t, std::size_t> guided_retry_at_;  // joining trajectory -> keyframes for the next guided try
