@@ -40,9 +40,15 @@ struct OdometryConfig {
   double keyframe_angle = 0.2;     ///< radians turned since the last keyframe
   /// Scale from the GICP Hessian (normalised point covariances: unit in-plane, 1e-3 normal) to an
   /// information in 1/m^2 and 1/rad^2. The points of a scan are not independent (voxel centroids,
-  /// ring structure, surfaces that are not planes), so the raw Hessian is two orders of magnitude
-  /// too confident: 0.01 gives about 1 cm translation sigma on a well-structured scan.
-  double registration_information_scale = 0.01;
+  /// ring structure, surfaces that are not planes), so the raw Hessian is an order of magnitude
+  /// too confident: 0.1 gives about 3 mm translation sigma on a well-structured scan. With 0.01 the
+  /// IMU outweighed scans that hold the yaw by a few trees and poles: archway3 robot 1 drifted 1.2
+  /// degrees over its 380 m straight drive (odometry ATE 0.47 m; 0.13 m with 0.1). Whole runs,
+  /// 0.01 -> 0.1: uav10_rings drones 0.034-0.109 -> 0.017-0.038 m, ugv3_campus 0.030-0.075 ->
+  /// 0.020-0.053 m. tunnel3 robot 2 is worse, 0.074 -> 0.239 m: along the tunnel's plainest 90 m,
+  /// where only the ribs hold its axis, its scans gain 0.5 % in length. 0.15 and 0.25 measured
+  /// like 0.1 (docs/BENCHMARKS.md).
+  double registration_information_scale = 0.1;
   /// Directions the registration constrains worse than this sigma (m, or rad) are degenerate and
   /// left to the IMU: eigenvalues of the scaled information below 1 / sigma^2. Only truly blind
   /// directions: in tunnel3 the axis is weakly held by the ribs, and that weak information is
