@@ -53,7 +53,9 @@ struct OdometryConfig {
   /// left to the IMU: eigenvalues of the scaled information below 1 / sigma^2. Only truly blind
   /// directions: in tunnel3 the axis is weakly held by the ribs, and that weak information is
   /// what keeps the odometry there (with 0.1 m the axis went to the IMU alone, whose bias error
-  /// grows quadratically: robot 0 30 m ATE in 90 s; with 1 m, 0.09 m and 0.20 % drift).
+  /// grows quadratically: robot 0 30 m ATE in 90 s; with 1 m, 0.09 m and 0.20 % drift; both with
+  /// the information scale at 0.01. With 0.1, 3.16 m is the same bound on the raw Hessian, and
+  /// measured alike: tunnel3 robot 2 0.239 m either way).
   double degenerate_sigma = 1.0;
   DeskewConfig deskew;
   LocalMapConfig map;
