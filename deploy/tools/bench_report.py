@@ -77,26 +77,55 @@ def percentile(sorted_values, q):
     return sorted_values[min(len(sorted_values) - 1, int(q * len(sorted_values)))]
 
 
+def fmt(value, digits=3):
+    """A figure for a table: '-' when there is none."""
+    return f"{value:.{digits}f}" if value is not None else "-"
+
+
+def pooled_own_alignment(joint):
+    """RMSE over every robot's poses with each robot aligned on its own, from a --joint evaluation."""
+    own = [e["own_alignment"] for e in joint.get("robots", {}).values()]
+    count = sum(e["count"] for e in own)
+    return (sum(e["sse"] for e in own) / count) ** 0.5 if count else None
+
+
+def linked_dir(root, name, files):
+    """A directory under root of symlinks {link name: target}: colrio_eval pairs files by name."""
+    d = os.path.join(root, name)
+    os.makedirs(d)
+    for link, target in files.items():
+        os.symlink(target, os.path.join(d, link))
+    return d
+
+
 def mission_report(args):
-    run, ds = args.run, args.dataset
+    with tempfile.TemporaryDirectory(prefix="colrio_report_") as tmp:
+        return write_mission_report(args, tmp)
+
+
+def write_mission_report(args, tmp):
+    run, ds = os.path.abspath(args.run), os.path.abspath(args.dataset)  # symlink targets
     summary = json.load(open(os.path.join(run, "server", "summary.json")))
-    # colrio_eval pairs files by name: give it exactly the robots of this run.
-    pair = tempfile.mkdtemp(prefix="colrio_report_")
-    os.makedirs(os.path.join(pair, "gt"))
-    os.makedirs(os.path.join(pair, "est"))
-    for r in range(args.robots):
-        name = f"robot_{r}.tum"
-        os.symlink(os.path.join(ds, "ground_truth", name), os.path.join(pair, "gt", name))
-        os.symlink(os.path.join(run, "server", name), os.path.join(pair, "est", name))
-    swarm = evaluate(args.eval, os.path.join(pair, "gt"), os.path.join(pair, "est"), True,
+    robot_ids = range(args.robots)
+    truth = lambda ids: {f"robot_{r}.tum": os.path.join(ds, "ground_truth", f"robot_{r}.tum") for r in ids}
+    estimate = lambda ids: {f"robot_{r}.tum": os.path.join(run, "server", f"robot_{r}.tum") for r in ids}
+    gt = linked_dir(tmp, "gt", truth(robot_ids))
+    swarm = evaluate(args.eval, gt, linked_dir(tmp, "est", estimate(robot_ids)), True,
                      os.path.join(run, "trajectories.svg"))
+    # The robots in the world frame, with one alignment: how well the ones that joined agree
+    # (the swarm figure when every robot joined; without UWB on uav10_rings only one group joins).
+    in_world = [r for r in robot_ids if summary["robots"].get(str(r), {}).get("aligned", False)]
+    world = swarm if len(in_world) == args.robots else None
+    if in_world and world is None:
+        world = evaluate(args.eval, linked_dir(tmp, "world_gt", truth(in_world)),
+                         linked_dir(tmp, "world_est", estimate(in_world)), True)
+    # Each robot's server trajectory aligned to its own truth, pooled: its shape, comparable
+    # between runs whether or not the robots share a frame, and with the front end's figure below.
+    per_robot_pooled = pooled_own_alignment(swarm)
     # The front end alone: each robot's own odometry, aligned to its own truth (favours it: no
     # robot has to agree with another), pooled over all robots' sweeps.
-    odo_pair = tempfile.mkdtemp(prefix="colrio_report_odo_")
-    os.makedirs(os.path.join(odo_pair, "est"))
-    for r in range(args.robots):
-        os.symlink(os.path.join(run, f"robot{r}", "odometry.tum"), os.path.join(odo_pair, "est", f"robot_{r}.tum"))
-    odometry_pooled = evaluate(args.eval, os.path.join(pair, "gt"), os.path.join(odo_pair, "est"), False)
+    odometry = {f"robot_{r}.tum": os.path.join(run, f"robot{r}", "odometry.tum") for r in robot_ids}
+    odometry_pooled = evaluate(args.eval, gt, linked_dir(tmp, "odometry", odometry), False)
 
     # Keyframe transit per robot: taken by the server minus the writer's source timestamp (one host's clock).
     transit = {}
@@ -115,8 +144,7 @@ def mission_report(args):
         payload_sent = sum(t["bytes_sent"] for t in traffic["traffic"])
         link = traffic["link"]
         ts = sorted(transit.get(r, []))
-        odo = evaluate(args.eval, os.path.join(ds, "ground_truth", f"robot_{r}.tum"),
-                       os.path.join(run, f"robot{r}", "odometry.tum"), False)
+        odo = odometry_pooled["robots"][f"robot_{r}"]
         with open(os.path.join(run, f"robot{r}", "odometry.csv")) as f:
             rows = list(csv.DictReader(f))
         frame_ms = [float(x["process_ms"]) for x in rows]
@@ -142,8 +170,9 @@ def mission_report(args):
         robots.append({
             "robot": r,
             "ate_rmse_m": joint_entry.get("rmse"),
+            "own_alignment_ate_rmse_m": joint_entry.get("own_alignment", {}).get("rmse"),
             "odometry_ate_rmse_m": odo["rmse"],
-            "odometry_drift_percent": next(iter(odo.get("robots", {}).values()), {}).get("drift", {}).get("translation_percent"),
+            "odometry_drift_percent": odo.get("drift", {}).get("translation_percent"),
             "aligned": server_robot.get("aligned", False),
             "frame_ms_median": statistics.median(frame_ms) if frame_ms else None,
             "frame_ms_p95": percentile(sorted(frame_ms), 0.95),
@@ -178,6 +207,8 @@ def mission_report(args):
         "uwb_enabled": bool(args.uwb),
         # One SE(3) alignment for all robots; meaningless (null) unless every robot is in the world frame.
         "swarm_ate_rmse_m": swarm["rmse"] if all(x["aligned"] for x in robots) else None,
+        "world_ate_rmse_m": world["rmse"] if world else None,
+        "per_robot_ate_rmse_m": per_robot_pooled,
         "odometry_pooled_ate_rmse_m": odometry_pooled["rmse"],
         "robots_aligned": sum(1 for x in robots if x["aligned"]),
         "robots": robots,
@@ -201,22 +232,27 @@ def mission_report(args):
         report["robot_wire_overhead"] = (sum(x["wire_bytes_sent"] for x in robots) /
                                          max(1, sum(x["payload_bytes_sent"] for x in robots)))
     json.dump(report, open(os.path.join(run, "report.json"), "w"), indent=2)
-    swarm_text = (f"**{report['swarm_ate_rmse_m']:.3f} m**" if report["swarm_ate_rmse_m"] is not None
-                  else "none (not every robot is in the world frame)")
+    if report["swarm_ate_rmse_m"] is not None:
+        swarm_text = f"**{report['swarm_ate_rmse_m']:.3f} m**"
+    elif report["world_ate_rmse_m"] is not None:
+        swarm_text = (f"none (not every robot is in the world frame; the {report['robots_aligned']} that are: "
+                      f"{report['world_ate_rmse_m']:.3f} m)")
+    else:
+        swarm_text = "none (no robot is in the world frame)"
+    per_robot_text = f"{per_robot_pooled:.3f} m" if per_robot_pooled is not None else "-"
     md = [f"# {report['scenario']}: loops {'on' if args.loops else 'off'}, UWB {'on' if args.uwb else 'off'}", "",
           f"swarm ATE (one SE(3) alignment for all robots): {swarm_text}; "
           f"{report['robots_aligned']}/{args.robots} robots in the world frame; real-time factor "
           f"{report['real_time_factor'] or 0:.2f}", "",
-          f"front end alone (each robot's odometry aligned to its own truth, pooled): "
-          f"{report['odometry_pooled_ate_rmse_m']:.3f} m", "",
+          f"each robot's estimate aligned to its own truth, pooled: {per_robot_text}; "
+          f"the front end alone (each robot's odometry so aligned): {report['odometry_pooled_ate_rmse_m']:.3f} m", "",
           f"loops accepted {report['loops_accepted']}, rejected {report['loops_rejected']}; "
           f"ranges accepted {report['ranges_accepted']}, rejected {report['ranges_rejected']}", "",
-          "| robot | ATE (joint) m | odometry ATE m | frame ms (median, wall) | frame CPU ms (median) | uplink kB/s of data | downlink kB/s of data | keyframes sent / received |",
-          "|---|---|---|---|---|---|---|---|"]
+          "| robot | ATE (joint) m | ATE (own alignment) m | odometry ATE m | frame ms (median, wall) | frame CPU ms (median) | uplink kB/s of data | downlink kB/s of data | keyframes sent / received |",
+          "|---|---|---|---|---|---|---|---|---|"]
     for x in robots:
-        ate = f"{x['ate_rmse_m']:.3f}" if x["ate_rmse_m"] is not None else "-"
-        cpu = f"{x['frame_cpu_ms_median']:.1f}" if x["frame_cpu_ms_median"] is not None else "-"
-        md.append(f"| {x['robot']} | {ate} | {x['odometry_ate_rmse_m']:.3f} | {x['frame_ms_median']:.1f} | {cpu} | "
+        md.append(f"| {x['robot']} | {fmt(x['ate_rmse_m'])} | {fmt(x['own_alignment_ate_rmse_m'])} | "
+                  f"{x['odometry_ate_rmse_m']:.3f} | {x['frame_ms_median']:.1f} | {fmt(x['frame_cpu_ms_median'], 1)} | "
                   f"{x['uplink_kBps']:.1f} | {x['downlink_kBps']:.2f} | {x['keyframes_sent']} / {x['keyframes_received']} |")
     if report["keyframe_transit_ms_median"] is not None:
         md += ["", f"keyframe transit (taken by the server minus source timestamp): median "
@@ -232,22 +268,46 @@ def mission_report(args):
 def ablation_report(root):
     rows = []
     for name, label in (("front_end", "front end only"), ("loops", "+ loop closures"), ("full", "+ UWB (full system)")):
-        r = json.load(open(os.path.join(root, name, "report.json")))
-        rows.append((label, r))
-    # The front end alone cannot put robots into one frame, so its row is each robot's odometry
-    # aligned to its own truth (pooled): a lower bound for what it could be, not a swarm figure.
-    base = rows[0][1]["swarm_ate_rmse_m"] or rows[0][1]["odometry_pooled_ate_rmse_m"]
-    md = ["| configuration | ATE m | ratio to front end | robots aligned | loops | ranges |", "|---|---|---|---|---|---|"]
+        rows.append((label, json.load(open(os.path.join(root, name, "report.json")))))
+    # The front end alone cannot put robots into one frame, so its figure is each robot's odometry
+    # aligned to its own truth (pooled over every frame): a lower bound for what it could be, not a
+    # swarm figure. The swarm figures are set against it. The per-robot column holds the server's
+    # keyframe trajectories, each aligned to its own truth, and compares like with like in every row.
+    base = rows[0][1]["odometry_pooled_ate_rmse_m"]
+    md = ["| configuration | robots in the world frame | swarm ATE m (one alignment) | ratio to front end | "
+          "per-robot ATE m (each its own alignment) | loops | ranges |", "|---|---|---|---|---|---|---|"]
     table = []
     for label, r in rows:
-        ate = r["swarm_ate_rmse_m"]
-        if ate is None:
-            ate, label = r["odometry_pooled_ate_rmse_m"], label + " (per-robot alignment)"
-        md.append(f"| {label} | {ate:.3f} | {ate / base:.2f} | {r['robots_aligned']} | "
+        swarm, world = r["swarm_ate_rmse_m"], r.get("world_ate_rmse_m")
+        per_robot = r.get("per_robot_ate_rmse_m")
+        n = len(r["robots"])
+        swarm_text = fmt(swarm) if swarm is not None or world is None else f"- (the {r['robots_aligned']} joined: {world:.3f})"
+        ratio = f"{swarm / base:.2f}" if swarm is not None else "-"
+        md.append(f"| {label} | {r['robots_aligned']} / {n} | {swarm_text} | {ratio} | {fmt(per_robot)} | "
                   f"{r['loops_accepted']} | {r['ranges_accepted']} |")
-        table.append({"configuration": label, "ate_rmse_m": ate, "swarm_ate_rmse_m": r["swarm_ate_rmse_m"],
-                      "ratio_to_front_end": ate / base, "robots_aligned": r["robots_aligned"]})
-    json.dump({"ablation": table}, open(os.path.join(root, "report.json"), "w"), indent=2)
+        table.append({"configuration": label, "robots_aligned": r["robots_aligned"], "robots": n,
+                      "swarm_ate_rmse_m": swarm, "world_ate_rmse_m": world,
+                      "ratio_to_front_end": swarm / base if swarm is not None else None,
+                      "per_robot_ate_rmse_m": per_robot})
+    # UWB against the run without it: the full row against the loops row.
+    without, with_uwb = table[1], table[2]
+    gain = {}
+    for key in ("swarm_ate_rmse_m", "per_robot_ate_rmse_m"):
+        if without[key] is not None and with_uwb[key] is not None:
+            gain[key] = 1.0 - with_uwb[key] / without[key]
+    lines = []
+    change = lambda g: ("unchanged" if round(100 * abs(g)) == 0 else
+                        f"{100 * abs(g):.0f} % {'lower' if g >= 0 else 'higher'}")
+    if "swarm_ate_rmse_m" in gain:
+        lines.append(f"swarm ATE {change(gain['swarm_ate_rmse_m'])}")
+    else:
+        lines.append(f"robots in the world frame {with_uwb['robots_aligned']} / {with_uwb['robots']} with UWB, "
+                     f"{without['robots_aligned']} / {without['robots']} without")
+    if "per_robot_ate_rmse_m" in gain:
+        lines.append(f"per-robot ATE {change(gain['per_robot_ate_rmse_m'])}")
+    md += ["", f"Front end alone (the ratio's base): each robot's odometry aligned to its own truth over every "
+               f"frame, pooled: {base:.3f} m.", "", "UWB against the run without it: " + "; ".join(lines) + "."]
+    json.dump({"ablation": table, "uwb_gain": gain}, open(os.path.join(root, "report.json"), "w"), indent=2)
     open(os.path.join(root, "report.md"), "w").write("\n".join(md) + "\n")
     print("\n".join(md))
 

@@ -93,6 +93,16 @@ double joint_ate(const backend::PoseGraph& graph, const std::map<Key, Eigen::Iso
   return std::sqrt(sse / static_cast<double>(i));
 }
 
+// Each trajectory aligned to its own truth: its shape, whatever frame it is in.
+nlohmann::json ate_by_trajectory(const backend::PoseGraph& graph, const std::map<Key, Eigen::Isometry3d>& truth,
+                                 const std::map<std::uint32_t, std::uint16_t>& robot_of) {
+  std::map<std::uint32_t, std::map<Key, Eigen::Isometry3d>> split;
+  for (const auto& [key, T] : truth) split[static_cast<std::uint32_t>(key >> 32)].emplace(key, T);
+  nlohmann::json out;
+  for (const auto& [trajectory, poses] : split) out[std::to_string(robot_of.at(trajectory))] = joint_ate(graph, poses);
+  return out;
+}
+
 // A loop this far from the true relative pose joins the wrong places: a false loop.
 constexpr double kFalseLoopMetres = 0.5, kFalseLoopDegrees = 5.0;
 
@@ -164,6 +174,9 @@ int run_graph_check(int argc, char** argv) {
     }
     for (const Key k : g2o.fixed) graph.fix(k);
     const double ate_file = joint_ate(graph, truth);
+    std::map<std::uint32_t, std::uint16_t> robot_of;
+    for (const auto& [robot, trajectory] : trajectory_of) robot_of[static_cast<std::uint32_t>(trajectory)] = robot;
+    const nlohmann::json ate_file_by_robot = ate_by_trajectory(graph, truth, robot_of);
 
     // Each factor's error at the true poses, by class.
     std::map<std::string, ClassStats> stats;
@@ -278,6 +291,8 @@ int run_graph_check(int argc, char** argv) {
     out["range_residual_at_truth_by_pair"] = pairs;
     out["ate_file_m"] = ate_file;
     out["ate_resolved_m"] = ate_resolved;
+    out["ate_file_by_robot_m"] = ate_file_by_robot;
+    out["ate_resolved_by_robot_m"] = ate_by_trajectory(graph, truth, robot_of);
     if (vce_rounds > 0) out["vce"] = vce;
     out["resolve"] = {{"loop_scale", loop_scale}, {"odometry_scale", odometry_scale}, {"range_scale", range_scale},
                       {"ranges", !no_ranges}, {"bias_sigma", bias_sigma}, {"inter_loops", !no_inter}, {"message", s.message}};

@@ -25,3 +25,8 @@ add_test(NAME NetnsMission.TwoRobotsBehindTbfDeliverEveryKeyframe
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/netns_test.sh ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR})
 set_tests_properties(NetnsMission.TwoRobotsBehindTbfDeliverEveryKeyframe PROPERTIES
   LABELS integration TIMEOUT 300 SKIP_RETURN_CODE 77)
+
+# deploy/tools/bench_report.py's ablation table, on reports the test writes.
+add_test(NAME BenchReport.AblationTableComparesLikeWithLike
+  COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/bench_report_test.py ${PROJECT_SOURCE_DIR})
+set_tests_properties(BenchReport.AblationTableComparesLikeWithLike PROPERTIES LABELS unit TIMEOUT 60)
