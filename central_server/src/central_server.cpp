@@ -32,6 +32,7 @@ CentralServer::CentralServer(ServerConfig config) : config_(std::move(config)) {
   backend::SwarmMapperConfig mapper;
   mapper.loops = config_.loops;
   mapper.ranges = config_.ranges;
+  if (config_.uwb_min_quality) mapper.min_quality = static_cast<float>(*config_.uwb_min_quality);
   if (!config_.dataset_dir.empty()) {  // calibration only: antenna lever arms and the LiDAR's origin
     const io::DatasetMetadata meta = io::read_metadata(config_.dataset_dir);
     for (const auto& robot : meta.robots)

@@ -1,5 +1,8 @@
 #include "server_config.hpp"
 
+#include <cmath>
+#include <limits>
+
 #include <colrio/qos/config.hpp>
 
 namespace colrio::server {
@@ -20,6 +23,13 @@ ServerConfig load_server_config(const std::string& path) {
   backend.read("update_period_s", config.update_period_s);
   backend.read("dataset", config.dataset_dir);
   backend.read("map_voxel_m", config.map_voxel_m);
+  double min_quality = std::numeric_limits<double>::quiet_NaN();  // NaN: absent
+  backend.read("uwb_min_quality", min_quality);
+  if (!std::isnan(min_quality)) {
+    if (!(min_quality >= 0.0 && min_quality <= 1.0))
+      throw qos::ConfigError("config '" + path + "': key 'backend.uwb_min_quality': must be in 0..1");
+    config.uwb_min_quality = min_quality;
+  }
   backend.reject_unknown_keys();
   auto limits = root.section("limits");
   limits.read("max_robots", config.limits.max_robots);

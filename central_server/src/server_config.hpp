@@ -1,5 +1,6 @@
 #pragma once
 #include <map>
+#include <optional>
 #include <string>
 
 #include <Eigen/Core>
@@ -24,6 +25,10 @@ struct ServerConfig {
   std::string dataset_dir;
   std::map<std::uint16_t, Eigen::Vector3d> antennas;  ///< filled from dataset_dir
   double map_voxel_m = 0.2;             ///< resolution of the merged map written on shutdown
+  /// Ranges reported below this signal quality are dropped as likely non-line-of-sight; unset:
+  /// the mapper's default, set for the simulated LinkTrack (SwarmMapperConfig::min_quality).
+  /// Another radio: midway between its mean quality in line of sight and when blocked.
+  std::optional<double> uwb_min_quality;
 };
 
 /// Reads a server YAML file (see deploy/config/server.yaml); throws qos::ConfigError.

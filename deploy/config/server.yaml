@@ -7,6 +7,14 @@ dds:
 out_dir: server_out                 # robot_<id>.tum, keyframes.csv, status.csv, summary.json
 status_period_s: 1.0                # NodeStatus and status.csv cadence
 queue_capacity: 64                  # keyframes between the DDS listener and the worker
+backend:
+  loops: true                       # place recognition and loop closures
+  ranges: true                      # UWB range factors
+  update_period_s: 1.0              # back-end update (loops, ranges, robust solve) cadence
+  map_voxel_m: 0.2                  # resolution of the merged map written on shutdown
+  # dataset: /path/to/dataset       # its dataset.yaml gives the antenna lever arms
+  # uwb_min_quality: 0.6            # ranges below are dropped as likely NLOS; for another radio,
+  #                                 # midway between its mean quality in and out of line of sight
 limits:
   max_robots: 64                    # robot ids 0..max_robots-1 are accepted
   max_cloud_points: 1048576

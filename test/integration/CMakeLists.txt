@@ -26,6 +26,11 @@ add_test(NAME NetnsMission.TwoRobotsBehindTbfDeliverEveryKeyframe
 set_tests_properties(NetnsMission.TwoRobotsBehindTbfDeliverEveryKeyframe PROPERTIES
   LABELS integration TIMEOUT 300 SKIP_RETURN_CODE 77)
 
+# deploy/bench.sh end to end on two minutes of ugv3_campus: the report is complete and bounded.
+add_test(NAME BenchMission.CampusReportIsCompleteAndBounded
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/bench_mission_test.sh ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR})
+set_tests_properties(BenchMission.CampusReportIsCompleteAndBounded PROPERTIES
+  LABELS integration TIMEOUT 400)
 # deploy/tools/bench_report.py's ablation table, on reports the test writes.
 add_test(NAME BenchReport.AblationTableComparesLikeWithLike
   COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/bench_report_test.py ${PROJECT_SOURCE_DIR})

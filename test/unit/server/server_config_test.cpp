@@ -27,7 +27,8 @@ TEST(ServerConfig, ReadsEveryKey) {
       "dds: {domain: 4, transport: discovery_client, discovery_server: '10.0.0.2:11811'}\n"
       "out_dir: /tmp/x\nstatus_period_s: 0.5\nqueue_capacity: 8\n"
       "limits: {max_robots: 10, max_cloud_points: 1000, max_cloud_bytes: 2000, max_descriptor_bytes: 30,"
-      " max_ranges_per_batch: 40}\n"));
+      " max_ranges_per_batch: 40}\n"
+      "backend: {uwb_min_quality: 0.7}\n"));
   EXPECT_EQ(c.dds.domain_id, 4);
   EXPECT_EQ(c.dds.transport, "discovery_client");
   EXPECT_EQ(c.dds.discovery_server, "10.0.0.2:11811");
@@ -39,6 +40,8 @@ TEST(ServerConfig, ReadsEveryKey) {
   EXPECT_EQ(c.limits.max_cloud_bytes, 2000u);
   EXPECT_EQ(c.limits.max_descriptor_bytes, 30u);
   EXPECT_EQ(c.limits.max_ranges_per_batch, 40u);
+  EXPECT_DOUBLE_EQ(c.uwb_min_quality.value_or(0.0), 0.7);
+  EXPECT_FALSE(colrio::server::load_server_config(write_temp("out_dir: x\n")).uwb_min_quality);
 }
 
 TEST(ServerConfig, ErrorsNameTheKey) {
@@ -48,5 +51,7 @@ TEST(ServerConfig, ErrorsNameTheKey) {
   EXPECT_NE(error_of("status_period_s: 0\n").find("status_period_s"), std::string::npos);
   EXPECT_NE(error_of("queue_capacity: -1\n").find("queue_capacity"), std::string::npos);
   EXPECT_NE(error_of("out_dir: [a]\n").find("out_dir"), std::string::npos);
+  EXPECT_NE(error_of("backend: {uwb_min_quality: 1.5}\n").find("backend.uwb_min_quality"), std::string::npos);
+  EXPECT_NE(error_of("backend: {uwb_min_quality: .nan}\n").find("backend.uwb_min_quality"), std::string::npos);
   EXPECT_EQ(error_of("out_dir: here\n"), "");
 }

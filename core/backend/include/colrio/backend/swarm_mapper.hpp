@@ -136,7 +136,12 @@ struct SwarmMapperConfig {
   double drift_per_metre = 0.02;
   // Ranges.
   double min_range = 1.0;         ///< metres: closer ranges are dominated by antenna effects
-  float min_quality = 0.5f;       ///< below: likely NLOS, dropped
+  /// Below: likely NLOS, dropped. Midway between the radio's mean quality in line of sight (0.85)
+  /// and when blocked (0.35), which with their equal spread (0.08) makes both errors equally rare
+  /// (3.1 sigma). At 0.5 one blocked range in 30 passed: on ugv3_campus, 86 of 2675, and robots
+  /// 1 and 2, never in line of sight in the first 120 s, sent 19 ranges a metre long that the
+  /// graph bent their trajectories to fit (0.18 m swarm ATE; 0.02 m without those ranges).
+  float min_quality = 0.6f;
   /// Metres, one sigma. range_sigma: of one range factor. The LOS noise is 0.10 m, but the loops
   /// and the odometry are stated looser than they are (`colrio_bench graph-check` on ugv3_campus:
   /// normalised error per dof 0.07 and 0.34 at the truth), so ranges stated at their own noise

@@ -1,0 +1,46 @@
+#!/usr/bin/env bash
+# deploy/bench.sh end to end: three robots on the first two minutes of ugv3_campus (they meet after
+# about 95 s: in the first minute only the world robot is in the world frame), simulated here, with
+# the server and every robot_node as separate processes over DDS. Checks that the mission's report
+# is complete (every key of #7, the plots) and that its figures are bounded: the swarm ATE within
+# the campus target, every keyframe taken, the per-robot budgets of frame time and bandwidth.
+# Robots 1 and 2 are never in line of sight of each other in these two minutes: when the server
+# kept ranges of quality 0.5 to 0.6, 19 of theirs, a metre long, bent their trajectories (swarm
+# ATE 0.18 m; 0.03 m since).
+set -euo pipefail
+ROOT="$1" BUILD="$2"
+work="$(mktemp -d /tmp/colrio_bench_mission_XXXXXX)"
+trap 'rm -rf "$work"' EXIT
+fail() { echo "FAIL: $*" >&2; exit 1; }
+
+BUILD_DIR="$BUILD" "$ROOT/deploy/bench.sh" ugv3_campus --robots 3 --duration 120 --data "$work/data" \
+  --out "$work/run" > "$work/bench.log" 2>&1 || fail "bench.sh failed: $(tail -20 "$work/bench.log")"
+for f in report.json report.md trajectories.svg uplink.svg downlink.svg; do
+  [ -s "$work/run/$f" ] || fail "no $f in the mission's output"
+done
+python3 - "$work/run/report.json" <<'PY' || fail "report: $(cat "$work/run/report.md")"
+import json, math, sys
+r = json.load(open(sys.argv[1]))
+for key in ("swarm_ate_rmse_m", "world_ate_rmse_m", "per_robot_ate_rmse_m", "odometry_pooled_ate_rmse_m",
+            "robots_aligned", "loops_accepted", "loops_rejected", "ranges_accepted", "ranges_rejected",
+            "real_time_factor", "keyframe_transit_ms_median"):
+    assert key in r, f"report.json lacks {key}"
+assert len(r["robots"]) == 3 and r["robots_aligned"] == 3, r["robots_aligned"]
+# The campus target (#7).
+assert 0 < r["swarm_ate_rmse_m"] < 0.15, r["swarm_ate_rmse_m"]
+assert r["world_ate_rmse_m"] == r["swarm_ate_rmse_m"]
+assert 0 < r["per_robot_ate_rmse_m"] <= r["swarm_ate_rmse_m"] + 1e-9
+assert r["ranges_accepted"] > 0 and r["real_time_factor"] > 0
+for x in r["robots"]:
+    for key in ("ate_rmse_m", "own_alignment_ate_rmse_m", "odometry_ate_rmse_m", "frame_ms_median",
+                "frame_cpu_ms_median", "uplink_kBps", "downlink_kBps", "keyframes_sent", "keyframes_received",
+                "ranges_sent"):
+        assert x.get(key) is not None and math.isfinite(x[key]), f"robot {x['robot']}: {key} = {x.get(key)}"
+    assert x["keyframes_sent"] > 20 and x["keyframes_received"] == x["keyframes_sent"], x
+    assert x["ate_rmse_m"] < 0.15, x
+    # Per-robot budgets of #7: CPU per frame (the wall time waits for a core on this machine), links.
+    assert x["frame_cpu_ms_median"] < 20, x
+    assert 0 < x["uplink_kBps"] < 60 and 0 < x["downlink_kBps"] < 5, x
+PY
+grep -q "swarm ATE (one SE(3) alignment for all robots): \*\*" "$work/run/report.md" || fail "report.md lacks the swarm ATE"
+echo "bench mission: $(grep -m1 'swarm ATE' "$work/run/report.md")"
