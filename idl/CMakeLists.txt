@@ -9,14 +9,17 @@ set(idl_files)
 foreach(name ${idl_names})
   list(APPEND idl_files ${CMAKE_CURRENT_SOURCE_DIR}/${name}.idl)
 endforeach()
+# fastddsgen preprocesses every file it reads, the included Common.idl too, into
+# <temp dir>/<file>.cc. With the default /tmp, parallel jobs overwrote each other's Common.idl.cc
+# and one parsed it half written ("Common.idl:1:0: mismatched input '<EOF>'"): each job has its own.
 foreach(name ${idl_names})
   set(outputs ${gen_dir}/colrio/msgs/${name}.cxx ${gen_dir}/colrio/msgs/${name}.h
               ${gen_dir}/colrio/msgs/${name}PubSubTypes.cxx ${gen_dir}/colrio/msgs/${name}PubSubTypes.h)
   add_custom_command(
     OUTPUT ${outputs}
-    COMMAND ${CMAKE_COMMAND} -E make_directory ${gen_dir}/colrio/msgs
-    COMMAND ${FASTDDSGEN} -replace -cs -d ${gen_dir}/colrio/msgs -I ${CMAKE_CURRENT_SOURCE_DIR}
-            ${CMAKE_CURRENT_SOURCE_DIR}/${name}.idl > ${gen_dir}/${name}.fastddsgen.log
+    COMMAND ${CMAKE_COMMAND} -E make_directory ${gen_dir}/colrio/msgs ${gen_dir}/tmp/${name}
+    COMMAND ${FASTDDSGEN} -replace -cs -t ${gen_dir}/tmp/${name} -d ${gen_dir}/colrio/msgs
+            -I ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/${name}.idl > ${gen_dir}/${name}.fastddsgen.log
     DEPENDS ${idl_files}
     COMMENT "fastddsgen ${name}.idl"
     VERBATIM)
