@@ -239,12 +239,11 @@ def write_mission_report(args, tmp):
                       f"{report['world_ate_rmse_m']:.3f} m)")
     else:
         swarm_text = "none (no robot is in the world frame)"
-    per_robot_text = f"{per_robot_pooled:.3f} m" if per_robot_pooled is not None else "-"
     md = [f"# {report['scenario']}: loops {'on' if args.loops else 'off'}, UWB {'on' if args.uwb else 'off'}", "",
           f"swarm ATE (one SE(3) alignment for all robots): {swarm_text}; "
           f"{report['robots_aligned']}/{args.robots} robots in the world frame; real-time factor "
           f"{report['real_time_factor'] or 0:.2f}", "",
-          f"each robot's estimate aligned to its own truth, pooled: {per_robot_text}; "
+          f"each robot's estimate aligned to its own truth, pooled: {fmt(per_robot_pooled)} m; "
           f"the front end alone (each robot's odometry so aligned): {report['odometry_pooled_ate_rmse_m']:.3f} m", "",
           f"loops accepted {report['loops_accepted']}, rejected {report['loops_rejected']}; "
           f"ranges accepted {report['ranges_accepted']}, rejected {report['ranges_rejected']}", "",
@@ -282,7 +281,7 @@ def ablation_report(root):
         per_robot = r.get("per_robot_ate_rmse_m")
         n = len(r["robots"])
         swarm_text = fmt(swarm) if swarm is not None or world is None else f"- (the {r['robots_aligned']} joined: {world:.3f})"
-        ratio = f"{swarm / base:.2f}" if swarm is not None else "-"
+        ratio = fmt(swarm / base if swarm is not None else None, 2)
         md.append(f"| {label} | {r['robots_aligned']} / {n} | {swarm_text} | {ratio} | {fmt(per_robot)} | "
                   f"{r['loops_accepted']} | {r['ranges_accepted']} |")
         table.append({"configuration": label, "robots_aligned": r["robots_aligned"], "robots": n,
