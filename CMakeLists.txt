@@ -43,6 +43,11 @@ set_target_properties(Ceres::ceres PROPERTIES INTERFACE_LINK_LIBRARIES "${COLRIO
 find_package(PCL 1.12 REQUIRED COMPONENTS common io)
 find_package(fastcdr REQUIRED)
 find_package(fastrtps 2.9 REQUIRED)
+# Bag storages (core/bag): sqlite3 for rosbag2, lz4 and zstd for MCAP chunks, bz2 and lz4 for ROS 1.
+find_package(SQLite3 REQUIRED)
+find_package(BZip2 REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(LZ4 REQUIRED IMPORTED_TARGET GLOBAL liblz4)
 
 option(COLRIO_BUILD_TESTS "Build the tests and colrio_bench" ON)
 

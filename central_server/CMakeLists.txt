@@ -2,7 +2,7 @@
 add_library(colrio_server STATIC
   src/validation.cpp src/keyframe_store.cpp src/server_config.cpp src/central_server.cpp)
 target_include_directories(colrio_server PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
-target_link_libraries(colrio_server PUBLIC colrio_backend colrio_place colrio_codec colrio_io colrio_msgs colrio_qos spdlog::spdlog
+target_link_libraries(colrio_server PUBLIC colrio_bag colrio_backend colrio_place colrio_codec colrio_io colrio_msgs colrio_qos spdlog::spdlog
                       nlohmann_json::nlohmann_json)
 colrio_warnings(colrio_server)
 

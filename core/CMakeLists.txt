@@ -21,7 +21,7 @@ endfunction()
 
 # A module may use those listed before it.
 set(COLRIO_CORE_MODULES)
-foreach(module geometry io eval codec sim imu lidar registration odometry place backend)
+foreach(module geometry io bag eval codec sim imu lidar registration odometry place backend)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${module}/CMakeLists.txt)
     add_subdirectory(${module})
     list(APPEND COLRIO_CORE_MODULES colrio_${module})

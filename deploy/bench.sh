@@ -68,22 +68,9 @@ ALL_ROBOTS=$(grep -c '^  - id:' "$DATASET/dataset.yaml" || true)
 [ "$ROBOTS" = 0 ] && ROBOTS=$ALL_ROBOTS
 [ "$ROBOTS" -le "$ALL_ROBOTS" ] || { echo "bench: $NAME has $ALL_ROBOTS robots, not $ROBOTS" >&2; exit 2; }
 
-pids=()
-stop_all() { for p in "${pids[@]}"; do kill -TERM "$p" 2>/dev/null || true; done; wait 2>/dev/null || true; pids=(); }
+# shellcheck source=deploy/mission.sh
+source "$ROOT/deploy/mission.sh"
 trap 'echo; echo "bench: interrupted, stopping every process" >&2; stop_all; exit 130' INT TERM
-
-# A DDS domain no test or other bench on this host holds (the lock files of test/dds_domain.hpp);
-# sets DOMAIN; the lock stays with this shell (and the processes it starts) until they exit.
-reserve_domain() {
-  local start=$((RANDOM % 220)) i d
-  for ((i = 0; i < 220; i++)); do
-    d=$((10 + (start + i) % 220))
-    exec {DOMAIN_FD}>>"/tmp/colrio-dds-domain-$d.lock" || continue
-    if flock -n "$DOMAIN_FD"; then DOMAIN=$d; return 0; fi
-    exec {DOMAIN_FD}>&-
-  done
-  return 1
-}
 
 # One mission: run_mission DIR LOOPS UWB
 run_mission() {
@@ -114,47 +101,10 @@ run_mission() {
     "${in_robot[@]}" "$BUILD/robot_node/robot_node" "${robot_args[@]}" 2> "$dir/robot$r.log" &
     pids+=($!)
   done
-  local start=$SECONDS done_count=0
-  while :; do
-    done_count=0
-    local line=""
-    for ((r = 0; r < ROBOTS; r++)); do
-      [ -f "$dir/robot$r/done.json" ] && done_count=$((done_count + 1))
-      local k=0
-      [ -f "$dir/robot$r/odometry.csv" ] && k=$(awk -F, 'NR == 1 { for (i = 1; i <= NF; i++) if ($i == "keyframe") c = i } NR > 1 && c && $c == 1 { n++ } END { print n + 0 }' "$dir/robot$r/odometry.csv")
-      line+=" r$r:${k:-0}"
-    done
-    local data_s=""
-    [ -f "$dir/robot0/odometry.csv" ] && data_s=$(awk -F, 'NR > 1 { t = $1 } END { print t }' "$dir/robot0/odometry.csv")
-    local elapsed=$((SECONDS - start))
-    local rtf=""; [ -n "$data_s" ] && [ "$elapsed" -gt 0 ] && rtf=$(awk -v d="$data_s" -v e="$elapsed" 'BEGIN{printf "%.2f", d/e}')
-    printf '\rbench: %3ds, keyframes%s, real-time factor %s   ' "$elapsed" "$line" "${rtf:--}" >&2
-    [ "$done_count" -ge "$ROBOTS" ] && break
-    for p in "${pids[@]}"; do
-      if ! kill -0 "$p" 2>/dev/null; then
-        echo >&2; echo "bench: a process exited early; see $dir/*.log" >&2; tail -n 5 "$dir"/*.log >&2; stop_all; exit 1
-      fi
-    done
-    sleep 2
-  done
-  echo >&2
-  # Every keyframe sent must reach the server before it stops (reliable, transient local). Replayed
-  # faster than real time, the server can be minutes behind: wait while it takes keyframes, and
-  # give up only when it has taken none for a minute.
-  local sent; sent=$(python3 -c 'import json,sys; print(sum(json.load(open(f))["keyframes_sent"] for f in sys.argv[1:]))' "$dir"/robot*/done.json)
-  local idle=0 taken last=-1
-  while taken=$(( $(wc -l < "$dir/server/keyframes.csv") - 1 )); [ "$taken" -lt "$sent" ] && [ $idle -lt 60 ]; do
-    if [ "$taken" -gt "$last" ]; then idle=0; last=$taken; else idle=$((idle + 1)); fi
-    printf '\rbench: server has taken %d of %d keyframes   ' "$taken" "$sent" >&2
-    sleep 1
-  done
-  echo >&2
-  sleep 3  # one more back-end update for the last keyframes
-  kill -TERM "$server"; wait "$server" || { echo "bench: central_server failed; see $dir/server.log" >&2; stop_all; exit 1; }
-  local failed=0
-  for p in "${pids[@]:1}"; do kill -TERM "$p" 2>/dev/null || true; wait "$p" || failed=1; done
-  pids=()
-  [ "$failed" = 0 ] || { echo "bench: a robot_node failed; see $dir/robot*.log" >&2; exit 1; }
+  local robot_dirs=()
+  for ((r = 0; r < ROBOTS; r++)); do robot_dirs+=("$dir/robot$r"); done
+  mission_wait "$dir" "${robot_dirs[@]}"
+  mission_stop "$dir" "${robot_dirs[@]}"
   python3 "$ROOT/deploy/tools/bench_report.py" --dataset "$DATASET" --run "$dir" --robots "$ROBOTS" \
     --eval "$BUILD/deploy/tools/colrio_eval" --loops "$loops" --uwb "$uwb" \
     || { echo "bench: report failed" >&2; exit 1; }

@@ -4,8 +4,10 @@ include(GoogleTest)
 # Real data recorded by others lives beside the checkout; tests read it in place.
 get_filename_component(COLRIO_SHARED_DATA ${PROJECT_SOURCE_DIR}/../shared/data ABSOLUTE)
 
-# One gtest executable per directory under unit/: colrio_<dir>_tests, linked against colrio_core,
-# plus the process libraries for the directories that test them.
+# One gtest executable per directory under unit/: colrio_<dir>_tests, linked against colrio_core
+# (or, where COLRIO_TEST_CORE_<dir> names them, only the modules it tests, so that it builds without
+# the rest), plus the process libraries for the directories that test them.
+set(COLRIO_TEST_CORE_bag colrio_bag nlohmann_json::nlohmann_json SQLite::SQLite3)
 set(COLRIO_TEST_LIBS_server colrio_server)
 set(COLRIO_TEST_LIBS_robot colrio_robot)
 set(COLRIO_TEST_LIBS_qos colrio_qos colrio_msgs)
@@ -16,7 +18,10 @@ foreach(dir ${unit_dirs})
     file(GLOB sources CONFIGURE_DEPENDS ${dir}/*.cpp)
     if(sources)
       add_executable(colrio_${name}_tests ${sources})
-      target_link_libraries(colrio_${name}_tests PRIVATE colrio_core ${COLRIO_TEST_LIBS_${name}} GTest::gtest_main)
+      if(NOT DEFINED COLRIO_TEST_CORE_${name})
+        set(COLRIO_TEST_CORE_${name} colrio_core)
+      endif()
+      target_link_libraries(colrio_${name}_tests PRIVATE ${COLRIO_TEST_CORE_${name}} ${COLRIO_TEST_LIBS_${name}} GTest::gtest_main)
       target_compile_definitions(colrio_${name}_tests PRIVATE
         COLRIO_SHARED_DATA="${COLRIO_SHARED_DATA}" COLRIO_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
       colrio_warnings(colrio_${name}_tests)

@@ -9,6 +9,7 @@
 #include <spdlog/spdlog.h>
 
 #include <colrio/backend/swarm_mapper.hpp>
+#include <colrio/bag/dataset_setup.hpp>
 #include <colrio/io/dataset.hpp>
 #include <colrio/io/pcd.hpp>
 #include <colrio/io/trajectory.hpp>
@@ -33,12 +34,15 @@ CentralServer::CentralServer(ServerConfig config) : config_(std::move(config)) {
   mapper.loops = config_.loops;
   mapper.ranges = config_.ranges;
   if (config_.uwb_min_quality) mapper.min_quality = static_cast<float>(*config_.uwb_min_quality);
-  if (!config_.dataset_dir.empty()) {  // calibration only: antenna lever arms and the LiDAR's origin
-    const io::DatasetMetadata meta = io::read_metadata(config_.dataset_dir);
-    for (const auto& robot : meta.robots)
-      config_.antennas[static_cast<std::uint16_t>(robot.id)] = robot.antenna;
-    if (!meta.robots.empty()) mapper.verification.sensor_origin = meta.robots.front().body_T_lidar.translation();
-  }
+  // Calibration only: antenna lever arms and the LiDAR's origin, from a dataset or a bag's setup.
+  std::vector<io::RobotInfo> calibrated;
+  if (!config_.dataset_dir.empty() && !config_.setup_file.empty())
+    throw std::runtime_error("give the robots' calibration by a dataset or by a setup file, not both");
+  if (!config_.dataset_dir.empty()) calibrated = io::read_metadata(config_.dataset_dir).robots;
+  if (!config_.setup_file.empty())
+    for (const auto& robot : bag::read_setup(config_.setup_file).robots) calibrated.push_back(robot.info);
+  for (const auto& robot : calibrated) config_.antennas[static_cast<std::uint16_t>(robot.id)] = robot.antenna;
+  if (!calibrated.empty()) mapper.verification.sensor_origin = calibrated.front().body_T_lidar.translation();
   mapper.antennas = config_.antennas;
   mapper_ = std::make_unique<backend::SwarmMapper>(mapper);
   std::filesystem::create_directories(config_.out_dir);

@@ -27,7 +27,7 @@ int main(int argc, char** argv) {
   int domain = -1;
   std::string out_dir, transport, discovery_server, profiles, link, log_level = "info";
   int max_robots = -1;
-  std::string dataset_dir;
+  std::string dataset_dir, setup_file;
   bool no_loops = false, no_uwb = false;
   app.add_option("-c,--config", config_path, "YAML configuration file (see deploy/config/server.yaml)")
       ->check(CLI::ExistingFile);
@@ -43,6 +43,8 @@ int main(int argc, char** argv) {
   app.add_option("--max-robots", max_robots, "robot ids accepted are 0..N-1 (default 64)")->check(CLI::Range(1, 65534));
   app.add_option("--dataset", dataset_dir, "dataset directory whose dataset.yaml gives the robots' UWB antenna "
                  "lever arms (calibration only; default: antennas at the body origin)")->check(CLI::ExistingDirectory);
+  app.add_option("--setup", setup_file, "a bag's dataset setup file (deploy/datasets/*.yaml) giving the robots' UWB "
+                 "antenna lever arms, instead of --dataset")->check(CLI::ExistingFile);
   app.add_flag("--no-loops", no_loops, "no place recognition or loop closures");
   app.add_flag("--no-uwb", no_uwb, "no UWB range factors");
   app.add_option("--log-level", log_level, "trace | debug | info | warn | error")
@@ -64,6 +66,7 @@ int main(int argc, char** argv) {
     if (!profiles.empty()) config.dds.profiles_file = profiles;
     if (max_robots > 0) config.limits.max_robots = static_cast<std::uint16_t>(max_robots);
     if (!dataset_dir.empty()) config.dataset_dir = dataset_dir;
+    if (!setup_file.empty()) config.setup_file = setup_file;
     if (no_loops) config.loops = false;
     if (no_uwb) config.ranges = false;
 

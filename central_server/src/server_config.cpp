@@ -22,6 +22,7 @@ ServerConfig load_server_config(const std::string& path) {
   backend.read("ranges", config.ranges);
   backend.read("update_period_s", config.update_period_s);
   backend.read("dataset", config.dataset_dir);
+  backend.read("setup", config.setup_file);
   backend.read("map_voxel_m", config.map_voxel_m);
   double min_quality = std::numeric_limits<double>::quiet_NaN();  // NaN: absent
   backend.read("uwb_min_quality", min_quality);

@@ -21,9 +21,11 @@ struct ServerConfig {
   bool loops = true;                    ///< place recognition and loop closures
   bool ranges = true;                   ///< UWB range factors
   double update_period_s = 1.0;         ///< back-end update (loops, ranges, robust solve) cadence
-  /// Dataset whose dataset.yaml gives the robots' UWB antenna lever arms (calibration only).
+  /// Dataset whose dataset.yaml, or a bag's setup file (deploy/datasets/*.yaml), gives the robots'
+  /// UWB antenna lever arms and the LiDAR's origin (calibration only; at most one of the two).
   std::string dataset_dir;
-  std::map<std::uint16_t, Eigen::Vector3d> antennas;  ///< filled from dataset_dir
+  std::string setup_file;
+  std::map<std::uint16_t, Eigen::Vector3d> antennas;  ///< filled from dataset_dir or setup_file
   double map_voxel_m = 0.2;             ///< resolution of the merged map written on shutdown
   /// Ranges reported below this signal quality are dropped as likely non-line-of-sight; unset:
   /// the mapper's default, set for the simulated LinkTrack (SwarmMapperConfig::min_quality).

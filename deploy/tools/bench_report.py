@@ -107,7 +107,8 @@ def write_mission_report(args, tmp):
     run, ds = os.path.abspath(args.run), os.path.abspath(args.dataset)  # symlink targets
     summary = json.load(open(os.path.join(run, "server", "summary.json")))
     robot_ids = range(args.robots)
-    truth = lambda ids: {f"robot_{r}.tum": os.path.join(ds, "ground_truth", f"robot_{r}.tum") for r in ids}
+    truth_dir = os.path.abspath(args.truth) if args.truth else os.path.join(ds, "ground_truth")
+    truth = lambda ids: {f"robot_{r}.tum": os.path.join(truth_dir, f"robot_{r}.tum") for r in ids}
     estimate = lambda ids: {f"robot_{r}.tum": os.path.join(run, "server", f"robot_{r}.tum") for r in ids}
     gt = linked_dir(tmp, "gt", truth(robot_ids))
     swarm = evaluate(args.eval, gt, linked_dir(tmp, "est", estimate(robot_ids)), True,
@@ -202,7 +203,7 @@ def write_mission_report(args, tmp):
     wall = max((float(json.load(open(os.path.join(run, f"robot{r}", "done.json"))).get("wall_s", 0)) for r in range(args.robots)), default=0)
     data = max((x["data_s"] for x in robots), default=0.0)
     report = {
-        "scenario": os.path.basename(ds.rstrip("/")),
+        "scenario": args.name or os.path.basename(ds.rstrip("/")),
         "loops_enabled": bool(args.loops),
         "uwb_enabled": bool(args.uwb),
         # One SE(3) alignment for all robots; meaningless (null) unless every robot is in the world frame.
@@ -320,6 +321,8 @@ def main():
     p.add_argument("--loops", type=int, default=1)
     p.add_argument("--uwb", type=int, default=1)
     p.add_argument("--ablation")
+    p.add_argument("--truth", help="folder of robot_<id>.tum ground truth (default: DATASET/ground_truth)")
+    p.add_argument("--name", help="the mission's name in the report (default: the dataset folder's name)")
     args = p.parse_args()
     try:
         if args.ablation:

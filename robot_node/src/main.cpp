@@ -7,6 +7,7 @@
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
 
+#include <colrio/bag/dataset_setup.hpp>
 #include <colrio/qos/config.hpp>
 
 #include "robot_node.hpp"
@@ -18,13 +19,13 @@ void on_signal(int) { g_stop = true; }
 
 int main(int argc, char** argv) {
   CLI::App app{"CoLRIO-DDS robot node: runs LiDAR-inertial odometry on this robot's dataset streams\n"
-               "(--dataset) or generates synthetic keyframes, publishes keyframes (colrio/keyframe) and\n"
+               "(--dataset) or recorded bag (--bag, --setup, --robot) or generates synthetic keyframes, publishes keyframes (colrio/keyframe) and\n"
                "UWB range batches (colrio/range), receives its own corrections (colrio/correction/<id>)\n"
                "and publishes NodeStatus at 1 Hz. Stops cleanly on SIGINT/SIGTERM."};
   std::string config_path, source, transport, discovery_server, profiles, out_dir, link, log_level = "info";
   int robot_id = -1, domain = -1, keyframes = -1, points = -1, robots = -1;
   double rate = -1.0, keyframe_rate_kBps = -1.0, uplink_kBps = -1.0, rate_factor = -1.0, duration = -1.0, cloud_step = -1.0;
-  std::string dataset_dir;
+  std::string dataset_dir, bag_path, setup_path, robot_name;
   bool no_intensity = false;
   app.add_option("-c,--config", config_path, "YAML configuration file (see deploy/config/robot.yaml)")
       ->check(CLI::ExistingFile);
@@ -36,9 +37,15 @@ int main(int argc, char** argv) {
                  "--dataset implies dataset)");
   app.add_option("--dataset", dataset_dir, "dataset directory (colrio_sim output): run the odometry on this robot's "
                  "streams")->check(CLI::ExistingDirectory);
-  app.add_option("--rate-factor", rate_factor, "dataset: 0 = as fast as the odometry runs and the server acknowledges keyframes, 1 = real time (default 0)")
+  app.add_option("--bag", bag_path, "recorded bag (rosbag2 directory, .db3, .mcap or ROS 1 .bag): run the odometry on "
+                 "the streams of --robot, as named in --setup")->check(CLI::ExistingPath);
+  app.add_option("--setup", setup_path, "bag: the dataset setup file (deploy/datasets/*.yaml): robot table, topics, "
+                 "extrinsics, IMU noise")->check(CLI::ExistingFile);
+  app.add_option("--robot", robot_name, "bag: this robot's name in the setup (its bag namespace, e.g. Alpha); its id "
+                 "comes from the setup");
+  app.add_option("--rate-factor", rate_factor, "dataset and bag: 0 = as fast as the odometry runs and the server acknowledges keyframes, 1 = real time (default 0)")
       ->check(CLI::Range(0.0, 1000.0));
-  app.add_option("--duration", duration, "dataset: seconds of data to run (default: all)")->check(CLI::NonNegativeNumber);
+  app.add_option("--duration", duration, "dataset and bag: seconds of data to run (default: all)")->check(CLI::NonNegativeNumber);
   app.add_option("--cloud-step", cloud_step, "dataset: keyframe cloud quantisation step in metres, 0 = lossless "
                  "(default 0.01)")->check(CLI::Range(0.0, 1.0));
   app.add_flag("--no-intensity", no_intensity, "dataset: geometric correspondences only in GICP");
@@ -75,7 +82,20 @@ int main(int argc, char** argv) {
       config.dataset.dir = dataset_dir;
       if (source.empty()) config.source = "dataset";
     }
+    if (!bag_path.empty()) {
+      config.dataset.bag = bag_path;
+      if (source.empty()) config.source = "bag";
+    }
+    if (!setup_path.empty()) config.dataset.setup = setup_path;
+    if (!robot_name.empty()) config.dataset.robot_name = robot_name;
     if (!source.empty()) config.source = source;
+    if (config.source == "bag" && !config.dataset.setup.empty() && !config.dataset.robot_name.empty()) {
+      const auto id = colrio::bag::read_setup(config.dataset.setup).robot(config.dataset.robot_name).info.id;
+      if (robot_id >= 0 && static_cast<std::uint32_t>(robot_id) != id)
+        throw std::runtime_error("--robot-id " + std::to_string(robot_id) + " contradicts the setup, where " +
+                                 config.dataset.robot_name + " has id " + std::to_string(id));
+      config.robot_id = static_cast<std::uint16_t>(id);
+    }
     if (rate_factor >= 0.0) config.dataset.rate_factor = rate_factor;
     if (duration >= 0.0) config.dataset.duration = duration;
     if (cloud_step >= 0.0) config.dataset.cloud_step_m = cloud_step;

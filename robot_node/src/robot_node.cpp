@@ -10,6 +10,9 @@
 
 #include <spdlog/spdlog.h>
 
+#include <colrio/bag/bag_reader.hpp>
+#include <colrio/bag/dataset_setup.hpp>
+#include <colrio/bag/robot_stream.hpp>
 #include <colrio/codec/cloud_codec.hpp>
 #include <colrio/io/dataset.hpp>
 #include <colrio/io/trajectory.hpp>
@@ -53,6 +56,18 @@ RobotNode::RobotNode(RobotConfig config) : config_(std::move(config)), session_i
     odometry.scan_voxel = config_.dataset.scan_voxel;
     odometry.gicp.use_intensity = config_.dataset.use_intensity;
     odometry_ = std::make_unique<odometry::LidarInertialOdometry>(odometry, robot, dataset_->metadata().gravity);
+  } else if (config_.source == "bag") {
+    const bag::DatasetSetup setup = bag::read_setup(config_.dataset.setup);
+    const std::uint16_t id = config_.robot_id;
+    bag_ = std::make_unique<bag::BagRobotStream>(bag::open_bag(config_.dataset.bag), setup, config_.dataset.robot_name,
+                                                 [id](const std::string& w) { spdlog::warn("robot {}: {}", id, w); });
+    if (bag_->robot().info.id != config_.robot_id)
+      throw std::runtime_error("robot '" + config_.dataset.robot_name + "' has id " + std::to_string(bag_->robot().info.id) +
+                               " in the setup " + config_.dataset.setup + ", not " + std::to_string(config_.robot_id));
+    odometry::OdometryConfig odometry;
+    odometry.scan_voxel = config_.dataset.scan_voxel;
+    odometry.gicp.use_intensity = config_.dataset.use_intensity;
+    odometry_ = std::make_unique<odometry::LidarInertialOdometry>(odometry, bag_->robot().info, bag_->gravity());
   }
   config_.dds.name = "robot_node_" + std::to_string(config_.robot_id);
   CloudRateOptions rate;
@@ -301,11 +316,9 @@ double RobotNode::wire_overhead() const {
   return static_cast<double>(link->counters().bytes_sent) / static_cast<double>(payload);
 }
 
-void RobotNode::publish_dataset(const std::atomic<bool>& stop) {
-  const io::DatasetMetadata& meta = dataset_->metadata();
-  io::RobotEventStream events = dataset_->events(config_.robot_id);
-  const double t_first = meta.start_time;
-  const double t_last = config_.dataset.duration > 0.0 ? t_first + config_.dataset.duration : meta.end_time;
+template <class EventStream>
+void RobotNode::publish_recorded(EventStream& events, double t_first, double t_last, const std::atomic<bool>& stop) {
+  if (config_.dataset.duration > 0.0) t_last = std::min(t_last, t_first + config_.dataset.duration);
   const auto wall_start = std::chrono::steady_clock::now();
   auto next_status = wall_start;
   auto next_progress = wall_start + 10s;
@@ -321,7 +334,7 @@ void RobotNode::publish_dataset(const std::atomic<bool>& stop) {
   std::vector<odometry::OdometryFrame> frames;
   std::vector<TaggedRange> tagged;
   std::uint32_t batch_index = 0;
-  io::RobotEventStream::Event event;
+  typename EventStream::Event event;
   while (!stop && events.next(event)) {
     if (event.time > t_last) break;
     if (config_.dataset.rate_factor > 0.0) {  // pace the stream against the wall clock
@@ -335,9 +348,9 @@ void RobotNode::publish_dataset(const std::atomic<bool>& stop) {
     // other robots, process_ms is wall time and counts the waits for a core.
     const double cpu_before_s = qos::process_cpu_seconds();
     switch (event.kind) {
-      case io::RobotEventStream::Kind::Imu: odometry_->add_imu(events.imu(), frames); break;
-      case io::RobotEventStream::Kind::Lidar: odometry_->add_lidar(events.lidar(), frames); break;
-      case io::RobotEventStream::Kind::Uwb: tagger.add_range(events.uwb()); break;
+      case EventStream::Kind::Imu: odometry_->add_imu(events.imu(), frames); break;
+      case EventStream::Kind::Lidar: odometry_->add_lidar(events.lidar(), frames); break;
+      case EventStream::Kind::Uwb: tagger.add_range(events.uwb()); break;
     }
     const double cpu_ms = frames.empty() ? 0.0 : 1e3 * (qos::process_cpu_seconds() - cpu_before_s) / double(frames.size());
     for (const auto& f : frames) {
@@ -412,8 +425,19 @@ void RobotNode::publish_dataset(const std::atomic<bool>& stop) {
 }
 
 void RobotNode::run(const std::atomic<bool>& stop) {
-  if (odometry_) publish_dataset(stop);
-  else publish_generated(stop);
+  if (dataset_) {
+    io::RobotEventStream events = dataset_->events(config_.robot_id);
+    publish_recorded(events, dataset_->metadata().start_time, dataset_->metadata().end_time, stop);
+  } else if (bag_) {
+    publish_recorded(*bag_, bag_->start_time(), bag_->end_time(), stop);
+    const auto& c = bag_->counters();
+    spdlog::info("robot {}: bag: {} IMU samples, {} sweeps, {} ranges; dropped {} ranges the radio flags NLOS, {} to "
+                 "nodes outside the setup, {} invalid; {} undecodable messages skipped",
+                 config_.robot_id, c.imu, c.sweeps, c.ranges, c.ranges_nlos, c.ranges_unknown_node, c.ranges_invalid,
+                 c.undecodable);
+  } else {
+    publish_generated(stop);
+  }
   // Stay up: the keyframe writer's transient-local history is how a restarted server recovers.
   while (!stop) {
     publish_status();

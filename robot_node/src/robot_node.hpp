@@ -24,6 +24,9 @@
 namespace colrio::io {
 class DatasetReader;
 }
+namespace colrio::bag {
+class BagRobotStream;
+}
 namespace colrio::odometry {
 class LidarInertialOdometry;
 struct OdometryFrame;
@@ -41,8 +44,10 @@ class RobotNode {
 
  private:
   void publish_generated(const std::atomic<bool>& stop);
-  /// Runs the odometry over the dataset's streams and publishes its keyframes and ranges.
-  void publish_dataset(const std::atomic<bool>& stop);
+  /// Runs the odometry over a dataset's or a bag's streams (io::RobotEventStream or
+  /// bag::BagRobotStream: the same events) from t_first to t_last and publishes its keyframes and ranges.
+  template <class EventStream>
+  void publish_recorded(EventStream& events, double t_first, double t_last, const std::atomic<bool>& stop);
   void publish_keyframe(const odometry::OdometryFrame& frame);
   /// Until the server has acknowledged every keyframe written, or stop.
   void wait_for_keyframe_acks(const std::atomic<bool>& stop);
@@ -68,10 +73,11 @@ class RobotNode {
   std::atomic<std::uint64_t> corrections_received_{0}, foreign_corrections_{0};
   std::atomic<std::uint64_t> ranges_sent_{0}, odometry_frames_{0}, registrations_failed_{0};
 
-  // Dataset source (nullptr for the generator). Corrections give world_T_odom; the odometry
-  // itself stays the robot's own (a server pose fed back as a prior would count the robot's
-  // odometry twice).
+  // Dataset or bag source (both nullptr for the generator). Corrections give world_T_odom; the
+  // odometry itself stays the robot's own (a server pose fed back as a prior would count the
+  // robot's odometry twice).
   std::unique_ptr<io::DatasetReader> dataset_;
+  std::unique_ptr<bag::BagRobotStream> bag_;
   std::unique_ptr<odometry::LidarInertialOdometry> odometry_;
   bool has_previous_keyframe_ = false;
   CloudRateControl cloud_rate_;

@@ -23,3 +23,14 @@ colrio_warnings(colrio_codec_fuzz)
 add_executable(colrio_codec_corpus ${CMAKE_CURRENT_LIST_DIR}/make_codec_corpus.cpp)
 target_link_libraries(colrio_codec_corpus PRIVATE colrio_codec)
 colrio_warnings(colrio_codec_corpus)
+
+# The bag module (MCAP reader, CDR and ROS 1 readers, message decoders), compiled again like the
+# codec above; colrio_io (its CRC-32) and colrio_geometry stay uninstrumented. See bag_fuzz.cpp.
+file(GLOB bag_sources CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/core/bag/src/*.cpp)
+add_executable(colrio_bag_fuzz ${CMAKE_CURRENT_LIST_DIR}/bag_fuzz.cpp ${bag_sources})
+target_include_directories(colrio_bag_fuzz PRIVATE ${PROJECT_SOURCE_DIR}/core/bag/include)
+target_link_libraries(colrio_bag_fuzz PRIVATE colrio_io colrio_geometry SQLite::SQLite3 BZip2::BZip2
+                                              PkgConfig::LZ4 zstd::libzstd_shared)
+target_compile_options(colrio_bag_fuzz PRIVATE ${fuzz_flags} -g -O1)
+target_link_options(colrio_bag_fuzz PRIVATE ${fuzz_flags})
+colrio_warnings(colrio_bag_fuzz)

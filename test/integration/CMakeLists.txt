@@ -26,11 +26,20 @@ add_test(NAME NetnsMission.TwoRobotsBehindTbfDeliverEveryKeyframe
 set_tests_properties(NetnsMission.TwoRobotsBehindTbfDeliverEveryKeyframe PROPERTIES
   LABELS integration TIMEOUT 300 SKIP_RETURN_CODE 77)
 
-# deploy/bench.sh end to end on two minutes of ugv3_campus: the report is complete and bounded.
+# deploy/bench.sh end to end on two minutes of ugv3_campus: the report is complete and bounded. Its
+# dataset and run stay in build/test/missions/campus for the replay of the same data as a bag.
+set(COLRIO_CAMPUS_MISSION ${PROJECT_BINARY_DIR}/test/missions/campus)
 add_test(NAME BenchMission.CampusReportIsCompleteAndBounded
-  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/bench_mission_test.sh ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR})
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/bench_mission_test.sh ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR}
+          ${COLRIO_CAMPUS_MISSION})
 set_tests_properties(BenchMission.CampusReportIsCompleteAndBounded PROPERTIES
-  LABELS integration TIMEOUT 400)
+  LABELS integration TIMEOUT 400 FIXTURES_SETUP campus_mission)
+# deploy/replay.sh on that mission's data exported as a bag: the native run's keyframes and ATE.
+add_test(NAME ReplayMission.ExportedCampusBagMatchesTheNativeRun
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/replay_mission_test.sh ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR}
+          ${COLRIO_CAMPUS_MISSION})
+set_tests_properties(ReplayMission.ExportedCampusBagMatchesTheNativeRun PROPERTIES
+  LABELS integration TIMEOUT 400 FIXTURES_REQUIRED campus_mission)
 # deploy/tools/bench_report.py's ablation table, on reports the test writes.
 add_test(NAME BenchReport.AblationTableComparesLikeWithLike
   COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/bench_report_test.py ${PROJECT_SOURCE_DIR})

@@ -7,10 +7,11 @@
 # Robots 1 and 2 are never in line of sight of each other in these two minutes: when the server
 # kept ranges of quality 0.5 to 0.6, 19 of theirs, a metre long, bent their trajectories (swarm
 # ATE 0.18 m; 0.03 m since).
+# Usage: bench_mission_test.sh ROOT BUILD KEEP: the dataset and the run stay in KEEP (rebuilt each
+# time) for ReplayMission, which replays the same data as a bag and compares the two.
 set -euo pipefail
-ROOT="$1" BUILD="$2"
-work="$(mktemp -d /tmp/colrio_bench_mission_XXXXXX)"
-trap 'rm -rf "$work"' EXIT
+ROOT="$1" BUILD="$2" work="$3"
+rm -rf "$work" && mkdir -p "$work"
 fail() { echo "FAIL: $*" >&2; exit 1; }
 
 BUILD_DIR="$BUILD" "$ROOT/deploy/bench.sh" ugv3_campus --robots 3 --duration 120 --data "$work/data" \

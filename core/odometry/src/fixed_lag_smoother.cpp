@@ -26,6 +26,7 @@ void FixedLagSmoother::add_imu(Key i, Key j, const imu::ImuPreintegrator& pre,
   if (std::fabs(pre.start_time() - ti) > config_.time_tolerance ||
       std::fabs(pre.end_time() - tj) > config_.time_tolerance) {
     std::ostringstream msg;
+    msg.precision(17);  // stamps may be seconds since the epoch
     msg << "fixed-lag smoother: preintegration [" << pre.start_time() << ", " << pre.end_time()
         << "] does not span keyframes " << i << " (t = " << ti << ") to " << j << " (t = " << tj << ")";
     throw std::invalid_argument(msg.str());

@@ -84,16 +84,9 @@ void LidarInertialOdometry::add_imu(const io::ImuSample& sample, std::vector<Odo
   while (initialised_ && !pending_.empty() && pending_.front().end_time() <= sample.t) {
     const io::LidarFrame frame = std::move(pending_.front());
     pending_.pop_front();
-    process(frame, sample, out);
+    process(frame, out);
   }
 
-  if (since_keyframe_ && sample.t > since_keyframe_->end_time()) {
-    try {
-      (void)since_keyframe_->add(sample);
-    } catch (const imu::ImuGapError&) {
-      since_keyframe_.reset();  // the next keyframe gets a prior instead (see add_keyframe)
-    }
-  }
   // Keep one sample at or before the state's time: the next IMU track starts there.
   // Before the first sweep, keep the alignment window: that sweep may start inside it.
   const double keep_from = smoother_.size() > 0 ? state_.t : sample.t - 2.0 * config_.alignment_window;
@@ -138,9 +131,9 @@ std::vector<io::ImuSample> LidarInertialOdometry::imu_since(double t) const {
   return {imu_.begin() + static_cast<std::ptrdiff_t>(k), imu_.end()};
 }
 
-void LidarInertialOdometry::process(const io::LidarFrame& frame, const io::ImuSample& after,
-                                    std::vector<OdometryFrame>& out) {
+void LidarInertialOdometry::process(const io::LidarFrame& frame, std::vector<OdometryFrame>& out) {
   const auto start = Clock::now();
+  extend_preintegration(frame.end_time());
   OdometryFrame result;
   result.t = frame.end_time();
   auto finish = [&](const std::string& warning) {
@@ -199,7 +192,7 @@ void LidarInertialOdometry::process(const io::LidarFrame& frame, const io::ImuSa
 
   if (smoother_.size() == 0) {  // the first sweep starts the map
     state_ = predicted;
-    add_keyframe(predicted, nullptr, std::nullopt, after, result);
+    add_keyframe(predicted, nullptr, std::nullopt, result);
     return finish("");
   }
 
@@ -263,7 +256,7 @@ void LidarInertialOdometry::process(const io::LidarFrame& frame, const io::ImuSa
   std::optional<imu::ImuPreintegrator> preintegration = since_keyframe_;
   if (preintegration && result.t > preintegration->end_time()) {
     try {
-      (void)preintegration->add(imu::interpolate(preintegration->last_sample(), after, result.t));
+      (void)preintegration->add(imu::interpolate(preintegration->last_sample(), first_sample_from(result.t), result.t));
     } catch (const imu::ImuGapError&) {
       preintegration.reset();
     }
@@ -290,13 +283,13 @@ void LidarInertialOdometry::process(const io::LidarFrame& frame, const io::ImuSa
   const Eigen::Isometry3d since = pose_of(last_keyframe_state_).inverse() * pose_of(fused);
   const double angle = Eigen::AngleAxisd(since.linear()).angle();
   if (since.translation().norm() >= config_.keyframe_distance || angle >= config_.keyframe_angle)
-    add_keyframe(fused, preintegration ? &*preintegration : nullptr, registration, after, result);
+    add_keyframe(fused, preintegration ? &*preintegration : nullptr, registration, result);
   finish(warning);
 }
 
 void LidarInertialOdometry::add_keyframe(const imu::ImuState& state, const imu::ImuPreintegrator* since_last,
                                          const std::optional<MapRegistration>& registration,
-                                         const io::ImuSample& after, OdometryFrame& result) {
+                                         OdometryFrame& result) {
   const std::uint64_t id = next_keyframe_id_++;
   smoother_.add_keyframe(id, state);
   if (id == 0) {
@@ -338,7 +331,7 @@ void LidarInertialOdometry::add_keyframe(const imu::ImuState& state, const imu::
   last_keyframe_id_ = id;
   last_keyframe_state_ = smoothed;
   state_ = smoothed;
-  restart_preintegration(smoothed.t, after);
+  restart_preintegration(smoothed.t);
   ++counters_.keyframes;
 
   result.keyframe = true;
@@ -355,12 +348,35 @@ double LidarInertialOdometry::initial_accel_bias_sigma() const {
   return std::max(robot_.imu.accel_bias_initial_sigma, 0.02);
 }
 
-void LidarInertialOdometry::restart_preintegration(double t, const io::ImuSample& after) {
+void LidarInertialOdometry::restart_preintegration(double t) {
   std::size_t k = 0;
   while (k + 1 < imu_.size() && imu_[k + 1].t <= t) ++k;
   const io::ImuSample& before = imu_[k];
   since_keyframe_.emplace(imu_config_, state_.bias_g, state_.bias_a);
-  (void)since_keyframe_->add(before.t >= t ? before : imu::interpolate(before, after, t));
+  (void)since_keyframe_->add(before.t >= t ? before : imu::interpolate(before, first_sample_from(t), t));
+}
+
+const io::ImuSample& LidarInertialOdometry::first_sample_from(double t) const {
+  for (const auto& s : imu_)
+    if (s.t >= t) return s;
+  return imu_.back();  // not reached: a sweep is processed once a sample at or after its end is in
+}
+
+void LidarInertialOdometry::extend_preintegration(double t) {
+  // Only the samples up to the sweep's end: a sweep may arrive after later IMU samples (a LiDAR
+  // driver publishes a whole sweep, tens of milliseconds after its last point; the IMU's samples
+  // come within a millisecond), and the preintegration must end where the keyframe is.
+  if (!since_keyframe_) return;
+  for (const auto& s : imu_) {
+    if (s.t <= since_keyframe_->end_time()) continue;
+    if (s.t > t) break;
+    try {
+      (void)since_keyframe_->add(s);
+    } catch (const imu::ImuGapError&) {
+      since_keyframe_.reset();  // the next keyframe gets a prior instead (see add_keyframe)
+      return;
+    }
+  }
 }
 
 }  // namespace colrio::odometry

@@ -173,3 +173,42 @@ TEST(LidarInertialOdometry, RejectsAnUnusableConfiguration) {
   EXPECT_THROW(odometry::LidarInertialOdometry(config, reader.metadata().robot(0), 9.8), std::invalid_argument);
   EXPECT_THROW(odometry::LidarInertialOdometry({}, reader.metadata().robot(0), std::nan("")), std::invalid_argument);
 }
+
+// A LiDAR driver publishes a sweep tens of milliseconds after its last point, while the IMU's
+// samples arrive within a millisecond (a recorded bag's receive order): the odometry must give the
+// same frames as with each sweep handed over the moment it ends. Before the preintegration was cut
+// at the sweep's end, such a keyframe's IMU factor ran past it and the smoother refused it.
+TEST(LidarInertialOdometry, ASweepArrivingAfterLaterImuSamplesGivesTheSameFrames) {
+  const OdometryRun in_time = run_robot0(KeepAll{});
+  const io::DatasetReader reader(slice_dir());
+  odometry::LidarInertialOdometry lio({}, reader.metadata().robot(0), reader.metadata().gravity);
+  io::RobotEventStream events = reader.events(0);
+  io::RobotEventStream::Event e;
+  std::vector<io::LidarFrame> held;  // sweeps the "driver" has not published yet
+  std::vector<odometry::OdometryFrame> out, late;
+  constexpr double kDriverLatency = 0.03;
+  while (events.next(e)) {
+    out.clear();
+    if (e.kind == io::RobotEventStream::Kind::Imu) {
+      lio.add_imu(events.imu(), out);
+      while (!held.empty() && held.front().end_time() + kDriverLatency <= events.imu().t) {
+        lio.add_lidar(held.front(), out);
+        held.erase(held.begin());
+      }
+    } else if (e.kind == io::RobotEventStream::Kind::Lidar) {
+      held.push_back(events.lidar());
+    }
+    late.insert(late.end(), out.begin(), out.end());
+  }
+  // The last sweeps stay with the "driver" when the data ends within its latency of them.
+  ASSERT_LE(late.size(), in_time.frames.size());
+  ASSERT_GE(late.size() + held.size(), in_time.frames.size());
+  std::size_t keyframes = 0;
+  for (std::size_t i = 0; i < late.size(); ++i) {
+    EXPECT_EQ(late[i].keyframe, in_time.frames[i].keyframe) << i;
+    EXPECT_TRUE(late[i].warning.empty() || late[i].warning == in_time.frames[i].warning) << late[i].warning;
+    EXPECT_LT((late[i].world_T_body.translation() - in_time.frames[i].world_T_body.translation()).norm(), 1e-6) << i;
+    keyframes += late[i].keyframe;
+  }
+  EXPECT_GE(keyframes, 6u);
+}

@@ -141,7 +141,7 @@ class LidarInertialOdometry {
 
  private:
   void try_align_gravity();
-  void process(const io::LidarFrame& frame, const io::ImuSample& after, std::vector<OdometryFrame>& out);
+  void process(const io::LidarFrame& frame, std::vector<OdometryFrame>& out);
   // A registration against the local map, its information split by where its correspondences
   // landed: on keyframes in the smoother's window, or on marginalised ones (nullopt: none).
   struct MapRegistration {
@@ -149,9 +149,13 @@ class LidarInertialOdometry {
     std::optional<PoseMeasurement> on_fixed;                 // world_T_body, the same pose
   };
   void add_keyframe(const imu::ImuState& state, const imu::ImuPreintegrator* since_last,
-                    const std::optional<MapRegistration>& registration, const io::ImuSample& after,
+                    const std::optional<MapRegistration>& registration,
                     OdometryFrame& result);
-  void restart_preintegration(double t, const io::ImuSample& after);
+  void restart_preintegration(double t);
+  /// Adds the buffered IMU samples after the preintegration's end, up to t, to since_keyframe_.
+  void extend_preintegration(double t);
+  /// The first buffered IMU sample at or after t (the buffer holds one: a sweep is processed then).
+  const io::ImuSample& first_sample_from(double t) const;
   /// Accelerometer bias sigma of the first keyframe's prior: the IMU's turn-on sigma, at least 0.02 m/s^2.
   double initial_accel_bias_sigma() const;
   std::vector<io::ImuSample> imu_since(double t) const;

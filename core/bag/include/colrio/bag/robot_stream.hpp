@@ -1,0 +1,80 @@
+#pragma once
+// One robot's sensor streams read from a bag, as the odometry takes them: the same events as
+// io::RobotEventStream (IMU samples, LiDAR sweeps, UWB ranges), in the bag's receive-time order
+// (the order a live robot sees them; the odometry holds a sweep until the IMU covers it).
+// The setup file says which topics are the robot's, its extrinsics and which radio is which robot.
+//
+// A message that does not decode is skipped, counted and reported through the warning sink (one
+// corrupt message in a 30 GB bag must not end the run); a bag that cannot be read throws BagError.
+// UWB ranges that the radio's own indicator flags non-line-of-sight (dataset_setup.hpp) and ranges
+// to nodes that are not robots of the setup are dropped and counted.
+#include <cstdint>
+#include <deque>
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "colrio/bag/bag_reader.hpp"
+#include "colrio/bag/dataset_setup.hpp"
+#include "colrio/io/dataset.hpp"
+
+namespace colrio::bag {
+
+class BagRobotStream {
+ public:
+  using Kind = io::RobotEventStream::Kind;
+  using Event = io::RobotEventStream::Event;
+
+  struct Counters {
+    std::uint64_t imu = 0, sweeps = 0, ranges = 0;
+    std::uint64_t undecodable = 0;          ///< messages skipped because they did not decode
+    std::uint64_t ranges_nlos = 0;          ///< dropped: the radio flags them non-line-of-sight
+    std::uint64_t ranges_unknown_node = 0;  ///< dropped: the other node is no robot of the setup
+    std::uint64_t ranges_invalid = 0;       ///< dropped: distance not finite or not positive
+  };
+
+  /// Called with what a user should know about the stream, when it is found: a missing UWB topic,
+  /// clouds without per-point time (deskew off), and the first few undecodable messages.
+  using WarningSink = std::function<void(const std::string&)>;
+
+  /// Reads `robot_name`'s topics of `bag`. Throws std::runtime_error when the robot is not in the
+  /// setup, and BagError when the bag lacks its LiDAR or IMU topic or holds it with another type.
+  BagRobotStream(std::unique_ptr<BagReader> bag, const DatasetSetup& setup, const std::string& robot_name,
+                 WarningSink on_warning = {});
+
+  /// Advances to the next event; its payload is then in imu(), lidar() or uwb(). False at the end.
+  bool next(Event& event);
+  const io::ImuSample& imu() const { return imu_; }
+  const io::LidarFrame& lidar() const { return lidar_; }
+  const io::UwbRange& uwb() const { return uwb_; }
+
+  /// The robot as the odometry needs it (from the setup).
+  const RobotSetup& robot() const { return robot_; }
+  double gravity() const { return gravity_; }
+  /// First and last receive time of the whole bag, seconds.
+  double start_time() const;
+  double end_time() const;
+  const Counters& counters() const { return counters_; }
+
+ private:
+  bool decode(const BagMessage& message, Event& event);
+  void add_ranges(const BagMessage& message);
+  void warn(const std::string& text);
+
+  std::unique_ptr<BagReader> bag_;
+  RobotSetup robot_;
+  const DatasetSetup setup_;
+  double gravity_ = 9.80;
+  long lidar_topic_ = -1, imu_topic_ = -1, uwb_topic_ = -1;
+  BagMessage message_;
+  io::ImuSample imu_;
+  io::LidarFrame lidar_;
+  io::UwbRange uwb_;
+  std::deque<io::UwbRange> pending_ranges_;  // one radio message holds ranges to several nodes
+  Counters counters_;
+  WarningSink on_warning_;
+  bool warned_no_point_time_ = false;
+};
+
+}  // namespace colrio::bag

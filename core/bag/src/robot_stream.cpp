@@ -1,0 +1,139 @@
+#include "colrio/bag/robot_stream.hpp"
+
+#include <cmath>
+
+#include "colrio/bag/bag_error.hpp"
+#include "colrio/bag/messages.hpp"
+
+namespace colrio::bag {
+namespace {
+
+constexpr const char* kPointCloud2 = "sensor_msgs/msg/PointCloud2";
+constexpr const char* kImu = "sensor_msgs/msg/Imu";
+constexpr const char* kMultiArray = "std_msgs/msg/Float64MultiArray";
+constexpr const char* kNodeframe2 = "nlink_parser/msg/LinktrackNodeframe2";
+constexpr std::size_t kMaxDecodeWarnings = 10;
+
+long required_topic(const BagReader& bag, const std::string& name, const std::vector<std::string>& types,
+                    const std::string& what) {
+  const long index = bag.find_topic(name);
+  if (index < 0) throw BagError(bag.path().string(), "no " + what + " topic '" + name + "' (see the setup file's topics)");
+  const std::string& type = bag.topics()[static_cast<std::size_t>(index)].type;
+  for (const auto& t : types) {
+    if (type == t) return index;
+  }
+  std::string expected;
+  for (const auto& t : types) expected += (expected.empty() ? "" : " or ") + t;
+  throw BagError(bag.path().string(), what + " topic '" + name + "' has type " + type + ", expected " + expected);
+}
+
+}  // namespace
+
+BagRobotStream::BagRobotStream(std::unique_ptr<BagReader> bag, const DatasetSetup& setup,
+                               const std::string& robot_name, WarningSink on_warning)
+    : bag_(std::move(bag)), robot_(setup.robot(robot_name)), setup_(setup), gravity_(setup.gravity),
+      on_warning_(std::move(on_warning)) {
+  lidar_topic_ = required_topic(*bag_, robot_.lidar_topic, {kPointCloud2}, "LiDAR");
+  imu_topic_ = required_topic(*bag_, robot_.imu_topic, {kImu}, "IMU");
+  std::vector<std::string> selected{robot_.lidar_topic, robot_.imu_topic};
+  if (!robot_.uwb_topic.empty()) {
+    if (bag_->find_topic(robot_.uwb_topic) < 0) {
+      warn("no UWB topic '" + robot_.uwb_topic + "' in the bag: this robot contributes no ranges");
+    } else {
+      uwb_topic_ = required_topic(*bag_, robot_.uwb_topic, {kMultiArray, kNodeframe2}, "UWB");
+      selected.push_back(robot_.uwb_topic);
+    }
+  }
+  bag_->select(selected);
+}
+
+double BagRobotStream::start_time() const { return 1e-9 * static_cast<double>(bag_->start_time_ns()); }
+double BagRobotStream::end_time() const { return 1e-9 * static_cast<double>(bag_->end_time_ns()); }
+
+void BagRobotStream::warn(const std::string& text) {
+  if (on_warning_) on_warning_(text);
+}
+
+bool BagRobotStream::next(Event& event) {
+  for (;;) {
+    if (!pending_ranges_.empty()) {
+      uwb_ = pending_ranges_.front();
+      pending_ranges_.pop_front();
+      event = {Kind::Uwb, uwb_.t};
+      return true;
+    }
+    if (!bag_->next(message_)) return false;
+    try {
+      if (decode(message_, event)) return true;
+    } catch (const MessageError& e) {
+      ++counters_.undecodable;
+      if (counters_.undecodable <= kMaxDecodeWarnings) {
+        const std::string& topic = bag_->topics()[message_.topic].name;
+        warn(BagError(bag_->path().string(), std::string(e.what()) + " (skipped)", topic, message_.index).what());
+      }
+    }
+  }
+}
+
+bool BagRobotStream::decode(const BagMessage& message, Event& event) {
+  const TopicInfo& topic = bag_->topics()[message.topic];
+  const long index = static_cast<long>(message.topic);
+  if (index == imu_topic_) {
+    imu_ = to_imu_sample(decode_imu(topic.serialization, message.data.data(), message.data.size()));
+    ++counters_.imu;
+    event = {Kind::Imu, imu_.t};
+    return true;
+  }
+  if (index == lidar_topic_) {
+    const PointCloud2 cloud = decode_point_cloud2(topic.serialization, message.data.data(), message.data.size());
+    const CloudLayout layout = cloud_layout(cloud);
+    if (layout.time_kind == PointTime::Absent && !warned_no_point_time_) {
+      warn("LiDAR topic '" + topic.name + "' has no per-point time field: sweeps are not deskewed");
+      warned_no_point_time_ = true;
+    }
+    lidar_ = to_lidar_frame(cloud, layout, 1.0 / robot_.info.lidar.rate_hz);
+    lidar_.stamp += robot_.lidar_time_offset_s;
+    ++counters_.sweeps;
+    event = {Kind::Lidar, lidar_.end_time()};
+    return true;
+  }
+  add_ranges(message);
+  return false;  // the ranges, if any, come from pending_ranges_
+}
+
+void BagRobotStream::add_ranges(const BagMessage& message) {
+  const TopicInfo& topic = bag_->topics()[message.topic];
+  const RangeFrame frame =
+      topic.type == kMultiArray
+          ? range_frame_from_multi_array(
+                decode_float64_multi_array(topic.serialization, message.data.data(), message.data.size()))
+          : range_frame_from_nodeframe2(
+                decode_linktrack_nodeframe2(topic.serialization, message.data.data(), message.data.size()),
+                message.receive_time_ns);
+  for (const auto& r : frame.ranges) {
+    if (!std::isfinite(r.distance) || !(r.distance > 0.0)) {
+      ++counters_.ranges_invalid;
+      continue;
+    }
+    if (setup_.nlos_rssi_gap_db > 0.0 && r.fp_rssi && r.rx_rssi && *r.rx_rssi - *r.fp_rssi > setup_.nlos_rssi_gap_db) {
+      ++counters_.ranges_nlos;
+      continue;
+    }
+    const RobotSetup* peer = setup_.robot_by_node(r.node);
+    if (!peer || peer->info.id == robot_.info.id) {
+      ++counters_.ranges_unknown_node;
+      continue;
+    }
+    io::UwbRange range;
+    range.t = 1e-9 * static_cast<double>(frame.stamp_ns);
+    range.peer = peer->info.id;
+    range.range = r.distance;
+    // The radio's indicator has already removed the ranges it flags; what passes, and a radio that
+    // reports no indicator, goes on at full quality for the server's chi-square gate and GNC.
+    range.quality = 1.0f;
+    pending_ranges_.push_back(range);
+    ++counters_.ranges;
+  }
+}
+
+}  // namespace colrio::bag

@@ -1,0 +1,192 @@
+// The dataset setup file, a robot's streams read from a bag, and colrio_bag check, on the
+// s3e_layout reference bag (../shared/data/rosbag2/s3e_layout: 1 s of Alpha, Bob and Carol).
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+#include <gtest/gtest.h>
+
+#include "colrio/bag/bag_check.hpp"
+#include "colrio/bag/bag_error.hpp"
+#include "colrio/bag/bag_reader.hpp"
+#include "colrio/bag/dataset_setup.hpp"
+#include "colrio/bag/robot_stream.hpp"
+
+namespace colrio::bag {
+namespace {
+
+namespace fs = std::filesystem;
+const fs::path kLayout = fs::path(COLRIO_SHARED_DATA) / "rosbag2" / "s3e_layout";
+const fs::path kS3eSetup = fs::path(COLRIO_SOURCE_DIR) / "deploy" / "datasets" / "s3e.yaml";
+
+fs::path temp_file(const std::string& name, const std::string& text) {
+  const fs::path dir = fs::temp_directory_path() / ("colrio_setup_" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  std::ofstream(dir / name) << text;
+  return dir / name;
+}
+
+// The shipped S3E setup describes the reference bag's layout: same names, topics and node ids.
+DatasetSetup s3e() { return read_setup(kS3eSetup); }
+
+TEST(DatasetSetup, ShippedS3eFileHasTheThreeRobotsWithTheirCalibration) {
+  const DatasetSetup setup = s3e();
+  ASSERT_EQ(setup.robots.size(), 3u);
+  EXPECT_DOUBLE_EQ(setup.gravity, 9.79172227);
+  EXPECT_DOUBLE_EQ(setup.nlos_rssi_gap_db, 10.0);
+  const RobotSetup& alpha = setup.robot("Alpha");
+  EXPECT_EQ(alpha.info.id, 0u);
+  EXPECT_EQ(alpha.uwb_node, 0u);
+  EXPECT_EQ(alpha.lidar_topic, "/Alpha/velodyne_points");
+  EXPECT_EQ(alpha.imu_topic, "/Alpha/imu/data");
+  EXPECT_EQ(alpha.uwb_topic, "/Alpha/nlink_linktrack_nodeframe2");
+  EXPECT_NEAR(alpha.info.body_T_lidar.translation().x(), 0.047665, 1e-6);
+  EXPECT_NEAR(alpha.info.body_T_lidar.translation().y(), -0.144121, 1e-6);
+  EXPECT_NEAR(alpha.info.body_T_lidar.translation().z(), 0.010086, 1e-6);
+  // The authors' rotation matrix, from its quaternion: R(0,1) = -0.031582.
+  EXPECT_NEAR(alpha.info.body_T_lidar.linear()(0, 1), -0.031581578016513, 2e-6);
+  EXPECT_DOUBLE_EQ(alpha.info.imu.accel_noise_density, 1.0919628856399554e-02);
+  EXPECT_DOUBLE_EQ(alpha.info.imu.gyro_noise_density, 1.0451440924866223e-02);
+  EXPECT_DOUBLE_EQ(alpha.info.imu.accel_bias_random_walk, 2.1851827629113259e-04);
+  EXPECT_DOUBLE_EQ(alpha.info.imu.gyro_bias_random_walk, 8.1770009351257180e-05);
+  EXPECT_DOUBLE_EQ(alpha.info.imu.rate_hz, 100.0);  // from defaults
+  EXPECT_NEAR(setup.robot("Carol").info.body_T_lidar.translation().y(), -0.204024, 1e-6);
+  EXPECT_EQ(setup.robot_by_node(2)->info.name, "Carol");
+  EXPECT_EQ(setup.robot_by_node(7), nullptr);
+  EXPECT_THROW(setup.robot("Dave"), std::runtime_error);
+}
+
+TEST(DatasetSetup, WrittenFileReadsBackToTheSameValues) {
+  const DatasetSetup setup = s3e();
+  const fs::path path = temp_file("roundtrip.yaml", "");
+  write_setup(path, setup);
+  const DatasetSetup back = read_setup(path);
+  ASSERT_EQ(back.robots.size(), setup.robots.size());
+  EXPECT_EQ(back.gravity, setup.gravity);
+  for (std::size_t i = 0; i < setup.robots.size(); ++i) {
+    const auto &a = setup.robots[i], &b = back.robots[i];
+    EXPECT_EQ(a.info.name, b.info.name);
+    EXPECT_EQ(a.uwb_topic, b.uwb_topic);
+    EXPECT_TRUE(a.info.body_T_lidar.isApprox(b.info.body_T_lidar, 1e-12));
+    EXPECT_EQ(a.info.imu.gyro_bias_random_walk, b.info.imu.gyro_bias_random_walk);
+    EXPECT_EQ(a.info.lidar.min_range, b.info.lidar.min_range);
+  }
+}
+
+TEST(DatasetSetup, BadFilesNameTheFileAndTheKey) {
+  const std::string robot = "robots:\n  - {name: A, id: 0, topics: {lidar: /l, imu: /i}, "
+                            "body_T_lidar: {translation: [0, 0, 0], rotation_xyzw: [0, 0, 0, 1]}, "
+                            "imu: {rate_hz: 100, gyro_noise_density: 1e-3, accel_noise_density: 1e-2, "
+                            "gyro_bias_random_walk: 1e-5, accel_bias_random_walk: 1e-4}}\n";
+  EXPECT_NO_THROW(read_setup(temp_file("ok.yaml", "gravity: 9.8\n" + robot)));
+  const std::pair<std::string, std::string> cases[] = {
+      {"gravity: .nan\n" + robot, "gravity: must be finite"},
+      {"gravity: 9.8\nrobots: []\n", "robots: expected a non-empty list"},
+      {"gravity: 9.8\n" + robot + robot.substr(8), "duplicate robot id 0"},
+      {"gravity: 9.8\nrobots:\n  - {name: A, id: 0, topics: {lidar: /l, imu: /i}}\n", "body_T_lidar: missing"},
+      {"gravity: [1\n", "not valid YAML"},
+  };
+  for (const auto& [text, expected] : cases) {
+    const fs::path path = temp_file("bad.yaml", text);
+    try {
+      read_setup(path);
+      ADD_FAILURE() << "no error for:\n" << text;
+    } catch (const std::runtime_error& e) {
+      EXPECT_NE(std::string(e.what()).find(path.string()), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find(expected), std::string::npos) << e.what();
+    }
+  }
+  EXPECT_THROW(read_setup("/nonexistent/setup.yaml"), std::runtime_error);
+}
+
+TEST(BagRobotStream, ReadsOneRobotsStreamsAndDropsTheRangesItsRadioFlags) {
+  for (const char* file : {"s3e_layout_0.db3", "s3e_layout.mcap", "s3e_layout_zstd.mcap"}) {
+    SCOPED_TRACE(file);
+    std::vector<std::string> warnings;
+    BagRobotStream stream(open_bag(kLayout / file), s3e(), "Alpha",
+                          [&](const std::string& w) { warnings.push_back(w); });
+    EXPECT_EQ(stream.robot().info.id, 0u);
+    BagRobotStream::Event event;
+    int imu = 0, lidar = 0, uwb = 0;
+    double last_imu = 0.0;
+    while (stream.next(event)) {
+      switch (event.kind) {
+        case BagRobotStream::Kind::Imu:
+          ++imu;
+          EXPECT_GT(stream.imu().t, last_imu);
+          last_imu = stream.imu().t;
+          EXPECT_DOUBLE_EQ(stream.imu().accel.z(), 9.81);
+          break;
+        case BagRobotStream::Kind::Lidar:
+          ++lidar;
+          EXPECT_EQ(stream.lidar().cloud.size(), 1440u);
+          EXPECT_TRUE(stream.lidar().cloud.has_time());
+          EXPECT_TRUE(stream.lidar().cloud.has_ring());
+          EXPECT_NEAR(stream.lidar().duration, 89 * 0.1 / 90, 1e-6);
+          break;
+        case BagRobotStream::Kind::Uwb:
+          ++uwb;
+          EXPECT_TRUE(stream.uwb().peer == 1 || stream.uwb().peer == 2);
+          EXPECT_GT(stream.uwb().range, 4.9);
+          break;
+      }
+    }
+    EXPECT_EQ(imu, 100);
+    EXPECT_EQ(lidar, 10);
+    // 50 messages with two neighbours each, less the one Alpha->Bob sample with a 14 dB gap.
+    EXPECT_EQ(uwb, 99);
+    EXPECT_EQ(stream.counters().ranges_nlos, 1u);
+    EXPECT_EQ(stream.counters().undecodable, 0u);
+    EXPECT_TRUE(warnings.empty());
+  }
+}
+
+TEST(BagRobotStream, RefusesARobotWhoseTopicsTheBagLacks) {
+  DatasetSetup setup = s3e();
+  setup.robots[0].lidar_topic = "/Alpha/points_raw";
+  try {
+    BagRobotStream stream(open_bag(kLayout / "s3e_layout_0.db3"), setup, "Alpha");
+    FAIL();
+  } catch (const BagError& e) {
+    EXPECT_NE(std::string(e.what()).find("/Alpha/points_raw"), std::string::npos) << e.what();
+  }
+  setup = s3e();
+  setup.robots[0].imu_topic = "/Alpha/velodyne_points";  // a topic of another type
+  EXPECT_THROW(BagRobotStream(open_bag(kLayout / "s3e_layout_0.db3"), setup, "Alpha"), BagError);
+}
+
+TEST(BagCheck, StatesWhatItMeasuredOnTheReferenceBag) {
+  auto bag = open_bag(kLayout / "s3e_layout_0.db3");
+  const CheckReport report = check_bag(*bag, s3e());
+  std::string facts;
+  for (const auto& f : report.facts) facts += f + "\n";
+  EXPECT_NE(facts.find("robot Alpha: /Alpha/imu/data: 100 messages, 100.0 Hz"), std::string::npos) << facts;
+  EXPECT_NE(facts.find("robot Bob: per-point time: float seconds relative to the stamp"), std::string::npos) << facts;
+  EXPECT_NE(facts.find("robot Carol: 100 ranges, 1 flagged non-line-of-sight by the radio"), std::string::npos) << facts;
+  // The reference IMU turns ever faster (0.03 k rad/s about z): never a second at rest.
+  EXPECT_NE(facts.find("no second at rest found"), std::string::npos) << facts;
+  // Every message of the synthetic bag is "received" 1 ms after its header stamp, a cloud too,
+  // although its points span 98.9 ms after that stamp: no live recorder can see that.
+  ASSERT_EQ(report.problems.size(), 3u);
+  for (const char* name : {"Alpha", "Bob", "Carol"}) {
+    bool found = false;
+    for (const auto& p : report.problems)
+      found |= p.rfind(std::string("robot ") + name + ": clouds are received 0.098 s before their last point's time", 0) == 0;
+    EXPECT_TRUE(found) << name;
+  }
+}
+
+TEST(BagCheck, FindsARateAndAnUnknownTopicThatDoNotFitTheSetup) {
+  DatasetSetup setup = s3e();
+  setup.robots[1].info.imu.rate_hz = 200.0;
+  setup.robots[2].uwb_topic = "/Carol/uwb";
+  auto bag = open_bag(kLayout / "s3e_layout.mcap");
+  const CheckReport report = check_bag(*bag, setup);
+  ASSERT_EQ(report.problems.size(), 5u);  // these two and the three of the test above
+  EXPECT_EQ(report.problems[0], "robot Carol: no topic /Carol/uwb in the bag");
+  EXPECT_EQ(report.problems[2], "robot Bob: /Bob/imu/data: rate 100.0 Hz, the setup says 200.0 Hz");
+}
+
+}  // namespace
+}  // namespace colrio::bag
