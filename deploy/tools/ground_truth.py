@@ -53,7 +53,7 @@ def find_file(gt_dir, name, rid):
 
 
 def columns(header, path):
-    names = [h.lstrip("#").strip().lower() for h in header]
+    names = [h.strip().lower() for h in header]
     def index(candidates, what):
         for c in candidates:
             if c in names:
@@ -68,8 +68,17 @@ def read(path):
     rows, layout = [], None
     with open(path) as f:
         for number, line in enumerate(f, 1):
-            tokens = split(line)
-            if not tokens or line.lstrip().startswith("#") and layout is not None:
+            comment = line.lstrip().startswith("#")
+            tokens = split(line.lstrip().lstrip("#"))
+            if not tokens:
+                continue
+            if layout is None and comment:
+                try:  # a commented header names the columns; any other comment is skipped
+                    layout = columns(tokens, path)
+                except RuntimeError:
+                    pass
+                continue
+            if comment:
                 continue
             if layout is None:
                 if all(is_number(t) for t in tokens):
@@ -80,8 +89,6 @@ def read(path):
                 else:
                     layout = columns(tokens, path)
                     continue
-            if line.lstrip().startswith("#"):
-                continue
             t, cols, ns = layout
             if len(tokens) <= max([t] + cols) or not all(is_number(tokens[i]) for i in [t] + cols):
                 raise RuntimeError(f"{path}:{number}: cannot read a pose from '{line.strip()}'")

@@ -27,13 +27,16 @@ Pass read_once(const std::string& path) {
   auto bag = bag::open_bag(path);
   Pass pass;
   bag::BagMessage m;
+  bag::PointCloud2 cloud;  // buffers reused sweep after sweep, as robot_node's stream does
+  io::LidarFrame frame;
   while (bag->next(m)) {
     const bag::TopicInfo& topic = bag->topics()[m.topic];
     ++pass.messages;
     pass.bytes += m.data.size();
     if (topic.type == "sensor_msgs/msg/PointCloud2") {
-      const bag::PointCloud2 cloud = bag::decode_point_cloud2(topic.serialization, m.data.data(), m.data.size());
-      pass.points += bag::to_lidar_frame(cloud, bag::cloud_layout(cloud), 0.1).cloud.size();
+      bag::decode_point_cloud2(topic.serialization, m.data.data(), m.data.size(), cloud);
+      bag::to_lidar_frame(cloud, bag::cloud_layout(cloud), 0.1, frame);
+      pass.points += frame.cloud.size();
       ++pass.clouds;
     } else if (topic.type == "sensor_msgs/msg/Imu") {
       bag::to_imu_sample(bag::decode_imu(topic.serialization, m.data.data(), m.data.size()));

@@ -13,7 +13,7 @@ target_compile_definitions(colrio_integration_tests PRIVATE
   BAD_PUBLISHER="$<TARGET_FILE:bad_publisher>" FAST_DISCOVERY_SERVER="${FAST_DISCOVERY_SERVER}"
   COLRIO_SIM="$<TARGET_FILE:colrio_sim_cli>" COLRIO_EVAL_TOOL="$<TARGET_FILE:colrio_eval_cli>"
   COLRIO_BENCH="$<TARGET_FILE:colrio_bench>"
-  COLRIO_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  COLRIO_SOURCE_DIR="${PROJECT_SOURCE_DIR}" COLRIO_SHARED_DATA="${COLRIO_SHARED_DATA}")
 add_dependencies(colrio_integration_tests central_server robot_node bad_publisher colrio_sim_cli colrio_eval_cli
   colrio_bench)
 colrio_warnings(colrio_integration_tests)
@@ -40,6 +40,10 @@ add_test(NAME ReplayMission.ExportedCampusBagMatchesTheNativeRun
           ${COLRIO_CAMPUS_MISSION})
 set_tests_properties(ReplayMission.ExportedCampusBagMatchesTheNativeRun PROPERTIES
   LABELS integration TIMEOUT 400 FIXTURES_REQUIRED campus_mission)
+# deploy/tools/ground_truth.py: the ground-truth layouts it reads, and the files it refuses.
+add_test(NAME GroundTruth.LayoutsBecomeTheSameTumFile
+  COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/ground_truth_test.py ${PROJECT_SOURCE_DIR})
+set_tests_properties(GroundTruth.LayoutsBecomeTheSameTumFile PROPERTIES LABELS unit TIMEOUT 60)
 # deploy/tools/bench_report.py's ablation table, on reports the test writes.
 add_test(NAME BenchReport.AblationTableComparesLikeWithLike
   COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/bench_report_test.py ${PROJECT_SOURCE_DIR})

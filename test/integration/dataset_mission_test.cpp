@@ -7,6 +7,7 @@
 #include <csignal>
 #include <cstdio>
 #include <cstdlib>
+#include <fstream>
 #include <memory>
 #include <string>
 #include <vector>
@@ -19,6 +20,8 @@ using namespace std::chrono_literals;
 using colrio::test::Process;
 using colrio::test::read_file;
 using colrio::test::wait_until;
+using colrio::test::make_temp_dir;
+using colrio::test::random_domain;
 
 namespace {
 
@@ -179,4 +182,39 @@ TEST(DatasetMission, OnLossyLinksKeyframesArriveWhileTheRobotsReplay) {
   std::printf("lossy links: %ld keyframes, transit median %.0f ms, max %.0f ms\n", sent, median_ms, transit.back());
   EXPECT_LT(median_ms, 5000.0) << "keyframes waited behind lost fragments";
   swarm.stop(dir);
+}
+
+// robot_node --bag on bad input: a truncated bag, a robot the setup does not know, a setup whose
+// LiDAR topic the bag lacks. Each is one clear line naming the problem and exit code 1, never a
+// crash or a hang.
+TEST(BagSource, BadBagsAndSetupsEndWithAClearError) {
+  const std::string dir = make_temp_dir("colrio_bag_source");
+  const std::string layout = COLRIO_SHARED_DATA "/rosbag2/s3e_layout";
+  const std::string setup = COLRIO_SOURCE_DIR "/deploy/datasets/s3e.yaml";
+  {  // the first half of the reference .db3
+    const std::string bytes = read_file(layout + "/s3e_layout_0.db3");
+    std::ofstream(dir + "/truncated.db3", std::ios::binary).write(bytes.data(), static_cast<std::streamsize>(bytes.size() / 2));
+  }
+  {
+    std::string text = read_file(setup);
+    const std::string from = "lidar: \"/{name}/velodyne_points\"";
+    text.replace(text.find(from), from.size(), "lidar: \"/{name}/points_raw\"");
+    std::ofstream(dir + "/other_topics.yaml") << text;
+  }
+  const std::vector<std::pair<std::vector<std::string>, std::string>> cases = {
+      {{"--bag", dir + "/truncated.db3", "--setup", setup, "--robot", "Alpha"}, "truncated.db3"},
+      {{"--bag", layout, "--setup", setup, "--robot", "Dave"}, "no robot 'Dave' (robots: Alpha, Bob, Carol)"},
+      {{"--bag", layout, "--setup", dir + "/other_topics.yaml", "--robot", "Bob"}, "no LiDAR topic '/Bob/points_raw'"},
+  };
+  int k = 0;
+  for (const auto& [args, expected] : cases) {
+    std::vector<std::string> argv = {ROBOT_NODE, "--domain", std::to_string(random_domain())};
+    argv.insert(argv.end(), args.begin(), args.end());
+    const std::string log = dir + "/case" + std::to_string(k++) + ".log";
+    Process robot(argv, log);
+    int code = -1;
+    ASSERT_TRUE(robot.wait(std::chrono::seconds(20), &code)) << "robot_node hung on " << expected;
+    EXPECT_EQ(code, 1) << read_file(log);
+    EXPECT_NE(read_file(log).find(expected), std::string::npos) << read_file(log);
+  }
 }

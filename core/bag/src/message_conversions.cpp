@@ -268,6 +268,13 @@ CloudLayout cloud_layout(const PointCloud2& cloud) {
 
 io::LidarFrame to_lidar_frame(const PointCloud2& cloud, const CloudLayout& layout,
                               double sweep_period_s) {
+  io::LidarFrame frame;
+  to_lidar_frame(cloud, layout, sweep_period_s, frame);
+  return frame;
+}
+
+void to_lidar_frame(const PointCloud2& cloud, const CloudLayout& layout, double sweep_period_s,
+                    io::LidarFrame& frame) {
   if (!std::isfinite(sweep_period_s) || sweep_period_s < 0.0) {
     throw std::invalid_argument("to_lidar_frame: sweep_period_s must be finite and >= 0");
   }
@@ -276,11 +283,12 @@ io::LidarFrame to_lidar_frame(const PointCloud2& cloud, const CloudLayout& layou
   const bool timed = layout.time && layout.time_kind != PointTime::Absent;
   const double time_scale = layout.time_kind == PointTime::RelativeNanoseconds ? 1e-9 : 1.0;
 
-  io::LidarFrame frame;
   geometry::PointCloud& out = frame.cloud;
+  out.clear();
   const std::size_t n = std::size_t{cloud.width} * cloud.height;
   out.reserve(n, layout.intensity.has_value(), timed, layout.ring.has_value());
-  std::vector<double> times;  // double: absolute seconds need it
+  thread_local std::vector<double> times;  // double: absolute seconds need it; kept: no page faults a sweep
+  times.clear();
   if (timed) times.reserve(n);
   for_each_point(cloud, [&](const std::uint8_t* p) {
     Eigen::Vector3d xyz;
@@ -295,10 +303,9 @@ io::LidarFrame to_lidar_frame(const PointCloud2& cloud, const CloudLayout& layou
   if (times.empty()) {
     frame.stamp = header_s;
     frame.duration = sweep_period_s;
-    return frame;
+    return;
   }
   set_times(frame, times, header_s, layout.time_kind == PointTime::AbsoluteSeconds);
-  return frame;
 }
 
 io::ImuSample to_imu_sample(const Imu& imu) {

@@ -73,9 +73,10 @@ Eigen::Quaterniond read_quaternion(Reader& in) {
 // sensor_msgs/PointCloud2: header, height, width, PointField[] fields, bool is_bigendian,
 // point_step, row_step, uint8[] data, bool is_dense. PointField: string name, uint32 offset,
 // uint8 datatype, uint32 count.
+// Into `cloud`, whose buffers are reused: a 0.5 MB data block a sweep, allocated anew each time,
+// cost a page fault per 4 kB (5x the decoding time).
 template <class Reader>
-PointCloud2 read_point_cloud2(Reader& in) {
-  PointCloud2 cloud;
+bool read_point_cloud2(Reader& in, PointCloud2& cloud) {
   cloud.header = read_header(in);
   cloud.height = get<std::uint32_t>(in);
   cloud.width = get<std::uint32_t>(in);
@@ -94,7 +95,7 @@ PointCloud2 read_point_cloud2(Reader& in) {
   cloud.data.assign(bytes, bytes + size);
   cloud.is_dense = in.read_bool();
   check_point_cloud2(cloud);
-  return cloud;
+  return true;
 }
 
 template <std::size_t N>
@@ -240,9 +241,14 @@ void check_point_cloud2(const PointCloud2& cloud) {
   }
 }
 
+void decode_point_cloud2(Serialization format, const std::uint8_t* data, std::size_t size, PointCloud2& out) {
+  decode(format, data, size, "sensor_msgs/PointCloud2", [&out](auto& in) { return read_point_cloud2(in, out); });
+}
+
 PointCloud2 decode_point_cloud2(Serialization format, const std::uint8_t* data, std::size_t size) {
-  return decode(format, data, size, "sensor_msgs/PointCloud2",
-                [](auto& in) { return read_point_cloud2(in); });
+  PointCloud2 cloud;
+  decode_point_cloud2(format, data, size, cloud);
+  return cloud;
 }
 
 Imu decode_imu(Serialization format, const std::uint8_t* data, std::size_t size) {

@@ -1,5 +1,6 @@
 #include "colrio/bag/robot_stream.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 #include "colrio/bag/bag_error.hpp"
@@ -9,6 +10,7 @@ namespace colrio::bag {
 namespace {
 
 constexpr const char* kPointCloud2 = "sensor_msgs/msg/PointCloud2";
+constexpr const char* kVelodyneScan = "velodyne_msgs/msg/VelodyneScan";
 constexpr const char* kImu = "sensor_msgs/msg/Imu";
 constexpr const char* kMultiArray = "std_msgs/msg/Float64MultiArray";
 constexpr const char* kNodeframe2 = "nlink_parser/msg/LinktrackNodeframe2";
@@ -33,7 +35,13 @@ BagRobotStream::BagRobotStream(std::unique_ptr<BagReader> bag, const DatasetSetu
                                const std::string& robot_name, WarningSink on_warning)
     : bag_(std::move(bag)), robot_(setup.robot(robot_name)), setup_(setup), gravity_(setup.gravity),
       on_warning_(std::move(on_warning)) {
-  lidar_topic_ = required_topic(*bag_, robot_.lidar_topic, {kPointCloud2}, "LiDAR");
+  lidar_topic_ = required_topic(*bag_, robot_.lidar_topic, {kPointCloud2, kVelodyneScan}, "LiDAR");
+  if (bag_->topics()[static_cast<std::size_t>(lidar_topic_)].type == kVelodyneScan) {
+    Vlp16Options options;
+    options.min_range_m = robot_.info.lidar.min_range;
+    options.max_range_m = robot_.info.lidar.max_range;
+    packets_.emplace(options);
+  }
   imu_topic_ = required_topic(*bag_, robot_.imu_topic, {kImu}, "IMU");
   std::vector<std::string> selected{robot_.lidar_topic, robot_.imu_topic};
   if (!robot_.uwb_topic.empty()) {
@@ -56,13 +64,27 @@ void BagRobotStream::warn(const std::string& text) {
 
 bool BagRobotStream::next(Event& event) {
   for (;;) {
+    if (!pending_sweeps_.empty()) {
+      lidar_ = std::move(pending_sweeps_.front());
+      pending_sweeps_.pop_front();
+      ++counters_.sweeps;
+      event = {Kind::Lidar, lidar_.end_time()};
+      return true;
+    }
     if (!pending_ranges_.empty()) {
       uwb_ = pending_ranges_.front();
       pending_ranges_.pop_front();
       event = {Kind::Uwb, uwb_.t};
       return true;
     }
-    if (!bag_->next(message_)) return false;
+    if (!bag_->next(message_)) {
+      if (!packets_ || finished_) return false;
+      std::vector<Vlp16Scan> scans;  // the revolution under way when the bag ends
+      packets_->finish(scans);
+      for (auto& scan : scans) add_sweep(scan);
+      finished_ = true;
+      continue;
+    }
     try {
       if (decode(message_, event)) return true;
     } catch (const MessageError& e) {
@@ -84,14 +106,18 @@ bool BagRobotStream::decode(const BagMessage& message, Event& event) {
     event = {Kind::Imu, imu_.t};
     return true;
   }
+  if (index == lidar_topic_ && packets_) {
+    add_packets(message);
+    return false;  // the sweeps, if any, come from pending_sweeps_
+  }
   if (index == lidar_topic_) {
-    const PointCloud2 cloud = decode_point_cloud2(topic.serialization, message.data.data(), message.data.size());
-    const CloudLayout layout = cloud_layout(cloud);
+    decode_point_cloud2(topic.serialization, message.data.data(), message.data.size(), cloud_);
+    const CloudLayout layout = cloud_layout(cloud_);
     if (layout.time_kind == PointTime::Absent && !warned_no_point_time_) {
       warn("LiDAR topic '" + topic.name + "' has no per-point time field: sweeps are not deskewed");
       warned_no_point_time_ = true;
     }
-    lidar_ = to_lidar_frame(cloud, layout, 1.0 / robot_.info.lidar.rate_hz);
+    to_lidar_frame(cloud_, layout, 1.0 / robot_.info.lidar.rate_hz, lidar_);
     lidar_.stamp += robot_.lidar_time_offset_s;
     ++counters_.sweeps;
     event = {Kind::Lidar, lidar_.end_time()};
@@ -99,6 +125,30 @@ bool BagRobotStream::decode(const BagMessage& message, Event& event) {
   }
   add_ranges(message);
   return false;  // the ranges, if any, come from pending_ranges_
+}
+
+void BagRobotStream::add_packets(const BagMessage& message) {
+  const TopicInfo& topic = bag_->topics()[message.topic];
+  const VelodyneScan scan = decode_velodyne_scan(topic.serialization, message.data.data(), message.data.size());
+  std::vector<Vlp16Scan> done;
+  for (const auto& packet : scan.packets) {
+    try {
+      packets_->add_packet(packet.data.data(), packet.data.size(), packet.stamp_ns, done);
+    } catch (const MessageError& e) {  // one bad packet: the rest of the message still counts
+      if (++counters_.undecodable <= kMaxDecodeWarnings)
+        warn(BagError(bag_->path().string(), std::string(e.what()) + " (packet skipped)", topic.name, message.index).what());
+    }
+  }
+  for (auto& s : done) add_sweep(s);
+}
+
+void BagRobotStream::add_sweep(Vlp16Scan& scan) {
+  if (scan.cloud.empty()) return;
+  io::LidarFrame frame;
+  frame.stamp = 1e-9 * static_cast<double>(scan.stamp_ns) + robot_.lidar_time_offset_s;
+  frame.duration = *std::max_element(scan.cloud.time.begin(), scan.cloud.time.end());
+  frame.cloud = std::move(scan.cloud);
+  pending_sweeps_.push_back(std::move(frame));
 }
 
 void BagRobotStream::add_ranges(const BagMessage& message) {

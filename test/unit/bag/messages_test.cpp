@@ -25,6 +25,11 @@ namespace {
 
 using testing::expect_same;
 
+// The returning decoder, as one function object (decode_point_cloud2 also has an in-place overload).
+PointCloud2 decode_cloud(Serialization format, const std::uint8_t* data, std::size_t size) {
+  return decode_point_cloud2(format, data, size);
+}
+
 using nlohmann::json;
 using Bytes = std::vector<std::uint8_t>;
 
@@ -370,7 +375,7 @@ void expect_every_prefix_throws(const Bytes& blob, Serialization format, Decode 
 
 TEST(MessagesS3eLayout, TruncatedBlobsThrowAtEveryLength) {
   expect_every_prefix_throws(first_blob_of("sensor_msgs/msg/PointCloud2"), Serialization::Cdr,
-                             decode_point_cloud2);
+                             decode_cloud);
   expect_every_prefix_throws(first_blob_of("sensor_msgs/msg/Imu"), Serialization::Cdr, decode_imu);
   expect_every_prefix_throws(first_blob_of("std_msgs/msg/Float64MultiArray"), Serialization::Cdr,
                              decode_float64_multi_array);
@@ -393,8 +398,8 @@ void expect_corruption_contained(Bytes blob, std::size_t from, std::size_t to, D
 
 TEST(MessagesS3eLayout, CorruptBytesThrowMessageErrorOrDecode) {
   const Bytes& cloud = first_blob_of("sensor_msgs/msg/PointCloud2");
-  expect_corruption_contained(cloud, 0, 200, decode_point_cloud2);
-  expect_corruption_contained(cloud, cloud.size() - 8, cloud.size(), decode_point_cloud2);
+  expect_corruption_contained(cloud, 0, 200, decode_cloud);
+  expect_corruption_contained(cloud, cloud.size() - 8, cloud.size(), decode_cloud);
   expect_corruption_contained(first_blob_of("sensor_msgs/msg/Imu"), 0, 400, decode_imu);
   expect_corruption_contained(first_blob_of("std_msgs/msg/Float64MultiArray"), 0, 200,
                               decode_float64_multi_array);
@@ -467,7 +472,7 @@ TEST(MessagesWire, Ros1PointCloud2WithSeqDecodes) {
   EXPECT_EQ(a.cloud.xyz, b.cloud.xyz);
   EXPECT_EQ(a.cloud.time, b.cloud.time);
   Bytes head(ros1.begin(), ros1.begin() + 200);  // prefixes through the fields and steps
-  expect_every_prefix_throws(head, Serialization::Ros1, decode_point_cloud2);
+  expect_every_prefix_throws(head, Serialization::Ros1, decode_cloud);
 }
 
 TEST(MessagesWire, Ros1StampIsUnsignedAndNanosecondsAreChecked) {

@@ -5,13 +5,19 @@
 #include <fstream>
 #include <string>
 
+#include <unistd.h>
+
 #include <gtest/gtest.h>
 
 #include "colrio/bag/bag_check.hpp"
 #include "colrio/bag/bag_error.hpp"
 #include "colrio/bag/bag_reader.hpp"
 #include "colrio/bag/dataset_setup.hpp"
+#include "colrio/bag/message_encoders.hpp"
+#include "colrio/bag/messages.hpp"
 #include "colrio/bag/robot_stream.hpp"
+#include "colrio/bag/rosbag2_writer.hpp"
+#include "colrio/bag/vlp16.hpp"
 
 namespace colrio::bag {
 namespace {
@@ -186,6 +192,78 @@ TEST(BagCheck, FindsARateAndAnUnknownTopicThatDoNotFitTheSetup) {
   ASSERT_EQ(report.problems.size(), 5u);  // these two and the three of the test above
   EXPECT_EQ(report.problems[0], "robot Carol: no topic /Carol/uwb in the bag");
   EXPECT_EQ(report.problems[2], "robot Bob: /Bob/imu/data: rate 100.0 Hz, the setup says 200.0 Hz");
+}
+
+}  // namespace
+}  // namespace colrio::bag
+
+namespace colrio::bag {
+namespace {
+
+// A robot whose LiDAR topic holds a VLP-16's raw packets (the real ones of vlp16_scan_bag), with an
+// IMU beside them: the stream hands out the revolutions the packets make, as the assembler does.
+TEST(BagRobotStream, AssemblesVelodyneScanPacketsIntoSweeps) {
+  const fs::path dir = fs::temp_directory_path() / ("colrio_vlp16_robot_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  Vlp16Options options;
+  options.min_range_m = 1.0;
+  options.max_range_m = 100.0;
+  Vlp16ScanAssembler direct(options);
+  std::vector<Vlp16Scan> expected;
+  {
+    Rosbag2Writer writer(dir);
+    const std::size_t packets = writer.add_topic("/velodyne_packets", "velodyne_msgs/msg/VelodyneScan");
+    const std::size_t imu_topic = writer.add_topic("/imu/data", "sensor_msgs/msg/Imu");
+    auto source = open_bag(fs::path(COLRIO_SHARED_DATA) / "rosbag2" / "vlp16_scan_bag");
+    BagMessage m;
+    std::int64_t first = 0, last = 0;
+    while (source->next(m)) {
+      if (!first) first = m.receive_time_ns;
+      last = m.receive_time_ns;
+      writer.write(packets, m.receive_time_ns, m.data.data(), m.data.size());
+      direct.add(decode_velodyne_scan(Serialization::Cdr, m.data.data(), m.data.size()), expected);
+    }
+    direct.finish(expected);
+    std::vector<std::uint8_t> blob;
+    for (std::int64_t t = first - 500'000'000; t <= last + 200'000'000; t += 10'000'000) {
+      Imu imu;
+      imu.header.stamp_ns = t;
+      imu.linear_acceleration = Eigen::Vector3d(0.0, 0.0, 9.8);
+      encode_imu(Serialization::Cdr, imu, blob);
+      writer.write(imu_topic, t + 1'000'000, blob.data(), blob.size());
+    }
+    writer.close();
+  }
+  DatasetSetup setup = s3e();
+  setup.robots.resize(1);
+  setup.robots[0].lidar_topic = "/velodyne_packets";
+  setup.robots[0].imu_topic = "/imu/data";
+  setup.robots[0].uwb_topic.clear();
+  BagRobotStream stream(open_bag(dir), setup, "Alpha");
+  std::vector<io::LidarFrame> sweeps;
+  BagRobotStream::Event event;
+  int imu = 0;
+  while (stream.next(event)) {
+    if (event.kind == BagRobotStream::Kind::Lidar) sweeps.push_back(stream.lidar());
+    imu += event.kind == BagRobotStream::Kind::Imu;
+  }
+  std::size_t nonempty = 0;
+  for (const auto& s : expected) nonempty += !s.cloud.empty();
+  ASSERT_GE(nonempty, 2u);
+  ASSERT_EQ(sweeps.size(), nonempty);
+  std::size_t k = 0;
+  for (const auto& scan : expected) {
+    if (scan.cloud.empty()) continue;
+    const io::LidarFrame& sweep = sweeps[k++];
+    EXPECT_EQ(sweep.cloud.size(), scan.cloud.size());
+    EXPECT_DOUBLE_EQ(sweep.stamp, 1e-9 * static_cast<double>(scan.stamp_ns));
+    EXPECT_TRUE(sweep.cloud.has_time() && sweep.cloud.has_ring() && sweep.cloud.has_intensity());
+    EXPECT_GT(sweep.duration, 0.0);
+    EXPECT_LE(sweep.duration, 0.11);  // one revolution at 10 Hz, at most
+  }
+  EXPECT_GT(imu, 50);
+  EXPECT_EQ(stream.counters().undecodable, 0u);
+  fs::remove_all(dir);
 }
 
 }  // namespace

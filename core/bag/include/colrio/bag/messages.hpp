@@ -113,6 +113,8 @@ struct NavSatFix {
 // differs), or a value the message cannot hold (a header's nanoseconds >= 1e9, a PointCloud2 whose
 // data does not cover its rows, a non-finite Imu value).
 
+/// Into `out`, reusing its buffers (a reader of a long bag decodes every sweep into one message).
+void decode_point_cloud2(Serialization format, const std::uint8_t* data, std::size_t size, PointCloud2& out);
 PointCloud2 decode_point_cloud2(Serialization format, const std::uint8_t* data, std::size_t size);
 Imu decode_imu(Serialization format, const std::uint8_t* data, std::size_t size);
 Float64MultiArray decode_float64_multi_array(Serialization format, const std::uint8_t* data,
@@ -169,6 +171,9 @@ CloudLayout cloud_layout(const PointCloud2& cloud);
 /// for a negative or non-finite sweep_period_s.
 io::LidarFrame to_lidar_frame(const PointCloud2& cloud, const CloudLayout& layout,
                               double sweep_period_s);
+/// The same into `frame`, reusing its buffers.
+void to_lidar_frame(const PointCloud2& cloud, const CloudLayout& layout, double sweep_period_s,
+                    io::LidarFrame& frame);
 
 /// The IMU sample at the header stamp, in the IMU's frame: gyro = angular_velocity, accel =
 /// linear_acceleration (orientation and covariances are not carried).

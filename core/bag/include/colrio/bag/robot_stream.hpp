@@ -4,6 +4,8 @@
 // (the order a live robot sees them; the odometry holds a sweep until the IMU covers it).
 // The setup file says which topics are the robot's, its extrinsics and which radio is which robot.
 //
+// The LiDAR topic may hold clouds (sensor_msgs/PointCloud2) or a VLP-16's raw packets
+// (velodyne_msgs/VelodyneScan, assembled into one sweep per revolution by vlp16.hpp).
 // A message that does not decode is skipped, counted and reported through the warning sink (one
 // corrupt message in a 30 GB bag must not end the run); a bag that cannot be read throws BagError.
 // UWB ranges that the radio's own indicator flags non-line-of-sight (dataset_setup.hpp) and ranges
@@ -12,11 +14,14 @@
 #include <deque>
 #include <functional>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "colrio/bag/bag_reader.hpp"
 #include "colrio/bag/dataset_setup.hpp"
+#include "colrio/bag/messages.hpp"
+#include "colrio/bag/vlp16.hpp"
 #include "colrio/io/dataset.hpp"
 
 namespace colrio::bag {
@@ -28,7 +33,7 @@ class BagRobotStream {
 
   struct Counters {
     std::uint64_t imu = 0, sweeps = 0, ranges = 0;
-    std::uint64_t undecodable = 0;          ///< messages skipped because they did not decode
+    std::uint64_t undecodable = 0;          ///< messages (or VLP-16 packets) skipped: they did not decode
     std::uint64_t ranges_nlos = 0;          ///< dropped: the radio flags them non-line-of-sight
     std::uint64_t ranges_unknown_node = 0;  ///< dropped: the other node is no robot of the setup
     std::uint64_t ranges_invalid = 0;       ///< dropped: distance not finite or not positive
@@ -59,6 +64,8 @@ class BagRobotStream {
 
  private:
   bool decode(const BagMessage& message, Event& event);
+  void add_packets(const BagMessage& message);
+  void add_sweep(Vlp16Scan& scan);
   void add_ranges(const BagMessage& message);
   void warn(const std::string& text);
 
@@ -68,10 +75,14 @@ class BagRobotStream {
   double gravity_ = 9.80;
   long lidar_topic_ = -1, imu_topic_ = -1, uwb_topic_ = -1;
   BagMessage message_;
+  PointCloud2 cloud_;  // decoded in place, sweep after sweep (no allocation per sweep)
   io::ImuSample imu_;
   io::LidarFrame lidar_;
   io::UwbRange uwb_;
   std::deque<io::UwbRange> pending_ranges_;  // one radio message holds ranges to several nodes
+  std::deque<io::LidarFrame> pending_sweeps_;  // revolutions the VLP-16 packets completed
+  std::optional<Vlp16ScanAssembler> packets_;  // when the LiDAR topic holds raw packets
+  bool finished_ = false;
   Counters counters_;
   WarningSink on_warning_;
   bool warned_no_point_time_ = false;
