@@ -114,10 +114,15 @@ bool BagRobotStream::decode(const BagMessage& message, Event& event) {
     decode_point_cloud2(topic.serialization, message.data.data(), message.data.size(), cloud_);
     const CloudLayout layout = cloud_layout(cloud_);
     if (layout.time_kind == PointTime::Absent && !warned_no_point_time_) {
-      warn("LiDAR topic '" + topic.name + "' has no per-point time field: sweeps are not deskewed");
+      warn("LiDAR topic '" + topic.name + "' has no per-point time field: sweeps are not deskewed "
+           "(every point taken at its cloud's stamp)");
       warned_no_point_time_ = true;
     }
     to_lidar_frame(cloud_, layout, 1.0 / robot_.info.lidar.rate_hz, lidar_);
+    if (layout.time_kind == PointTime::Absent) {  // deskew off: one instant for the whole sweep
+      lidar_.cloud.time.assign(lidar_.cloud.size(), 0.0f);
+      lidar_.duration = 0.0;
+    }
     lidar_.stamp += robot_.lidar_time_offset_s;
     ++counters_.sweeps;
     event = {Kind::Lidar, lidar_.end_time()};

@@ -1,5 +1,6 @@
 // The dataset setup file, a robot's streams read from a bag, and colrio_bag check, on the
 // s3e_layout reference bag (../shared/data/rosbag2/s3e_layout: 1 s of Alpha, Bob and Carol).
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -263,6 +264,93 @@ TEST(BagRobotStream, AssemblesVelodyneScanPacketsIntoSweeps) {
   }
   EXPECT_GT(imu, 50);
   EXPECT_EQ(stream.counters().undecodable, 0u);
+  fs::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace colrio::bag
+
+namespace colrio::bag {
+namespace {
+
+// A bag of one robot written here: clouds of x, y, z only (no per-point time), and IMU samples of
+// which a few go back in time.
+fs::path write_plain_bag(const std::string& name) {
+  const fs::path dir = fs::temp_directory_path() / (name + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  Rosbag2Writer writer(dir);
+  const std::size_t lidar = writer.add_topic("/Alpha/velodyne_points", "sensor_msgs/msg/PointCloud2");
+  const std::size_t imu_topic = writer.add_topic("/Alpha/imu/data", "sensor_msgs/msg/Imu");
+  std::vector<std::uint8_t> blob;
+  const std::int64_t t0 = 1'700'000'000'000'000'000;
+  for (std::int64_t k = 0; k < 300; ++k) {  // 100 Hz for 3 s; samples 150 and 151 swapped
+    const std::int64_t j = k == 150 ? 151 : k == 151 ? 150 : k;
+    Imu imu;
+    imu.header.stamp_ns = t0 + j * 10'000'000;
+    imu.linear_acceleration = Eigen::Vector3d(0.0, 0.0, 9.79172227);
+    encode_imu(Serialization::Cdr, imu, blob);
+    writer.write(imu_topic, t0 + k * 10'000'000 + 1'000'000, blob.data(), blob.size());
+  }
+  for (std::int64_t k = 0; k < 30; ++k) {
+    PointCloud2 cloud;
+    cloud.header.stamp_ns = t0 + k * 100'000'000;
+    for (const char* axis : {"x", "y", "z"})
+      cloud.fields.push_back({axis, static_cast<std::uint32_t>(4 * cloud.fields.size()), 7, 1});
+    cloud.point_step = 12;
+    cloud.height = 1;
+    cloud.width = 64;
+    cloud.row_step = cloud.width * cloud.point_step;
+    for (std::uint32_t i = 0; i < cloud.width; ++i) {
+      const float xyz[3] = {10.0f * std::cos(0.1f * i), 10.0f * std::sin(0.1f * i), -1.0f};
+      const auto* b = reinterpret_cast<const std::uint8_t*>(xyz);
+      cloud.data.insert(cloud.data.end(), b, b + 12);
+    }
+    encode_point_cloud2(Serialization::Cdr, cloud, blob);
+    writer.write(lidar, cloud.header.stamp_ns + 100'000'000 + 20'000'000, blob.data(), blob.size());
+  }
+  writer.close();
+  return dir;
+}
+
+TEST(BagRobotStream, CloudsWithoutPointTimeAreTakenAtTheirStampWithAWarning) {
+  const fs::path dir = write_plain_bag("colrio_plain_bag_");
+  std::vector<std::string> warnings;
+  DatasetSetup setup = s3e();
+  BagRobotStream stream(open_bag(dir), setup, "Alpha", [&](const std::string& w) { warnings.push_back(w); });
+  BagRobotStream::Event event;
+  int sweeps = 0;
+  while (stream.next(event)) {
+    if (event.kind != BagRobotStream::Kind::Lidar) continue;
+    ++sweeps;
+    EXPECT_EQ(stream.lidar().duration, 0.0);
+    ASSERT_EQ(stream.lidar().cloud.time.size(), 64u);
+    EXPECT_EQ(stream.lidar().cloud.time.front(), 0.0f);
+    EXPECT_FALSE(stream.lidar().cloud.has_ring());
+  }
+  EXPECT_EQ(sweeps, 30);
+  // Alpha's UWB topic is missing too: two warnings, each once.
+  ASSERT_EQ(warnings.size(), 2u);
+  EXPECT_NE(warnings[0].find("no UWB topic"), std::string::npos) << warnings[0];
+  EXPECT_NE(warnings[1].find("no per-point time field: sweeps are not deskewed"), std::string::npos) << warnings[1];
+  fs::remove_all(dir);
+}
+
+TEST(BagCheck, FindsStampsGoingBackwardsAndCloudsWithoutPointTime) {
+  const fs::path dir = write_plain_bag("colrio_backwards_bag_");
+  DatasetSetup setup = s3e();
+  setup.robots.resize(1);
+  setup.robots[0].uwb_topic.clear();
+  auto bag = open_bag(dir);
+  const CheckReport report = check_bag(*bag, setup);
+  std::string problems;
+  for (const auto& p : report.problems) problems += p + "\n";
+  EXPECT_NE(problems.find("robot Alpha: /Alpha/imu/data: 1 stamps go backwards"), std::string::npos) << problems;
+  EXPECT_NE(problems.find("robot Alpha: clouds have no per-point time field"), std::string::npos) << problems;
+  std::string facts;
+  for (const auto& f : report.facts) facts += f + "\n";
+  // At rest for 3 s, the accelerometer reads the setup's gravity: no problem, and it says so.
+  EXPECT_NE(facts.find("gravity at rest 9.7917 m/s^2 (setup 9.7917)"), std::string::npos) << facts;
+  EXPECT_EQ(problems.find("gravity"), std::string::npos) << problems;
   fs::remove_all(dir);
 }
 
