@@ -13,6 +13,7 @@ backend:
   update_period_s: 1.0              # back-end update (loops, ranges, robust solve) cadence
   map_voxel_m: 0.2                  # resolution of the merged map written on shutdown
   # dataset: /path/to/dataset       # its dataset.yaml gives the antenna lever arms
+  # setup: deploy/datasets/s3e.yaml # or, for a recorded bag, its setup file does (not both)
   # uwb_min_quality: 0.6            # ranges below are dropped as likely NLOS; for another radio,
   #                                 # midway between its mean quality in and out of line of sight
 limits:
