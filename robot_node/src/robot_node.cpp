@@ -42,6 +42,13 @@ std::uint32_t new_session_id() {
 }
 }  // namespace
 
+odometry::OdometryConfig RobotNode::odometry_config() const {
+  odometry::OdometryConfig odometry;
+  odometry.scan_voxel = config_.dataset.scan_voxel;
+  odometry.gicp.use_intensity = config_.dataset.use_intensity;
+  return odometry;
+}
+
 RobotNode::RobotNode(RobotConfig config) : config_(std::move(config)), session_id_(new_session_id()) {
   if (!config_.out_dir.empty()) {
     std::filesystem::create_directories(config_.out_dir);
@@ -52,10 +59,7 @@ RobotNode::RobotNode(RobotConfig config) : config_(std::move(config)), session_i
   if (config_.source == "dataset") {
     dataset_ = std::make_unique<io::DatasetReader>(config_.dataset.dir);
     const io::RobotInfo& robot = dataset_->metadata().robot(config_.robot_id);  // names the ids present
-    odometry::OdometryConfig odometry;
-    odometry.scan_voxel = config_.dataset.scan_voxel;
-    odometry.gicp.use_intensity = config_.dataset.use_intensity;
-    odometry_ = std::make_unique<odometry::LidarInertialOdometry>(odometry, robot, dataset_->metadata().gravity);
+    odometry_ = std::make_unique<odometry::LidarInertialOdometry>(odometry_config(), robot, dataset_->metadata().gravity);
   } else if (config_.source == "bag") {
     const bag::DatasetSetup setup = bag::read_setup(config_.dataset.setup);
     const std::uint16_t id = config_.robot_id;
@@ -64,10 +68,7 @@ RobotNode::RobotNode(RobotConfig config) : config_(std::move(config)), session_i
     if (bag_->robot().info.id != config_.robot_id)
       throw std::runtime_error("robot '" + config_.dataset.robot_name + "' has id " + std::to_string(bag_->robot().info.id) +
                                " in the setup " + config_.dataset.setup + ", not " + std::to_string(config_.robot_id));
-    odometry::OdometryConfig odometry;
-    odometry.scan_voxel = config_.dataset.scan_voxel;
-    odometry.gicp.use_intensity = config_.dataset.use_intensity;
-    odometry_ = std::make_unique<odometry::LidarInertialOdometry>(odometry, bag_->robot().info, bag_->gravity());
+    odometry_ = std::make_unique<odometry::LidarInertialOdometry>(odometry_config(), bag_->robot().info, bag_->gravity());
   }
   config_.dds.name = "robot_node_" + std::to_string(config_.robot_id);
   CloudRateOptions rate;

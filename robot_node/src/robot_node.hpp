@@ -29,6 +29,7 @@ class BagRobotStream;
 }
 namespace colrio::odometry {
 class LidarInertialOdometry;
+struct OdometryConfig;
 struct OdometryFrame;
 }
 
@@ -43,6 +44,8 @@ class RobotNode {
   void run(const std::atomic<bool>& stop);
 
  private:
+  /// The odometry's settings from the dataset section (the same for a dataset and a bag).
+  odometry::OdometryConfig odometry_config() const;
   void publish_generated(const std::atomic<bool>& stop);
   /// Runs the odometry over a dataset's or a bag's streams (io::RobotEventStream or
   /// bag::BagRobotStream: the same events) from t_first to t_last and publishes its keyframes and ranges.
