@@ -54,6 +54,7 @@ struct RobotStats {
   bool layout_known = false;
   std::uint64_t sweeps_too_long = 0;
   double longest_sweep = 0.0;
+  std::uint64_t ringed_points = 0, ring_time_backwards = 0;  // within each ring, in storage order
   // Gravity at rest: the accelerometer's norm over the first second of a still gyro.
   std::vector<double> rest_accel;
   double rest_start = -1.0;
@@ -84,6 +85,17 @@ void add_cloud(RobotStats& s, const PointCloud2& cloud, double period, const Che
   if (layout.time_kind != PointTime::Absent && frame.duration > (1.0 + limits.rate_tolerance) * period) {
     ++s.sweeps_too_long;
     s.longest_sweep = std::max(s.longest_sweep, frame.duration);
+  }
+  // A laser fires its points in order: along one ring, storage order is time order in every driver
+  // we know (whether the cloud is stored by column, Velodyne, or by ring, Ouster).
+  if (frame.cloud.has_ring() && frame.cloud.has_time()) {
+    std::map<std::uint16_t, float> last;
+    for (std::size_t i = 0; i < frame.cloud.size(); ++i) {
+      const auto [it, first] = last.emplace(frame.cloud.ring[i], frame.cloud.time[i]);
+      if (!first && frame.cloud.time[i] < it->second) ++s.ring_time_backwards;
+      it->second = frame.cloud.time[i];
+    }
+    s.ringed_points += frame.cloud.size();
   }
 }
 
@@ -150,6 +162,14 @@ void report_robot(const RobotSetup& robot, const RobotStats& s, const DatasetSet
     out.facts.push_back(who + ": per-point time: " + time_kind_name(s.time_kind));
     if (s.time_kind == PointTime::Absent)
       out.problems.push_back(who + ": clouds have no per-point time field: sweeps cannot be deskewed");
+    if (s.ringed_points > 0) {
+      const double share = static_cast<double>(s.ring_time_backwards) / static_cast<double>(s.ringed_points);
+      if (share > 0.01)
+        out.problems.push_back(who + fmt(": along a ring, %.1f %% of the points are timed before the point stored "
+                                         "before them: the time field is misread or the points are shuffled", 100.0 * share));
+      else
+        out.facts.push_back(who + ": per-point time increases along every ring");
+    }
     if (s.sweeps_too_long) {
       out.problems.push_back(who + ": " + std::to_string(s.sweeps_too_long) +
                              fmt(" sweeps span up to %.3f s, longer than a %.3f s sweep: is the time field's unit right?",

@@ -171,6 +171,7 @@ TEST(BagCheck, StatesWhatItMeasuredOnTheReferenceBag) {
   EXPECT_NE(facts.find("robot Alpha: /Alpha/imu/data: 100 messages, 100.0 Hz"), std::string::npos) << facts;
   EXPECT_NE(facts.find("robot Bob: per-point time: float seconds relative to the stamp"), std::string::npos) << facts;
   EXPECT_NE(facts.find("robot Carol: 100 ranges, 1 flagged non-line-of-sight by the radio"), std::string::npos) << facts;
+  EXPECT_NE(facts.find("robot Alpha: per-point time increases along every ring"), std::string::npos) << facts;
   // The reference IMU turns ever faster (0.03 k rad/s about z): never a second at rest.
   EXPECT_NE(facts.find("no second at rest found"), std::string::npos) << facts;
   // Every message of the synthetic bag is "received" 1 ms after its header stamp, a cloud too,
@@ -275,7 +276,7 @@ namespace {
 
 // A bag of one robot written here: clouds of x, y, z only (no per-point time), and IMU samples of
 // which a few go back in time.
-fs::path write_plain_bag(const std::string& name) {
+fs::path write_plain_bag(const std::string& name, bool rings_timed_backwards = false) {
   const fs::path dir = fs::temp_directory_path() / (name + std::to_string(::getpid()));
   fs::remove_all(dir);
   Rosbag2Writer writer(dir);
@@ -296,7 +297,11 @@ fs::path write_plain_bag(const std::string& name) {
     cloud.header.stamp_ns = t0 + k * 100'000'000;
     for (const char* axis : {"x", "y", "z"})
       cloud.fields.push_back({axis, static_cast<std::uint32_t>(4 * cloud.fields.size()), 7, 1});
-    cloud.point_step = 12;
+    if (rings_timed_backwards) {  // ring uint16 at 12, time float32 at 14: later points fire earlier
+      cloud.fields.push_back({"ring", 12, 4, 1});
+      cloud.fields.push_back({"time", 14, 7, 1});
+    }
+    cloud.point_step = rings_timed_backwards ? 18 : 12;
     cloud.height = 1;
     cloud.width = 64;
     cloud.row_step = cloud.width * cloud.point_step;
@@ -304,6 +309,14 @@ fs::path write_plain_bag(const std::string& name) {
       const float xyz[3] = {10.0f * std::cos(0.1f * i), 10.0f * std::sin(0.1f * i), -1.0f};
       const auto* b = reinterpret_cast<const std::uint8_t*>(xyz);
       cloud.data.insert(cloud.data.end(), b, b + 12);
+      if (rings_timed_backwards) {
+        const std::uint16_t ring = static_cast<std::uint16_t>(i % 4);
+        const float time = 0.09f - 0.001f * static_cast<float>(i);
+        const auto* r = reinterpret_cast<const std::uint8_t*>(&ring);
+        const auto* t = reinterpret_cast<const std::uint8_t*>(&time);
+        cloud.data.insert(cloud.data.end(), r, r + 2);
+        cloud.data.insert(cloud.data.end(), t, t + 4);
+      }
     }
     encode_point_cloud2(Serialization::Cdr, cloud, blob);
     writer.write(lidar, cloud.header.stamp_ns + 100'000'000 + 20'000'000, blob.data(), blob.size());
@@ -351,6 +364,21 @@ TEST(BagCheck, FindsStampsGoingBackwardsAndCloudsWithoutPointTime) {
   // At rest for 3 s, the accelerometer reads the setup's gravity: no problem, and it says so.
   EXPECT_NE(facts.find("gravity at rest 9.7917 m/s^2 (setup 9.7917)"), std::string::npos) << facts;
   EXPECT_EQ(problems.find("gravity"), std::string::npos) << problems;
+  fs::remove_all(dir);
+}
+
+TEST(BagCheck, FindsPointsTimedBackwardsAlongARing) {
+  const fs::path dir = write_plain_bag("colrio_ring_time_bag_", true);
+  DatasetSetup setup = s3e();
+  setup.robots.resize(1);
+  setup.robots[0].uwb_topic.clear();
+  auto bag = open_bag(dir);
+  const CheckReport report = check_bag(*bag, setup);
+  std::string problems;
+  for (const auto& p : report.problems) problems += p + "\n";
+  // 60 of each cloud's 64 points (all but each ring's first) are timed before their predecessor.
+  EXPECT_NE(problems.find("robot Alpha: along a ring, 93.8 % of the points are timed before the point stored before them"),
+            std::string::npos) << problems;
   fs::remove_all(dir);
 }
 

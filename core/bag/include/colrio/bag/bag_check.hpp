@@ -2,7 +2,8 @@
 // What a user runs first on their own recording (`colrio_bag check BAG --setup FILE`): does the
 // bag hold what the setup file says, in a form the odometry can use? Per robot of the setup it
 // reads the LiDAR, IMU and UWB topics once and states each problem in one line: a missing topic,
-// clouds without per-point time, a time unit that does not fit the sweep, IMU rate and gravity at
+// clouds without per-point time, a time unit that does not fit the sweep, point times going
+// backwards along a ring, IMU rate and gravity at
 // rest against the setup, gaps and stamps going backwards, a sensor clock ahead of the recorder's,
 // implausible extrinsics, ranges from a node the setup does not know.
 #include <filesystem>
