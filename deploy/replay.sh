@@ -9,14 +9,15 @@
 #   BAG            rosbag2 directory, .db3, .mcap or ROS 1 .bag (colrio_bag info BAG lists it)
 #   --setup FILE   the dataset setup (deploy/datasets/s3e.yaml for S3E; docs/DATASET.md, "Bags")
 #   --gt DIR       ground truth, one file per robot (robot_<id>.tum, or NAME.* in TUM or with a header
-#                  naming its columns: deploy/tools/ground_truth.py); without it, no accuracy report
+#                  naming its columns: deploy/tools/ground_truth.py); without it, no accuracy report;
+#                  when it holds only each robot's start and end, the start-to-end error instead of the ATE
 #   --out DIR      output directory (default <repo>/out/replay/<bag name>)
 #   --rate-factor  0 = as fast as the odometry runs and the server acknowledges (default), 1 = real time
 #   --duration S   only the first S seconds of the bag
 #   --link, --profile, --uplink   as for deploy/bench.sh
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-usage() { sed -n '2,17p' "$0" | sed 's/^# \{0,1\}//'; }
+usage() { sed -n '2,18p' "$0" | sed 's/^# \{0,1\}//'; }
 
 [ $# -ge 1 ] || { usage >&2; exit 2; }
 case "$1" in -h|--help) usage; exit 0 ;; esac

@@ -1,6 +1,8 @@
 #!/usr/bin/env python3
-"""Report of one deploy/bench.sh mission (report.json, report.md, SVG plots), or the side-by-side
-table of an ablation (--ablation DIR with front_end/, loops/ and full/ inside)."""
+"""Report of one deploy/bench.sh or deploy/replay.sh mission (report.json, report.md, SVG plots), or
+the side-by-side table of an ablation (--ablation DIR with front_end/, loops/ and full/ inside).
+When the ground truth holds only each robot's start and end pose (a recording without a full
+reference), the report gives each robot's start-to-end error instead of the ATE."""
 import argparse
 import csv
 import json
@@ -103,12 +105,98 @@ def mission_report(args):
         return write_mission_report(args, tmp)
 
 
+def read_tum(path):
+    """[(stamp, (x, y, z), (qx, qy, qz, qw))] of a TUM file."""
+    poses = []
+    with open(path) as f:
+        for number, line in enumerate(f, 1):
+            v = line.split()
+            if not v or v[0].startswith("#"):
+                continue
+            if len(v) != 8:
+                raise ValueError(f"{path}:{number}: expected 8 numbers (TUM)")
+            n = [float(x) for x in v]
+            poses.append((n[0], tuple(n[1:4]), tuple(n[4:8])))
+    return poses
+
+
+def quat_mul(a, b):
+    ax, ay, az, aw = a
+    bx, by, bz, bw = b
+    return (aw * bx + ax * bw + ay * bz - az * by, aw * by - ax * bz + ay * bw + az * bx,
+            aw * bz + ax * by - ay * bx + az * bw, aw * bw - ax * bx - ay * by - az * bz)
+
+
+def rotate(q, v):
+    x, y, z, _ = quat_mul(quat_mul(q, (v[0], v[1], v[2], 0.0)), (-q[0], -q[1], -q[2], q[3]))
+    return (x, y, z)
+
+
+def start_to_end(a, b):
+    """The end pose b in the frame of the start pose a: (translation, rotation quaternion)."""
+    inv = (-a[2][0], -a[2][1], -a[2][2], a[2][3])
+    return rotate(inv, tuple(b[1][i] - a[1][i] for i in range(3))), quat_mul(inv, b[2])
+
+
+def nearest(poses, stamp, what):
+    best = min(poses, key=lambda p: abs(p[0] - stamp))
+    if abs(best[0] - stamp) > 1.0:
+        raise RuntimeError(f"{what}: no pose within 1 s of the ground truth's stamp {stamp:.3f}")
+    return best
+
+
+def start_to_end_error(truth, estimate, what):
+    """Translation error (m) of the estimate's start-to-end motion against the truth's, each in its
+    own start frame (so no alignment is needed): the figure when the ground truth holds only the
+    ends, as for recordings that surveyed where each robot started and stopped."""
+    t_gt, q_gt = start_to_end(truth[0], truth[-1])
+    t_est, q_est = start_to_end(nearest(estimate, truth[0][0], what), nearest(estimate, truth[-1][0], what))
+    # error = gt^-1 * est: its translation is R_gt^T (t_est - t_gt)
+    inv = (-q_gt[0], -q_gt[1], -q_gt[2], q_gt[3])
+    e = rotate(inv, tuple(t_est[i] - t_gt[i] for i in range(3)))
+    return sum(x * x for x in e) ** 0.5
+
+
+def write_ends_report(args, run, truth_files, summary):
+    robots = []
+    for r in range(args.robots):
+        truth = read_tum(truth_files[f"robot_{r}.tum"])
+        done = json.load(open(os.path.join(run, f"robot{r}", "done.json")))
+        server_robot = summary["robots"].get(str(r), {})
+        robots.append({
+            "robot": r,
+            "start_to_end_error_m": start_to_end_error(truth, read_tum(os.path.join(run, "server", f"robot_{r}.tum")),
+                                                       f"robot {r} (server)"),
+            "odometry_start_to_end_error_m": start_to_end_error(
+                truth, read_tum(os.path.join(run, f"robot{r}", "odometry.tum")), f"robot {r} (odometry)"),
+            "aligned": server_robot.get("aligned", False),
+            "keyframes_sent": done["keyframes_sent"],
+            "keyframes_received": server_robot.get("keyframes", 0),
+        })
+    report = {"scenario": args.name or os.path.basename(os.path.abspath(args.dataset).rstrip("/")),
+              "ground_truth": "ends only", "loops_enabled": bool(args.loops), "uwb_enabled": bool(args.uwb),
+              "swarm_ate_rmse_m": None, "robots_aligned": sum(1 for x in robots if x["aligned"]), "robots": robots}
+    json.dump(report, open(os.path.join(run, "report.json"), "w"), indent=2)
+    md = [f"# {report['scenario']}: loops {'on' if args.loops else 'off'}, UWB {'on' if args.uwb else 'off'}", "",
+          "The ground truth holds only each robot's start and end: start-to-end error (the end pose in the start "
+          "pose's frame, estimate against truth), no ATE.", "",
+          f"{report['robots_aligned']}/{args.robots} robots in the world frame", "",
+          "| robot | start-to-end error m | odometry start-to-end error m | keyframes sent / received |", "|---|---|---|---|"]
+    for x in robots:
+        md.append(f"| {x['robot']} | {x['start_to_end_error_m']:.3f} | {x['odometry_start_to_end_error_m']:.3f} | "
+                  f"{x['keyframes_sent']} / {x['keyframes_received']} |")
+    open(os.path.join(run, "report.md"), "w").write("\n".join(md) + "\n")
+    print("\n".join(md))
+
+
 def write_mission_report(args, tmp):
     run, ds = os.path.abspath(args.run), os.path.abspath(args.dataset)  # symlink targets
     summary = json.load(open(os.path.join(run, "server", "summary.json")))
     robot_ids = range(args.robots)
     truth_dir = os.path.abspath(args.truth) if args.truth else os.path.join(ds, "ground_truth")
     truth = lambda ids: {f"robot_{r}.tum": os.path.join(truth_dir, f"robot_{r}.tum") for r in ids}
+    if any(len(read_tum(f)) < 3 for f in truth(robot_ids).values()):
+        return write_ends_report(args, run, truth(robot_ids), summary)
     estimate = lambda ids: {f"robot_{r}.tum": os.path.join(run, "server", f"robot_{r}.tum") for r in ids}
     gt = linked_dir(tmp, "gt", truth(robot_ids))
     swarm = evaluate(args.eval, gt, linked_dir(tmp, "est", estimate(robot_ids)), True,

@@ -44,6 +44,10 @@ set_tests_properties(ReplayMission.ExportedCampusBagMatchesTheNativeRun PROPERTI
 add_test(NAME GroundTruth.LayoutsBecomeTheSameTumFile
   COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/ground_truth_test.py ${PROJECT_SOURCE_DIR})
 set_tests_properties(GroundTruth.LayoutsBecomeTheSameTumFile PROPERTIES LABELS unit TIMEOUT 60)
+# deploy/tools/bench_report.py with a ground truth of the ends only: the start-to-end error.
+add_test(NAME BenchReport.EndsOnlyTruthGivesTheStartToEndError
+  COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/bench_report_ends_test.py ${PROJECT_SOURCE_DIR})
+set_tests_properties(BenchReport.EndsOnlyTruthGivesTheStartToEndError PROPERTIES LABELS unit TIMEOUT 60)
 # deploy/tools/bench_report.py's ablation table, on reports the test writes.
 add_test(NAME BenchReport.AblationTableComparesLikeWithLike
   COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/bench_report_test.py ${PROJECT_SOURCE_DIR})
