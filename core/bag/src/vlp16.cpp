@@ -159,7 +159,7 @@ void decode_block(const std::uint8_t* packet, int b, const BlockAzimuths& azimut
       p.azimuth_cdeg = firing_azimuth(azimuths.base[b], azimuths.step[b], seq, laser);
       const float xy = distance * t.cos_elevation[laser];
       p.xyz = {xy * t.cos_azimuth[p.azimuth_cdeg], -(xy * t.sin_azimuth[p.azimuth_cdeg]),
-               distance * t.sin_elevation[laser]};
+               distance * t.sin_elevation[laser] + options.vertical_offset_m[laser]};
       p.distance_m = distance;
       p.time_s = firing_time_s(options.firing_model, dual, b, seq, laser);
       p.slot = static_cast<std::uint16_t>(b * kSequences * kLasers + slot);
@@ -254,6 +254,9 @@ void check_options(const Vlp16Options& o) {
   }
   if (!(o.max_gap_s > 0.0)) bad("max_gap_s must be positive");
   if (o.reorder_window > 10000) bad("reorder_window above 10000 packets");
+  for (const float offset : o.vertical_offset_m) {
+    if (!(std::fabs(offset) < 1.0f)) bad("vertical_offset_m must be finite and within 1 m");
+  }
 }
 
 }  // namespace

@@ -357,6 +357,23 @@ TEST(Vlp16Packet, SingleReturnGeometryTimesAndInterpolation) {
   EXPECT_TRUE(decode(p, limits).empty());
 }
 
+TEST(Vlp16Packet, VerticalOffsetsRaiseEachLasersPoints) {
+  const Packet packet = make_packet(1000, 20, 0x37, 0, everywhere_5m);
+  Vlp16Options options;
+  for (int l = 0; l < 16; ++l) options.vertical_offset_m[static_cast<std::size_t>(l)] = 0.001f * static_cast<float>(l);
+  const std::vector<Vlp16Point> plain = decode(packet), raised = decode(packet, options);
+  ASSERT_EQ(plain.size(), 384u);
+  ASSERT_EQ(raised.size(), plain.size());
+  for (std::size_t i = 0; i < plain.size(); ++i) {
+    const int laser = plain[i].slot % 16;
+    EXPECT_NEAR(raised[i].xyz.z() - plain[i].xyz.z(), 0.001 * laser, 1e-6) << i;  // float z near 1 m
+    EXPECT_EQ(raised[i].xyz.x(), plain[i].xyz.x());
+    EXPECT_EQ(raised[i].xyz.y(), plain[i].xyz.y());
+  }
+  options.vertical_offset_m[3] = std::numeric_limits<float>::quiet_NaN();
+  EXPECT_THROW(Vlp16ScanAssembler{options}, std::invalid_argument);
+}
+
 TEST(Vlp16Packet, DualReturnPairsShareAzimuthAndTime) {
   // Pair 1 (blocks 2, 3): slot 0 the same echo twice, slot 1 two echoes (the nearer weaker:
   // intensities are 65 and 97), slot 2 only in the second block.

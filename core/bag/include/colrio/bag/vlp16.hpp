@@ -90,6 +90,10 @@ struct Vlp16Options {
   std::size_t reorder_window = 8;
   /// A device-time gap longer than this between two packets ends the scan (lost revolution).
   double max_gap_s = 0.1;
+  /// Per laser (by firing index 0..15, not by ring), metres added to z: the height of the laser's
+  /// optical centre above the sensor's origin, where a unit's calibration states one. Zero by
+  /// default, as the reference cloud and the drivers' stock VLP-16 calibration have it.
+  std::array<float, 16> vertical_offset_m{};
 };
 
 /// One return, as the packet decoder produces it.
