@@ -114,6 +114,11 @@ RobotSetup read_robot(const Fields& f, const YAML::Node& r, const std::string& a
   info.body_T_lidar = read_pose(f, r["body_T_lidar"], at + "body_T_lidar");
   info.antenna = r["uwb_antenna"] ? Eigen::Vector3d(f.numbers(r, "uwb_antenna", at, 3)) : Eigen::Vector3d::Zero();
   s.lidar_time_offset_s = f.number_or(r, "lidar_time_offset_s", at, 0.0);
+  if (r["vlp16_vertical_offsets_m"]) {
+    const Eigen::VectorXd v = f.numbers(r, "vlp16_vertical_offsets_m", at, 16);
+    if (v.cwiseAbs().maxCoeff() >= 1.0) f.fail(r["vlp16_vertical_offsets_m"], at + "vlp16_vertical_offsets_m", "above 1 m");
+    for (int l = 0; l < 16; ++l) s.vlp16_vertical_offsets_m[static_cast<std::size_t>(l)] = static_cast<float>(v[l]);
+  }
   if (std::fabs(s.lidar_time_offset_s) > 1.0) f.fail(r["lidar_time_offset_s"], at + "lidar_time_offset_s", "above 1 s");
 
   const YAML::Node imu = r["imu"];
@@ -235,6 +240,8 @@ void write_setup(const std::filesystem::path& path, const DatasetSetup& setup) {
       << r.uwb_topic << "\"\n    body_T_lidar:\n      translation: " << vec(Eigen::Vector3d(i.body_T_lidar.translation()))
       << "\n      rotation_xyzw: " << vec(Eigen::Vector4d(q.x(), q.y(), q.z(), q.w())) << "\n    uwb_antenna: "
       << vec(i.antenna) << "\n    lidar_time_offset_s: " << num(r.lidar_time_offset_s) << "\n";
+    const Eigen::VectorXf offsets = Eigen::Map<const Eigen::VectorXf>(r.vlp16_vertical_offsets_m.data(), 16);
+    if (!offsets.isZero()) y << "    vlp16_vertical_offsets_m: " << vec(Eigen::VectorXd(offsets.cast<double>())) << "\n";
     y << "    imu:\n      model: \"" << i.imu.model << "\"\n      rate_hz: " << num(i.imu.rate_hz)
       << "\n      gyro_noise_density: " << num(i.imu.gyro_noise_density) << "\n      accel_noise_density: "
       << num(i.imu.accel_noise_density) << "\n      gyro_bias_random_walk: " << num(i.imu.gyro_bias_random_walk)

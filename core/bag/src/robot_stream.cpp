@@ -40,6 +40,7 @@ BagRobotStream::BagRobotStream(std::unique_ptr<BagReader> bag, const DatasetSetu
     Vlp16Options options;
     options.min_range_m = robot_.info.lidar.min_range;
     options.max_range_m = robot_.info.lidar.max_range;
+    options.vertical_offset_m = robot_.vlp16_vertical_offsets_m;
     packets_.emplace(options);
   }
   imu_topic_ = required_topic(*bag_, robot_.imu_topic, {kImu}, "IMU");

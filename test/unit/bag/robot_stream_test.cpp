@@ -65,7 +65,8 @@ TEST(DatasetSetup, ShippedS3eFileHasTheThreeRobotsWithTheirCalibration) {
 }
 
 TEST(DatasetSetup, WrittenFileReadsBackToTheSameValues) {
-  const DatasetSetup setup = s3e();
+  DatasetSetup setup = s3e();
+  setup.robots[1].vlp16_vertical_offsets_m[5] = 0.0112f;
   const fs::path path = temp_file("roundtrip.yaml", "");
   write_setup(path, setup);
   const DatasetSetup back = read_setup(path);
@@ -78,6 +79,7 @@ TEST(DatasetSetup, WrittenFileReadsBackToTheSameValues) {
     EXPECT_TRUE(a.info.body_T_lidar.isApprox(b.info.body_T_lidar, 1e-12));
     EXPECT_EQ(a.info.imu.gyro_bias_random_walk, b.info.imu.gyro_bias_random_walk);
     EXPECT_EQ(a.info.lidar.min_range, b.info.lidar.min_range);
+    EXPECT_EQ(a.vlp16_vertical_offsets_m, b.vlp16_vertical_offsets_m);
   }
 }
 

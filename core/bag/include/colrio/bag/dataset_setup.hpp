@@ -5,6 +5,7 @@
 // the radio's own NLOS indicator and a LiDAR-IMU time offset. `defaults` holds what the robots
 // share; each entry of `robots` overrides it. Topic names may contain `{name}`, replaced by the
 // robot's name.
+#include <array>
 #include <cstdint>
 #include <filesystem>
 #include <optional>
@@ -23,6 +24,9 @@ struct RobotSetup {
   std::string lidar_topic, imu_topic, uwb_topic;  ///< uwb_topic empty: the robot has no radio
   /// Seconds added to the LiDAR stamps to put them on the IMU's clock (stamp_imu = stamp_lidar + offset).
   double lidar_time_offset_s = 0.0;
+  /// For a VLP-16 recorded as raw packets: each laser's (firing index 0..15) height above the
+  /// sensor's origin, metres, where the unit's calibration states one (default zero).
+  std::array<float, 16> vlp16_vertical_offsets_m{};
 };
 
 struct DatasetSetup {
