@@ -17,6 +17,9 @@ dataset="$(ls -d "$KEEP"/data/ugv3_campus_*s | head -1)"
 "$BUILD/deploy/tools/colrio_bag" export "$dataset" --rosbag2 "$work/campus_bag" > "$work/export.log" 2>&1 \
   || fail "export failed: $(cat "$work/export.log")"
 "$BUILD/deploy/tools/colrio_bag" info "$work/campus_bag" --json > "$work/info.json" || fail "colrio_bag info failed"
+# What a user runs first on a recording: the export holds what its setup says, with no problem.
+"$BUILD/deploy/tools/colrio_bag" check "$work/campus_bag" --setup "$work/campus_bag/setup.yaml" > "$work/check.log" \
+  || fail "colrio_bag check found problems in the export: $(cat "$work/check.log")"
 BUILD_DIR="$BUILD" "$ROOT/deploy/replay.sh" "$work/campus_bag" --setup "$work/campus_bag/setup.yaml" \
   --gt "$work/campus_bag/ground_truth" --out "$work/replay" > "$work/replay.log" 2>&1 \
   || fail "replay.sh failed: $(tail -20 "$work/replay.log")"

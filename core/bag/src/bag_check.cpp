@@ -55,24 +55,39 @@ struct RobotStats {
   std::uint64_t sweeps_too_long = 0;
   double longest_sweep = 0.0;
   std::uint64_t ringed_points = 0, ring_time_backwards = 0;  // within each ring, in storage order
-  // Gravity at rest: the accelerometer's norm over the first second of a still gyro.
-  std::vector<double> rest_accel;
-  double rest_start = -1.0;
-  bool rest_done = false;
+  // Gravity at rest: the first whole second whose mean rotation rate is below rest_gyro and whose
+  // accelerations stay within rest_accel_rms of their mean (a second's mean, not each sample: a
+  // sample's noise alone can pass the bounds). Samples of the second under way:
+  std::vector<Eigen::Vector3d> window_gyro, window_accel;
+  double window_start = -1.0, gravity_at_rest = -1.0;
   std::uint64_t ranges = 0, ranges_nlos = 0, unknown_nodes = 0, wrong_own_node = 0;
 };
 
 void add_imu(RobotStats& s, const Imu& imu, const CheckLimits& limits) {
-  if (s.rest_done) return;
+  if (s.gravity_at_rest >= 0.0) return;
   const double t = 1e-9 * static_cast<double>(imu.header.stamp_ns);
-  if (imu.angular_velocity.norm() > limits.rest_gyro) {
-    s.rest_accel.clear();
-    s.rest_start = -1.0;
+  if (s.window_start < 0.0 || t < s.window_start) {
+    s.window_start = t;
+    s.window_gyro.clear();
+    s.window_accel.clear();
+  }
+  if (t - s.window_start < 1.0) {
+    s.window_gyro.push_back(imu.angular_velocity);
+    s.window_accel.push_back(imu.linear_acceleration);
     return;
   }
-  if (s.rest_start < 0.0) s.rest_start = t;
-  s.rest_accel.push_back(imu.linear_acceleration.norm());
-  if (t - s.rest_start >= 1.0) s.rest_done = true;
+  const auto mean = [](const std::vector<Eigen::Vector3d>& v) {
+    Eigen::Vector3d m = Eigen::Vector3d::Zero();
+    for (const auto& x : v) m += x;
+    return Eigen::Vector3d(m / static_cast<double>(std::max<std::size_t>(1, v.size())));
+  };
+  const Eigen::Vector3d accel = mean(s.window_accel);
+  double spread = 0.0;
+  for (const auto& a : s.window_accel) spread += (a - accel).squaredNorm();
+  spread = std::sqrt(spread / static_cast<double>(std::max<std::size_t>(1, s.window_accel.size())));
+  if (s.window_gyro.size() > 1 && mean(s.window_gyro).norm() < limits.rest_gyro && spread < limits.rest_accel_rms)
+    s.gravity_at_rest = accel.norm();
+  s.window_start = -1.0;  // the next sample starts the next second
 }
 
 void add_cloud(RobotStats& s, const PointCloud2& cloud, double period, const CheckLimits& limits,
@@ -176,8 +191,8 @@ void report_robot(const RobotSetup& robot, const RobotStats& s, const DatasetSet
                                  s.longest_sweep, 1.0 / info.lidar.rate_hz));
     }
   }
-  if (!s.rest_accel.empty() && s.rest_done) {
-    const double g = median(s.rest_accel);
+  if (s.gravity_at_rest >= 0.0) {
+    const double g = s.gravity_at_rest;
     out.facts.push_back(who + fmt(": gravity at rest %.4f m/s^2 (setup %.4f)", g, setup.gravity));
     if (std::fabs(g - setup.gravity) > limits.gravity_tolerance)
       out.problems.push_back(who + fmt(": |acceleration| at rest is %.4f, the setup's gravity %.4f m/s^2", g, setup.gravity) +

@@ -19,7 +19,8 @@ namespace colrio::bag {
 struct CheckLimits {
   double rate_tolerance = 0.2;        ///< IMU or LiDAR rate off the setup's by more than this fraction
   double gravity_tolerance = 0.15;    ///< m/s^2: |accel| at rest against the setup's gravity
-  double rest_gyro = 0.02;            ///< rad/s: below this for a second, the robot is at rest
+  double rest_gyro = 0.02;            ///< rad/s: a second's mean rotation rate below this, and
+  double rest_accel_rms = 0.3;        ///< m/s^2: its accelerations this close to their mean: at rest
   double imu_gap_periods = 5.0;       ///< an IMU interval this many nominal periods long is a gap
   double lidar_gap_periods = 1.5;     ///< a sweep interval this many periods long is a lost sweep
   double clock_skew_s = 0.02;         ///< s: a sample received this long before it was measured
