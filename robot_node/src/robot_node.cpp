@@ -414,6 +414,13 @@ void RobotNode::publish_recorded(EventStream& events, double t_first, double t_l
                config_.robot_id, stop ? "interrupted" : "finished", odometry_frames_.load(), keyframes_sent_.load(),
                ranges_sent_.load(), tagger.dropped_before_keyframe(), tagger.dropped_invalid(), c.registrations_failed,
                c.sweeps_imu_gap);
+  // What the odometry skipped, said when it happened at all (a recording's stamps going backwards,
+  // NaN samples or points, sweeps before the IMU was aligned or with too few points).
+  if (c.imu_out_of_order || c.imu_non_finite || c.sweeps_out_of_order || c.sweeps_empty || c.points_non_finite)
+    spdlog::warn("robot {}: skipped {} IMU samples out of order and {} non-finite, {} sweeps out of order and {} "
+                 "with too few points, {} non-finite points",
+                 config_.robot_id, c.imu_out_of_order, c.imu_non_finite, c.sweeps_out_of_order, c.sweeps_empty,
+                 c.points_non_finite);
   if (!config_.out_dir.empty()) {
     io::write_tum(config_.out_dir + "/odometry.tum", trajectory);
     std::ofstream done(config_.out_dir + "/done.json");
