@@ -155,9 +155,10 @@ int main(int argc, char** argv) {
   auto* info_cmd = app.add_subcommand("info", "topics, types, message counts, rates, duration and size");
   info_cmd->add_option("path", path, "rosbag2 directory, .db3, .mcap or ROS 1 .bag")->required();
   info_cmd->add_flag("--json", json, "one JSON object: duration_s and topics [{name, type, count, first_ns, last_ns}]");
-  auto* check_cmd = app.add_subcommand("check", "what the odometry needs, against a dataset setup file: per-point time, "
-                                       "IMU rate and gravity at rest, gaps, stamps going backwards, LiDAR vs IMU clock "
-                                       "skew, extrinsics, UWB nodes; one line per problem");
+  auto* check_cmd = app.add_subcommand("check", "what the odometry needs, against a dataset setup file: per-point time "
+                                       "(present, its unit, along each ring), IMU rate and gravity at rest, gaps, "
+                                       "stamps going backwards, a sensor clock ahead of the recorder's, extrinsics, "
+                                       "UWB nodes; one line per problem");
   check_cmd->add_option("path", path, "rosbag2 directory, .db3, .mcap or ROS 1 .bag")->required();
   check_cmd->add_option("--setup", setup, "dataset setup file (deploy/datasets/*.yaml)")->required()->check(CLI::ExistingFile);
   check_cmd->add_option("--seconds", seconds, "check only the first S seconds (default: all)")->check(CLI::NonNegativeNumber);
