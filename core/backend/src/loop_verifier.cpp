@@ -65,7 +65,7 @@ std::vector<float> range_image(const std::vector<Eigen::Vector3f>& points, const
 // in front of all of them. Returns on one side only mean the point is at the edge of the other
 // sensor's vertical field of view, not in its free space: a drone 8 m up sees ground at -17
 // degrees from another drone's sensor, whose lowest beam is at -15 and hit the ground further
-// out (uav10_rings: true revisits had 1.4-6.6 % such "conflicts").
+// out (drone revisits across heights: true ones had 1.4-6.6 % such "conflicts").
 void count_conflicts(const std::vector<Eigen::Vector3f>& points, const Eigen::Isometry3f& T,
                      const std::vector<float>& image, const Eigen::Vector3f& origin, float margin,
                      std::size_t* tested, std::size_t* conflicts) {

@@ -562,7 +562,7 @@ void SwarmMapper::place_ranges(MapperUpdate& update) {
     const bool from_known = from.position.count(r.keyframe_index) != 0;
     // The peer's body at the range time comes from its samples (its keyframes and its own ranges,
     // each an offset from a keyframe), not from keyframes alone: a robot that stops (a drone
-    // hovering at the end of uav10_rings, a minute without a keyframe) still ranges and is still
+    // hovering at the end of its flight, a minute without a keyframe) still ranges and is still
     // ranged to.
     const bool peer_sampled = peer && !peer->samples.empty() && peer->samples.rbegin()->first >= r.stamp;
     if (!from_known || !peer_sampled) {
@@ -645,8 +645,8 @@ void SwarmMapper::try_align_by_ranges(Trajectory& joining, MapperUpdate& update)
   // seen from different sides fix a frame that each alone leaves ill-conditioned. Only robots
   // aligned before this update are references: one that just joined is where its own alignment
   // put it, not yet solved with its ranges to everyone, and alignments chained through such
-  // robots compound their errors (on uav10_rings nine drones once joined in one update, the
-  // last with a residual rms of 8 m).
+  // robots compound their errors (nine drones once joined in one update, the last with a residual
+  // rms of 8 m).
   std::vector<PosedRange> ranges;
   std::set<std::uint16_t> references;
   std::set<const Trajectory*> reference_trajectories;
@@ -697,7 +697,7 @@ void SwarmMapper::try_align_by_ranges(Trajectory& joining, MapperUpdate& update)
   // ground, as both robots' LiDARs saw it under their first keyframes (the joining robot's start
   // that far above the references' ground), and loops or later ranges refine it in the graph.
   // Without the heights both starts are taken as level: right for ground robots on flat ground,
-  // but uav10_rings' drones start 0.5 to 5.6 m apart in height, and a drone aligned under that
+  // but drones may start metres apart in height (0.5 to 5.6 m measured), and a drone aligned under that
   // assumption fitted its ranges at a mirrored place (x +26.0 m for a true -27.5 m).
   RangeAlignment a = align_from_ranges(ranges, config_.range_alignment);
   std::string with_z;
@@ -869,13 +869,13 @@ SwarmMapper::GuidedLoops SwarmMapper::guided_loops(const Trajectory& joining, co
     return std::make_pair(p, information);
   };
   const auto [p, information] = fuse(out.loops, seed_information);
-  // Loops beyond the seed's reach that agree with each other say the seed is off (tunnel3: a
+  // Loops beyond the seed's reach that agree with each other say the seed is off (in a straight tunnel: a
   // range alignment 3.5 degrees off in yaw at a stated 0.7): their frame seeds another try. The
   // ranges' yaw, which they contradict, is left out of it and of that try, and the seed's
   // covariance keeps the rest, where the loops say nothing (along a tunnel). Not the fused
   // covariance: that try finds the same loops again, and counting them twice once accepted a frame
   // 2 m off along the tunnel. Not the seed's yaw either: fused with it, the frame lay between the
-  // two, 2-3 degrees off in two tunnel3 missions of eight, and the robot joined there (3 m off at
+  // two, 2-3 degrees off in two tunnel missions of eight, and the robot joined there (3 m off at
   // the far end of the tunnel; its true loops, later, were GNC outliers against it).
   if (out.loops.size() < config_.min_loops_to_align && beyond.size() >= config_.min_loops_to_align) {
     Eigen::Matrix4d without_yaw = seed_covariance;
@@ -976,7 +976,7 @@ void SwarmMapper::align_by_guided_loops(Trajectory& joining, const RangeAlignmen
   // Seeds a few decimetres apart (distinct under the ranges' weak information) lead to the same
   // loops and the same frame: one answer. Frames that disagree are an ambiguity the loops did not
   // resolve yet: tried again as the robot drives on. The loops' information is optimistic
-  // (independent points), so the comparison has the loop gate's tolerance on top: on tunnel3 two
+  // (independent points), so the comparison has the loop gate's tolerance on top: in a tunnel two
   // seeds once gave frames 6 cm and 0.9 degrees apart, 6 sigma of the loops alone, where an alias
   // is a 12 m segment away.
   const auto best = std::max_element(accepted.begin(), accepted.end(), [](const GuidedLoops& a, const GuidedLoops& b) {
@@ -1069,9 +1069,9 @@ MapperUpdate SwarmMapper::update() {
     const std::size_t before = update.newly_aligned.size();
     for (auto& t : trajectories_)
       if (!t->aligned) try_align(*t, update);
-    // The first trajectory alone in the world, two others agreeing on a frame (tunnel3: robot 0
-    // first, its loop candidates all degenerate along the straight east leg, while robots 1 and 2
-    // meet at the corner): the world moves to them, to the earlier of the two, rather than
+    // The first trajectory alone in the world, two others agreeing on a frame (the first robot
+    // in a straight tunnel whose loop candidates are all degenerate along it, while two others meet
+    // at a corner): the world moves to them, to the earlier of the two, rather than
     // leaving both waiting for the lone one.
     const auto aligned = std::count_if(trajectories_.begin(), trajectories_.end(), [](const auto& t) { return t->aligned; });
     if (aligned == 1 && update.newly_aligned.size() == before)
@@ -1109,7 +1109,7 @@ void SwarmMapper::solve(MapperUpdate& update, bool whole_graph) {
   // Local updates keep older factors at their weights. While a whole-graph GNC-TLS (every loop and
   // range re-decided against everything else) fits the budget, every update runs one: a range
   // that fitted an estimate still off where it was added is reconsidered as the graph grows (on
-  // the ugv3_campus scenario test local-only updates ended at a swarm rmse of 0.31 m, whole-graph
+  // a three-robot campus mission local-only updates ended at a swarm rmse of 0.31 m, whole-graph
   // ones at 0.13 m). Beyond the budget, updates are local.
   if (last_whole_solve_ms_ <= config_.whole_graph_budget_ms) whole_graph = true;
   if (whole_graph) {
@@ -1134,7 +1134,7 @@ void SwarmMapper::solve(MapperUpdate& update, bool whole_graph) {
 double SwarmMapper::calibrate_noise() {
   // Classes: the loop closures (0) and each trajectory's odometry (1 + its id). One scale for all
   // the odometry let the robots with the best odometry stiffen that of a robot whose scans hold
-  // its motion weakly (tunnel3 robot 2 along the tunnel's plainest stretch), whose loops then
+  // its motion weakly (a robot along a tunnel's plainest stretch), whose loops then
   // became GNC outliers against it.
   std::unordered_map<FactorId, int> group;
   for (const FactorId id : loop_factors_) group[id] = 0;

@@ -69,16 +69,16 @@ struct LoopVerifierSettings {
   /// of the same place do not sample the same surface points (rings lie metres apart on the
   /// ground), so even a perfect alignment has in-plane gaps: true loops of ground robots measure
   /// 0.009-0.031 m^2 (RMS 0.1-0.18 m), and drones, which see the ground only far out where the
-  /// rings are sparsest, 0.038-0.059 (uav10_rings revisits at up to 6 m of height change). 0.07
+  /// rings are sparsest, 0.038-0.059 (drone revisits at up to 6 m of height change). 0.07
   /// (RMS 0.26 m) leaves a margin above that and stays below a uniform spread over the 0.5 m
   /// ball (0.15 m^2); wrong drone poses that got through the overlap test measured 0.16-0.25.
   /// The overlap test does most of the separating.
   double max_fitness = 0.07;
   /// Smallest over largest eigenvalue of the marginal horizontal translation information
   /// (rotation and height marginalised out, so a lever-arm coupling cannot hide a weak
-  /// direction), in the candidate's body frame. Measured (LoopVerifier tests): tunnel3 aliases
-  /// along the axis 0.008-0.024 (ribs are the only surfaces facing along it), true tunnel3 loops
-  /// 0.24-0.66, ugv3_campus street revisits 0.69, archway3 crossings 0.66-0.72 (0.05-0.10 with
+  /// direction), in the candidate's body frame. Measured (LoopVerifier tests): in a ribbed tunnel
+  /// aliases along the axis 0.008-0.024 (ribs are the only surfaces facing along it), true loops
+  /// there 0.24-0.66, street revisits 0.69, crossings on open ground with trees 0.66-0.72 (0.05-0.10 with
   /// the height kept in: the ground outweighed the trees). 0.15 sits between: a weakest
   /// direction with less than 15% of the strongest's information is one a repeated structure
   /// can fool.
@@ -90,11 +90,11 @@ struct LoopVerifierSettings {
   /// over the points that have returns around them on both sides in elevation (a point beyond the
   /// edge of the other sensor's vertical field of view was not looked at, not seen through: drones
   /// at different heights see much of each other's ground there). A true alignment of a static
-  /// scene has almost none (measured 0-0.3%: campus revisits and tunnel3 corner revisits; 0-1.5%
-  /// on uav10_rings revisits); an alias whose local overlap looks fine puts walls into openings
-  /// (the tunnel3 corner chamber seen from the east leg aligned into the north leg: 89-91%
+  /// scene has almost none (measured 0-0.3%: street revisits and tunnel corner revisits; 0-1.5%
+  /// on drone revisits across heights); an alias whose local overlap looks fine puts walls into openings
+  /// (a tunnel's corner chamber seen from one leg aligned into the other: 89-91%
   /// inliers, a well-conditioned Hessian, but 1.8-4.4% conflicts, measured before points were
-  /// required to have returns on both sides; the tunnel3 tests still reject every alias).
+  /// required to have returns on both sides; the tunnel tests still reject every alias).
   /// Moving objects also conflict: on real data with traffic this threshold needs data of its own.
   double max_free_space_conflicts = 0.01;
   /// Metres: more than the final correspondence distance plus a voxel, so surface noise, voxel

@@ -96,12 +96,12 @@ struct SwarmMapperConfig {
   /// many keyframes on each side of it, placed with the candidate trajectory's current estimate.
   /// Keyframes are about 1 m apart, so the submap spans some 16 m of path. Drones need that much:
   /// their clouds hold ground only far out, in rings metres apart, and the neighbours fill the
-  /// gaps (uav10_rings revisits: overlap within 0.5 m 0.37-0.78 with 3 either side, 0.63-0.89
+  /// gaps (drone revisits: overlap within 0.5 m 0.37-0.78 with 3 either side, 0.63-0.89
   /// with 8; LoopVerifier tests). It doubles the submap's cost (about 30 -> 60 ms).
   int submap_neighbours = 8;
   LoopVerifierSettings verification;
   /// Added to every verified loop's covariance, metres and radians: the verifier treats points
-  /// as independent and is optimistic. Measured on the whole ugv3_campus mission (colrio_bench
+  /// as independent and is optimistic. Measured on a whole three-robot campus mission (colrio_bench
   /// graph-check): accepted loops are off the true relative pose by 3.5 mm / 0.33 mrad (median),
   /// 7.6 mm at the 90th percentile. A floor far above that (it was 0.1 m) makes loops weaker than
   /// the odometry and the ranges, and the graph bends to fit range noise (swarm ATE 0.136 m, and
@@ -115,8 +115,8 @@ struct SwarmMapperConfig {
   std::size_t min_loops_to_align = 2;
   /// Radians: a set of loops where the joining robot's direction of travel differs by less than
   /// this lies along one straight stretch, where repeated structure aliases: it waits until a turn
-  /// or the UWB ranges confirm it. On tunnel3's straight tunnels the direction between keyframes
-  /// wanders by up to 7 degrees; at its junction and along the drones' loops the sets span 50-90.
+  /// or the UWB ranges confirm it. In straight tunnels the direction between keyframes
+  /// wanders by up to 7 degrees; at a junction and along drones' loops the sets span 50-90.
   /// A false shift of one tunnel segment (12 m) along one axis is 6 m across another 30 degrees
   /// away, where PCM allows decimetres. (A ring-shaped tunnel, which aliases by a rotation, would
   /// defeat this test; no scenario has one.)
@@ -129,7 +129,7 @@ struct SwarmMapperConfig {
   /// and pitch its odometry gives: a prior on its first keyframe pins them at this sigma (the
   /// tilt that an accelerometer bias of 0.02 m/s^2 fakes is 2 mrad) and leaves yaw and position
   /// free. Without it nothing in a graph of odometry and ranges fixes a robot's tilt, and the
-  /// range noise tilted whole trajectories by 10-20 degrees on archway3.
+  /// range noise tilted whole trajectories by 10-20 degrees (robots far apart on open ground).
   double gravity_sigma_rad = 0.005;
   /// PCM gate for pairs of inter-robot loops, with odometry drift added per metre travelled.
   double pcm_probability = 0.99;
@@ -138,18 +138,18 @@ struct SwarmMapperConfig {
   double min_range = 1.0;         ///< metres: closer ranges are dominated by antenna effects
   /// Below: likely NLOS, dropped. Midway between the radio's mean quality in line of sight (0.85)
   /// and when blocked (0.35), which with their equal spread (0.08) makes both errors equally rare
-  /// (3.1 sigma). At 0.5 one blocked range in 30 passed: on ugv3_campus, 86 of 2675, and robots
-  /// 1 and 2, never in line of sight in the first 120 s, sent 19 ranges a metre long that the
+  /// (3.1 sigma). At 0.5 one blocked range in 30 passed: on a campus mission, 86 of 2675, and two robots
+  /// never in line of sight for two minutes sent 19 ranges a metre long that the
   /// graph bent their trajectories to fit (0.18 m swarm ATE; 0.02 m without those ranges).
   float min_quality = 0.6f;
   /// Metres, one sigma. range_sigma: of one range factor. The LOS noise is 0.10 m, but the loops
-  /// and the odometry are stated looser than they are (`colrio_bench graph-check` on ugv3_campus:
+  /// and the odometry are stated looser than they are (`colrio_bench graph-check` on a campus mission:
   /// normalised error per dof 0.07 and 0.34 at the truth), so ranges stated at their own noise
   /// outweigh them: one campus graph re-solved with its ranges at 0.10 m gave 0.042 m, at 0.15 m
   /// 0.028 m (docs/BENCHMARKS.md, 2026-12-22).
   /// range_bias_sigma: the constant bias of each robot pair (antenna delays; the radio's specified
   /// accuracy, LinkTrack's +-0.1 m), estimated in the graph as a scalar variable with this prior
-  /// (0: none, ranges unbiased). Unmodelled, the pair biases moved the drones of uav10_rings apart
+  /// (0: none, ranges unbiased). Unmodelled, the pair biases moved drones apart
   /// in height, where a range hardly depends on the height difference. The alignment and the
   /// checks against a proposed frame do not estimate biases and take range_sigma as it is.
   double range_sigma = 0.15;
@@ -167,7 +167,7 @@ struct SwarmMapperConfig {
   RangeAlignmentOptions range_alignment;
   double range_alignment_growth = 1.5;
   /// Range-guided loops, for a range alignment that fits and is unambiguous but weak in some
-  /// direction (tunnel3: a robot in a straight tunnel, whose ranges fix its place along the axis
+  /// direction (a robot in a straight tunnel, whose ranges fix its place along the axis
   /// but hardly across it, and whose place candidates alias between identical segments). Its
   /// frame puts the joining robot's keyframes beside settled robots' keyframes: up to
   /// `guided_verifications` such pairs, evenly along the joining path and at most
@@ -201,7 +201,7 @@ struct SwarmMapperConfig {
   /// (variance_components.hpp) after every whole-graph solve and, to convergence, in finish().
   /// The front end states one fixed noise model for every scenario, and the verifier's Hessian
   /// is optimistic: at the true poses the odometry's normalised error per dof is 0.34 on
-  /// ugv3_campus and 2.0 on uav10_rings, the loops' 0.06 on ugv3_campus (colrio_bench
+  /// a campus mission of ground robots and 2.0 on a swarm of drones, the loops' 0.06 on the campus (colrio_bench
   /// graph-check). Each class (the loops, and each robot's odometry on its own: scans that hold
   /// a robot's motion weakly, along a plain tunnel, make its odometry worse than the others') is
   /// scaled by what its residuals support, once that class has `min_noise_redundancy` degrees of
@@ -209,7 +209,7 @@ struct SwarmMapperConfig {
   /// 20 % at 50). The ranges keep range_sigma:
   /// their errors are correlated along a pair's ranges (a bias that drifts, multipath), so their
   /// scatter understates them, and scaled to it they outweighed the rest (graph-check re-solves
-  /// of uav10_rings and archway3: 0.092 -> 0.103 m and 0.33 -> 0.37 m).
+  /// of a drone swarm and of ground robots on open ground: 0.092 -> 0.103 m and 0.33 -> 0.37 m).
   bool calibrate_noise = true;
   double min_noise_redundancy = 50.0;
 };

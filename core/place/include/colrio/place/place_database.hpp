@@ -49,7 +49,7 @@ struct QueryOptions {
   int max_candidates = 3;         ///< keyframes returned at most
   int ring_key_neighbours = 20;   ///< kd-tree neighbours (entries, augmentations included) checked in full
   /// Candidates farther than this (Alignment::distance) are dropped. 0.25 sits between the
-  /// revisit and non-overlap distances measured on ugv3_campus (docs/BENCHMARKS.md).
+  /// revisit and non-overlap distances measured among buildings and streets (docs/BENCHMARKS.md).
   float max_distance = 0.25f;
   CandidateScope scope = CandidateScope::Any;
   /// Same-robot keyframes whose index differs from the query's by less than this are skipped
