@@ -350,19 +350,25 @@ TEST(BagRobotStream, CloudsWithoutPointTimeAreTakenAtTheirStampWithAWarning) {
   fs::remove_all(dir);
 }
 
-TEST(BagCheck, FindsStampsGoingBackwardsAndCloudsWithoutPointTime) {
-  const fs::path dir = write_plain_bag("colrio_backwards_bag_");
+// One robot of the shipped setup (Alpha, no radio) checked against a bag written here; the
+// problems and facts joined one a line.
+std::pair<std::string, std::string> check_alpha(const fs::path& dir) {
   DatasetSetup setup = s3e();
   setup.robots.resize(1);
   setup.robots[0].uwb_topic.clear();
   auto bag = open_bag(dir);
   const CheckReport report = check_bag(*bag, setup);
-  std::string problems;
+  std::string problems, facts;
   for (const auto& p : report.problems) problems += p + "\n";
+  for (const auto& f : report.facts) facts += f + "\n";
+  return {problems, facts};
+}
+
+TEST(BagCheck, FindsStampsGoingBackwardsAndCloudsWithoutPointTime) {
+  const fs::path dir = write_plain_bag("colrio_backwards_bag_");
+  const auto [problems, facts] = check_alpha(dir);
   EXPECT_NE(problems.find("robot Alpha: /Alpha/imu/data: 1 stamps go backwards"), std::string::npos) << problems;
   EXPECT_NE(problems.find("robot Alpha: clouds have no per-point time field"), std::string::npos) << problems;
-  std::string facts;
-  for (const auto& f : report.facts) facts += f + "\n";
   // At rest for 3 s, the accelerometer reads the setup's gravity: no problem, and it says so.
   EXPECT_NE(facts.find("gravity at rest 9.7917 m/s^2 (setup 9.7917)"), std::string::npos) << facts;
   EXPECT_EQ(problems.find("gravity"), std::string::npos) << problems;
@@ -371,13 +377,7 @@ TEST(BagCheck, FindsStampsGoingBackwardsAndCloudsWithoutPointTime) {
 
 TEST(BagCheck, FindsPointsTimedBackwardsAlongARing) {
   const fs::path dir = write_plain_bag("colrio_ring_time_bag_", true);
-  DatasetSetup setup = s3e();
-  setup.robots.resize(1);
-  setup.robots[0].uwb_topic.clear();
-  auto bag = open_bag(dir);
-  const CheckReport report = check_bag(*bag, setup);
-  std::string problems;
-  for (const auto& p : report.problems) problems += p + "\n";
+  const std::string problems = check_alpha(dir).first;
   // 60 of each cloud's 64 points (all but each ring's first) are timed before their predecessor.
   EXPECT_NE(problems.find("robot Alpha: along a ring, 93.8 % of the points are timed before the point stored before them"),
             std::string::npos) << problems;
