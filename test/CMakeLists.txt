@@ -11,7 +11,7 @@ set(COLRIO_TEST_CORE_bag colrio_bag nlohmann_json::nlohmann_json SQLite::SQLite3
 set(COLRIO_TEST_LIBS_server colrio_server)
 set(COLRIO_TEST_LIBS_robot colrio_robot)
 set(COLRIO_TEST_LIBS_qos colrio_qos colrio_msgs)
-set(COLRIO_TEST_LIBS_backend colrio_bench_solvers)  # the benches' own solvers (test/bench/planar/, ranging/)
+set(COLRIO_TEST_LIBS_backend colrio_bench_solvers)  # the benches' own solvers (test/bench/planar/, rotation_prefilter/, ranging/)
 file(GLOB unit_dirs LIST_DIRECTORIES true ${CMAKE_CURRENT_SOURCE_DIR}/unit/*)
 foreach(dir ${unit_dirs})
   if(IS_DIRECTORY ${dir})

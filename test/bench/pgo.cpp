@@ -22,6 +22,7 @@
 #include "colrio/backend/levenberg_marquardt.hpp"
 #include "colrio/io/g2o.hpp"
 #include "planar/planar_solver.hpp"
+#include "rotation_prefilter/rotation_prefilter.hpp"
 
 namespace colrio::bench {
 namespace {
@@ -119,40 +120,26 @@ struct BatchResult {
 
 // With outliers: the server's robust whole-graph solve, from chordal initialisation over every
 // factor (the initial estimate; IncrementalSolver::solve_all's GNC-TLS then starts from the
-// least-squares solution over all of them, warm started at weight 1). --robust-optimize: the
-// former batch pipeline (backend::robust_optimize, noise calibrated on the odometry), which the
-// server never runs, for comparison.
+// least-squares solution over all of them, warm started at weight 1). --rotation-prefilter weights
+// the loop closures by GNC on the rotations first (bench-only, test/bench/rotation_prefilter), for
+// comparison.
 BatchResult solve_robust(backend::PoseGraph& graph, const PgoArgs& args, const backend::LevenbergMarquardtOptions& lm,
                          bench::Clock::time_point start) {
   BatchResult r;
-  backend::GncSummary s;
-  if (args.robust_optimize) {
-    backend::GncOptions gnc;
-    gnc.lm = lm;
-    gnc.calibrate_noise_scale = true;
-    s = backend::robust_optimize(graph, gnc);
-    r.solver = "robust_optimize (GNC-TLS on rotations, chordal, GNC-TLS over LM; Ceres)";
-  } else {
-    if (args.rotation_prefilter) {  // weights from the rotations alone, as robust_optimize starts
-      backend::GncOptions gnc;
-      gnc.calibrate_noise_scale = true;
-      backend::gnc_tls_rotations(graph, gnc);
-    }
-    backend::chordal_initialization(graph);  // over the factors weighted above zero
-    r.init_s = std::chrono::duration<double>(bench::Clock::now() - start).count();
-    r.init_chi2 = graph.weighted_chi2();
-    backend::IncrementalSolverOptions options;  // the server's defaults; threads, verbosity, --coarse-stride only
-    options.gnc.lm.num_threads = lm.num_threads;
-    options.gnc.lm.verbose = lm.verbose;
-    options.coarse_stride = args.coarse_stride;
-    s = backend::IncrementalSolver(options).solve_all(graph);
-    r.solver = std::string(args.rotation_prefilter ? "gnc_tls_rotations + " : "") +
-               "chordal initialisation, then IncrementalSolver::solve_all (GNC-TLS over LM; Ceres)";
-  }
+  if (args.rotation_prefilter) r.robust["noise_scale"] = bench::rotation_prefilter(graph).noise_scale;
+  backend::chordal_initialization(graph);  // over the factors weighted above zero
+  r.init_s = std::chrono::duration<double>(bench::Clock::now() - start).count();
+  r.init_chi2 = graph.weighted_chi2();
+  backend::IncrementalSolverOptions options;  // the server's defaults; threads, verbosity, --coarse-stride only
+  options.gnc.lm.num_threads = lm.num_threads;
+  options.gnc.lm.verbose = lm.verbose;
+  options.coarse_stride = args.coarse_stride;
+  const backend::GncSummary s = backend::IncrementalSolver(options).solve_all(graph);
+  r.solver = std::string(args.rotation_prefilter ? "rotation_prefilter + " : "") +
+             "chordal initialisation, then IncrementalSolver::solve_all (GNC-TLS over LM; Ceres)";
   r.iterations = s.lm_iterations;
   r.robust["gnc_outer_iterations"] = s.outer_iterations;
   r.robust["tls_rounds"] = s.tls_rounds;
-  r.robust["noise_scale"] = s.noise_scale;
   r.message = "GNC " + std::to_string(s.outer_iterations) + " outer iterations, " + std::to_string(s.outliers.size()) +
               " rejected";
   return r;
@@ -213,10 +200,8 @@ nlohmann::json run_batch(const io::G2oGraph& g2o, const PgoArgs& args) {
   out["cpu_time_s"] = cpu_s;  // process CPU time of the same span: steadier than wall time on a shared machine
   out["iterations"] = r.iterations;
   out["solver"] = r.solver;
-  if (!args.robust_optimize) {
-    out["init_time_s"] = r.init_s;
-    out["init_chi2"] = r.init_chi2;
-  }
+  out["init_time_s"] = r.init_s;
+  out["init_chi2"] = r.init_chi2;
   if (robust) {
     report_outliers(b.graph, b.original, b.outliers, b.loops, out);
     out.update(r.robust);
@@ -237,12 +222,9 @@ int run_pgo(int argc, char** argv) {
       ->check(CLI::Range(0.0, 10.0));
   app.add_option("--seed", args.seed, "random seed for the outliers");
   app.add_flag("--verbose", args.verbose, "Ceres' full report on stderr");
-  app.add_flag("--robust-optimize", args.robust_optimize,
-               "with outliers: the former batch pipeline backend::robust_optimize instead (not run by the server; "
-               "for comparison)");
   app.add_flag("--rotation-prefilter", args.rotation_prefilter,
                "with outliers: the initial estimate step first weights the loop closures by GNC-TLS on the chordal "
-               "rotation relaxation (gnc_tls_rotations, noise calibrated on the odometry), as robust_optimize does, "
+               "rotation relaxation (bench-only, not run by the server; noise calibrated on the odometry), "
                "then chordal initialisation over those kept; solve_all starts from these weights");
   app.add_option("--coarse-stride", args.coarse_stride,
                  "IncrementalSolverOptions::coarse_stride for solve_all (1: GNC on the whole graph, not its coarsened copy)")

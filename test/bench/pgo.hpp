@@ -20,7 +20,6 @@ struct PgoArgs {
   bool planar_as_3d = false;
   bool strict = false;
   bool incremental = false;
-  bool robust_optimize = false;
   bool rotation_prefilter = false;
   int coarse_stride = 20;  ///< IncrementalSolverOptions::coarse_stride (the server's default)
 };

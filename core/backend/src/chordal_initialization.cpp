@@ -146,15 +146,6 @@ std::map<Key, Eigen::Matrix3d> ChordalRotations::solve(const PoseGraph& graph) {
   return out;
 }
 
-std::map<Key, Eigen::Matrix3d> chordal_rotations(const PoseGraph& graph) {
-  std::map<Key, Eigen::Matrix3d> out;
-  if (graph.poses().empty()) return out;
-  const Indexed g = index_graph(graph);
-  const std::vector<Eigen::Matrix3d> R = solve_rotations(graph, g);
-  for (std::size_t p = 0; p < g.keys.size(); ++p) out.emplace(g.keys[p], R[p]);
-  return out;
-}
-
 void chordal_initialization(PoseGraph& graph) {
   if (graph.poses().size() < 2) return;
   const Indexed g = index_graph(graph);

@@ -4,29 +4,9 @@
 #include <cmath>
 
 #include "colrio/backend/chi_square.hpp"
-#include "colrio/backend/chordal_initialization.hpp"
 #include "colrio/backend/coarse_graph.hpp"
 
 namespace colrio::backend {
-
-double noise_calibrated_barrier(const std::vector<double>& known_r2, std::size_t tested, int dof,
-                                double inlier_probability, double uncalibrated, NoiseStatistic statistic,
-                                double* scale) {
-  if (scale) *scale = 1.0;
-  const std::size_t n = known_r2.size();
-  if (tested == 0 || double(n) * (1.0 - inlier_probability) < 1.0) return uncalibrated;
-  std::vector<double> r2 = known_r2;
-  double s;
-  if (statistic == NoiseStatistic::median) {
-    std::nth_element(r2.begin(), r2.begin() + n / 2, r2.end());
-    s = r2[n / 2] / chi_square_quantile(0.5, dof);
-  } else {
-    s = *std::max_element(r2.begin(), r2.end()) / chi_square_quantile(double(n) / (n + 1.0), dof);
-  }
-  if (scale) *scale = s;
-  const double joint = chi_square_quantile(1.0 - (1.0 - inlier_probability) / double(tested), dof);
-  return std::min(uncalibrated, s * joint);
-}
 
 double tls_weight(double r2, double c2, double mu) {
   if (r2 >= (mu + 1.0) / mu * c2) return 0.0;
@@ -138,89 +118,6 @@ GncSummary gnc_tls_coarse(PoseGraph& graph, const GncOptions& options, int strid
   for (const Graduated& g : graduated)
     if (graph.weight(g.id) == 0.0) summary.outliers.push_back(g.id);
   summary.final_cost = graph.weighted_chi2();
-  return summary;
-}
-
-std::size_t gnc_tls_rotations(PoseGraph& graph, const GncOptions& options, double* noise_scale) {
-  if (noise_scale) *noise_scale = 1.0;
-  const double c2 = chi_square_quantile(options.inlier_probability, 3);
-  std::vector<std::pair<FactorId, const BetweenFactor*>> graduated, known;
-  for (const auto& [id, entry] : graph.factors()) {
-    graph.set_weight(id, 1.0);
-    if (const auto* b = std::get_if<BetweenFactor>(&entry.factor)) (entry.known_inlier ? known : graduated).push_back({id, b});
-  }
-  if (graduated.empty()) return 0;
-  std::vector<double> r2(graduated.size()), known_r2(known.size());
-  ChordalRotations rotations(graph);
-  auto rotation_r2 = [](const BetweenFactor& f, const std::map<Key, Eigen::Matrix3d>& R) {
-    const Eigen::Vector3d e = geometry::so3_log(
-        Eigen::Matrix3d(f.measured.linear().transpose() * R.at(f.from).transpose() * R.at(f.to)));
-    return e.dot(f.information.topLeftCorner<3, 3>() * e);
-  };
-  auto residuals = [&]() {
-    const std::map<Key, Eigen::Matrix3d> R = rotations.solve(graph);
-    double max_r2 = 0.0;
-    for (std::size_t k = 0; k < graduated.size(); ++k) {
-      r2[k] = rotation_r2(*graduated[k].second, R);
-      max_r2 = std::max(max_r2, r2[k]);
-    }
-    for (std::size_t k = 0; k < known.size(); ++k) known_r2[k] = rotation_r2(*known[k].second, R);
-    return max_r2;
-  };
-  const double max_r2 = residuals();
-  if (max_r2 > c2) {
-    double mu = c2 / (2.0 * max_r2 - c2);
-    for (int outer = 0; outer < options.max_outer_iterations; ++outer) {
-      bool binary = true;
-      double change = 0.0;
-      for (std::size_t k = 0; k < graduated.size(); ++k) {
-        const double w = tls_weight(r2[k], c2, mu);
-        binary = binary && (w == 0.0 || w == 1.0);
-        change += std::abs(w - graph.weight(graduated[k].first));
-        graph.set_weight(graduated[k].first, w);
-      }
-      if (binary && change == 0.0 && outer > 0) break;
-      residuals();
-      mu *= options.mu_step;
-    }
-  }
-  // TLS's binary weights; with calibration, rounds to a fixed point of the barrier calibrated on
-  // the known inliers' rotation residuals (each round one linear solve).
-  if (!options.calibrate_noise_scale) {
-    for (std::size_t k = 0; k < graduated.size(); ++k) graph.set_weight(graduated[k].first, r2[k] < c2 ? 1.0 : 0.0);
-  } else {
-    for (const NoiseStatistic statistic : {NoiseStatistic::median, NoiseStatistic::largest}) {
-      for (int round = 0; round <= options.max_tls_rounds; ++round) {
-        // While the median cleans a bent estimate, each factor gets the ordinary test at
-        // inlier_probability (tested = 1), which contracts; the final barrier from the largest
-        // residual is joint over every tested factor, which re-admits the tail of true ones.
-        const std::size_t tested = statistic == NoiseStatistic::median ? 1 : graduated.size();
-        const double barrier =
-            noise_calibrated_barrier(known_r2, tested, 3, options.inlier_probability, c2, statistic, noise_scale);
-        bool changed = false;
-        for (std::size_t k = 0; k < graduated.size(); ++k) {
-          const double w = r2[k] < barrier ? 1.0 : 0.0;
-          changed = changed || w != graph.weight(graduated[k].first);
-          graph.set_weight(graduated[k].first, w);
-        }
-        if (!changed) break;
-        residuals();
-      }
-    }
-  }
-  std::size_t rejected = 0;
-  for (std::size_t k = 0; k < graduated.size(); ++k) rejected += graph.weight(graduated[k].first) == 0.0 ? 1 : 0;
-  return rejected;
-}
-
-GncSummary robust_optimize(PoseGraph& graph, const GncOptions& options) {
-  double noise_scale = 1.0;
-  gnc_tls_rotations(graph, options, &noise_scale);
-  chordal_initialization(graph);
-  GncOptions warm = options;
-  warm.warm_start = true;
-  GncSummary summary = gnc_tls(graph, warm);
-  summary.noise_scale = noise_scale;
   return summary;
 }
 

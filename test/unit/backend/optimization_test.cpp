@@ -92,30 +92,6 @@ TEST(Optimization, ChordalInitialisationRecoversAHelixFromDriftedOdometry) {
   EXPECT_LT(max_position_error(h), 0.3);  // the optimum, not the truth: 1 cm / 0.01 rad noise per edge
 }
 
-TEST(Optimization, GncFindsKnownOutliers) {
-  Helix h = make_helix(120, 20, 12, 12);
-  // The same graph without the outliers gives the reference optimum.
-  PoseGraph clean = h.graph;
-  for (const FactorId id : h.outliers) clean.remove(id);
-  chordal_initialization(clean);
-  optimize(clean);
-
-  const GncSummary s = robust_optimize(h.graph);
-  for (const FactorId id : h.outliers) EXPECT_EQ(h.graph.weight(id), 0.0) << "outlier " << id << " kept";
-  for (const FactorId id : h.loops) EXPECT_EQ(h.graph.weight(id), 1.0) << "inlier " << id << " rejected";
-  EXPECT_EQ(s.outliers.size(), h.outliers.size());
-  for (const auto& [key, p] : clean.poses()) EXPECT_LT((h.graph.pose(key).translation() - p.translation()).norm(), 1e-6);
-}
-
-TEST(Optimization, GncOnRotationsAloneFlagsRandomRotations) {
-  Helix h = make_helix(120, 20, 12, 15);
-  gnc_tls_rotations(h.graph);
-  std::size_t caught = 0;
-  for (const FactorId id : h.outliers) caught += h.graph.weight(id) == 0.0;
-  EXPECT_GE(caught, h.outliers.size() - 1);  // a random rotation can land near the true one
-  for (const FactorId id : h.loops) EXPECT_EQ(h.graph.weight(id), 1.0);
-}
-
 TEST(Optimization, TlsWeightIsBinaryOutsideTheTransitionBand) {
   const double c2 = 10.0, mu = 2.0;
   EXPECT_EQ(tls_weight(1.0, c2, mu), 1.0);

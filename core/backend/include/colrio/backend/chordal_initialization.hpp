@@ -17,10 +17,8 @@ namespace colrio::backend {
 /// Prior and range factors are not used. Throws std::runtime_error if a pose is not connected.
 void chordal_initialization(PoseGraph& graph);
 
-/// The rotation step alone (same weights and gauge), without touching the graph.
-std::map<Key, Eigen::Matrix3d> chordal_rotations(const PoseGraph& graph);
-
-/// The rotation step solved repeatedly as weights change (GNC): the sparsity pattern is that of
+/// The rotation step alone (same weights and gauge), without touching the graph, solved repeatedly
+/// as weights change (GNC on rotations, test/bench/rotation_prefilter): the sparsity pattern is that of
 /// every between factor present at construction, whatever its weight, so the symbolic analysis of
 /// the sparse factorisation is done once. The graph's poses and factors must not change in between.
 class ChordalRotations {

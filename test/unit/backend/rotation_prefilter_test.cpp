@@ -7,9 +7,15 @@
 #include "colrio/backend/chordal_initialization.hpp"
 #include "colrio/backend/gnc.hpp"
 #include "colrio/backend/levenberg_marquardt.hpp"
+#include "rotation_prefilter/rotation_prefilter.hpp"
 
+// The bench-only pre-filter of `colrio_bench pgo --rotation-prefilter` (test/bench/rotation_prefilter).
 using namespace colrio;
 using namespace colrio::backend;
+using colrio::bench::noise_calibrated_barrier;
+using colrio::bench::NoiseStatistic;
+using colrio::bench::rotation_prefilter;
+using colrio::bench::RotationPrefilterOptions;
 
 namespace {
 
@@ -26,17 +32,18 @@ Eigen::Isometry3d pose(const Eigen::Vector3d& t, const Eigen::Vector3d& rotation
   return geometry::make_pose(geometry::so3_exp(rotation_vector), t);
 }
 
-// A helix whose information (identity: sigma 1 m, 1 rad) overstates the true noise (1 cm, 0.01 rad)
-// a hundredfold, with odometry as known inliers, true loop closures between turns, and wrong loop
-// closures that the stated information cannot tell from true ones on rotation alone: rotation
-// wrong by 0.3 to 2 rad (30 to 200 true sigmas, within the stated chi-square(3) barrier), and
-// translation wrong by 4.5 to 6 m, so that at the true poses they fail the stated 6-dof barrier.
-struct MiscalibratedHelix {
+// A helix with true noise 1 cm, 0.01 rad and information stating sigma `stated_sigma` (m and rad),
+// with odometry as known inliers, true loop closures between turns, and wrong loop closures with
+// rotation wrong by 0.3 to 2 rad and translation by 4.5 to 6 m. With stated_sigma 1 the information
+// overstates the noise a hundredfold, and the stated information cannot tell the wrong rotations
+// from true ones (30 to 200 true sigmas, within the stated chi-square(3) barrier); at the true
+// poses they fail the stated 6-dof barrier.
+struct Helix {
   PoseGraph graph;
   std::vector<FactorId> loops, outliers;
 };
 
-MiscalibratedHelix make_miscalibrated_helix(int poses, int per_turn, int outliers, unsigned seed) {
+Helix make_helix(int poses, int per_turn, int outliers, unsigned seed, double stated_sigma) {
   std::mt19937 rng(seed);
   std::normal_distribution<double> noise(0.0, 0.01);
   std::vector<Eigen::Isometry3d> truth;
@@ -51,8 +58,8 @@ MiscalibratedHelix make_miscalibrated_helix(int poses, int per_turn, int outlier
     std::normal_distribution<double> n;
     return Eigen::Vector3d(n(rng), n(rng), n(rng)).normalized();
   };
-  MiscalibratedHelix h;
-  const Matrix6d info = Matrix6d::Identity();
+  Helix h;
+  const Matrix6d info = Matrix6d::Identity() / (stated_sigma * stated_sigma);
   Eigen::Isometry3d odom = truth[0];
   h.graph.insert(0, odom);
   for (int k = 1; k < poses; ++k) {
@@ -76,7 +83,7 @@ MiscalibratedHelix make_miscalibrated_helix(int poses, int per_turn, int outlier
 
 }  // namespace
 
-TEST(NoiseCalibration, BarrierFollowsTheScaleOfTheKnownResiduals) {
+TEST(RotationPrefilter, BarrierFollowsTheScaleOfTheKnownResiduals) {
   const double p = 0.99, c2 = chi_square_quantile(p, 6);
   const std::size_t tested = 3000;
   const double joint = chi_square_quantile(1.0 - (1.0 - p) / tested, 6);
@@ -98,7 +105,7 @@ TEST(NoiseCalibration, BarrierFollowsTheScaleOfTheKnownResiduals) {
   }
 }
 
-TEST(NoiseCalibration, CalibratedOrUncertainNoiseKeepsTheStatedBarrier) {
+TEST(RotationPrefilter, CalibratedOrUncertainNoiseKeepsTheStatedBarrier) {
   const double p = 0.99, c2 = chi_square_quantile(p, 6);
   double s = 0.0;
   // Residuals as the information says: the joint barrier is above c2, which is kept.
@@ -112,29 +119,72 @@ TEST(NoiseCalibration, CalibratedOrUncertainNoiseKeepsTheStatedBarrier) {
   EXPECT_EQ(noise_calibrated_barrier(chi_square_samples(2000, 6, 1e-4, 6), 0, 6, p, c2, NoiseStatistic::median), c2);
 }
 
-TEST(NoiseCalibration, RejectsOutliersTheOverstatedNoiseHides) {
-  MiscalibratedHelix h = make_miscalibrated_helix(300, 20, 30, 21);
+// The graph without its outliers, solved: the reference.
+static PoseGraph inliers_optimum(const Helix& h) {
   PoseGraph clean = h.graph;
   for (const FactorId id : h.outliers) clean.remove(id);
   chordal_initialization(clean);
   optimize(clean);
+  return clean;
+}
 
-  // The stated information does not reject them on rotations (uncalibrated rotation relaxation) ...
+// The pre-filter, then chordal initialisation over what it kept and GNC-TLS warm started from those
+// weights (a wrongly rejected loop closure can come back on its full residual).
+static GncSummary prefiltered_gnc(PoseGraph& graph, const RotationPrefilterOptions& options, double* noise_scale = nullptr) {
+  const double s = rotation_prefilter(graph, options).noise_scale;
+  if (noise_scale) *noise_scale = s;
+  chordal_initialization(graph);
+  GncOptions warm;
+  warm.warm_start = true;
+  return gnc_tls(graph, warm);
+}
+
+TEST(RotationPrefilter, FlagsRandomRotationsUnderCalibratedNoise) {
+  Helix h = make_helix(120, 20, 12, 15, 0.01);
+  RotationPrefilterOptions uncalibrated;
+  uncalibrated.calibrate_noise_scale = false;
+  EXPECT_EQ(rotation_prefilter(h.graph, uncalibrated).rejected, h.outliers.size());
+  for (const FactorId id : h.outliers) EXPECT_EQ(h.graph.weight(id), 0.0);
+  for (const FactorId id : h.loops) EXPECT_EQ(h.graph.weight(id), 1.0);
+}
+
+TEST(RotationPrefilter, ThenGncFindsEveryOutlierFromTheDriftedOdometry) {
+  Helix h = make_helix(200, 20, 20, 13, 0.01);
+  const PoseGraph clean = inliers_optimum(h);
+
+  // The information states the noise: no calibration needed (calibrated on the odometry, which
+  // fits its own edges more closely than the loops that absorb its drift, the barrier drops below
+  // 17 of the 90 true loops here).
+  RotationPrefilterOptions options;
+  options.calibrate_noise_scale = false;
+  const GncSummary s = prefiltered_gnc(h.graph, options);
+  EXPECT_EQ(s.outliers.size(), h.outliers.size());
+  for (const FactorId id : h.outliers) EXPECT_EQ(h.graph.weight(id), 0.0) << "outlier " << id << " kept";
+  for (const FactorId id : h.loops) EXPECT_EQ(h.graph.weight(id), 1.0) << "inlier " << id << " rejected";
+  for (const auto& [key, p] : clean.poses()) EXPECT_LT((h.graph.pose(key).translation() - p.translation()).norm(), 1e-6);
+}
+
+TEST(RotationPrefilter, RejectsOutliersTheOverstatedNoiseHides) {
+  Helix h = make_helix(300, 20, 30, 21, 1.0);
+  const PoseGraph clean = inliers_optimum(h);
+
+  // The stated information does not reject them on rotations (uncalibrated) ...
+  RotationPrefilterOptions uncalibrated;
+  uncalibrated.calibrate_noise_scale = false;
   PoseGraph stated = h.graph;
-  gnc_tls_rotations(stated);
+  rotation_prefilter(stated, uncalibrated);
   std::size_t kept_on_rotation = 0;
   for (const FactorId id : h.outliers) kept_on_rotation += stated.weight(id) > 0.0;
   EXPECT_GT(kept_on_rotation, h.outliers.size() / 2);
-  PoseGraph uncalibrated = h.graph;
-  robust_optimize(uncalibrated);
+  PoseGraph trusting = h.graph;
+  prefiltered_gnc(trusting, uncalibrated);
   std::size_t kept_uncalibrated = 0;
-  for (const FactorId id : h.outliers) kept_uncalibrated += uncalibrated.weight(id) > 0.0;
-  EXPECT_GT(kept_uncalibrated, h.outliers.size() / 2);  // ... nor does the full pipeline trusting it
+  for (const FactorId id : h.outliers) kept_uncalibrated += trusting.weight(id) > 0.0;
+  EXPECT_GT(kept_uncalibrated, h.outliers.size() / 2);  // ... nor does GNC over the full residuals trusting it
 
-  GncOptions options;
-  options.calibrate_noise_scale = true;
-  const GncSummary s = robust_optimize(h.graph, options);
-  EXPECT_LT(s.noise_scale, 1e-2);  // the true noise is a hundredth of the stated one
+  double noise_scale = 1.0;
+  prefiltered_gnc(h.graph, RotationPrefilterOptions{}, &noise_scale);
+  EXPECT_LT(noise_scale, 1e-2);  // the true noise is a hundredth of the stated one
   for (const FactorId id : h.outliers) EXPECT_EQ(h.graph.weight(id), 0.0) << "outlier " << id << " kept";
   for (const FactorId id : h.loops) EXPECT_EQ(h.graph.weight(id), 1.0) << "inlier " << id << " rejected";
   for (const auto& [key, p] : clean.poses()) EXPECT_LT((h.graph.pose(key).translation() - p.translation()).norm(), 1e-6);
