@@ -210,6 +210,27 @@
       </qos>
     </data_reader>
 
+    <!-- colrio/world_pose/<robot_id>: a robot's live pose for its own software at the LiDAR rate.
+         Only the newest matters: best effort, keep last 1, volatile. -->
+    <data_writer profile_name="colrio.world_pose.writer">
+      <topic>
+        <historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos>
+      </topic>
+      <qos>
+        <reliability><kind>BEST_EFFORT</kind></reliability>
+        <durability><kind>VOLATILE</kind></durability>
+      </qos>
+    </data_writer>
+    <data_reader profile_name="colrio.world_pose.reader">
+      <topic>
+        <historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos>
+      </topic>
+      <qos>
+        <reliability><kind>BEST_EFFORT</kind></reliability>
+        <durability><kind>VOLATILE</kind></durability>
+      </qos>
+    </data_reader>
+
     <!-- colrio/status: best effort, latest value per node. -->
     <data_writer profile_name="colrio.status.writer">
       <topic>

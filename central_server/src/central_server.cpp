@@ -20,14 +20,8 @@ namespace colrio::server {
 namespace dds = eprosima::fastdds::dds;
 using namespace std::chrono_literals;
 
-namespace {
-// Poses per correction: the newest keyframes only. The robot uses the newest as a prior and
-// world_T_odom for the rest, so a longer list would only grow the downlink with the mission.
-constexpr std::size_t kCorrectionPoses = 16;
-}  // namespace
-
 CentralServer::CentralServer(ServerConfig config)
-    : config_(std::move(config)), settings_(mapper_settings(config_)) {
+    : config_(std::move(config)), session_id_(qos::new_session_id()), settings_(mapper_settings(config_)) {
   feed_ = std::make_unique<BackendFeed>(settings_);
   std::filesystem::create_directories(config_.out_dir);
   keyframe_log_.open(config_.out_dir + "/keyframes.csv");
@@ -224,20 +218,17 @@ void CentralServer::publish_corrections() {
       c.schema_version(msgs::CORRECTION_SCHEMA_VERSION);
       c.robot_id(id);
       c.session_id(robot.session_id);
+      c.server_session(session_id_);
       c.version(++robot.correction_version);
-      c.aligned(false);  // until the back-end has placed this session in the world frame
-      c.world_T_odom(msgs::to_msg(Eigen::Isometry3d::Identity()));
+      // Until the back end has placed this session in the world frame, and has a keyframe of it.
+      c.aligned(false);
+      c.keyframe_index(0);
+      c.world_T_body(msgs::to_msg(Eigen::Isometry3d::Identity()));
       for (const auto& e : estimates_) {
-        if (e.robot != id || e.session != robot.session_id) continue;
+        if (e.robot != id || e.session != robot.session_id || e.indices.empty()) continue;
         c.aligned(e.aligned);
-        c.world_T_odom(msgs::to_msg(e.world_T_odom));
-        const std::size_t first = e.indices.size() > kCorrectionPoses ? e.indices.size() - kCorrectionPoses : 0;
-        for (std::size_t i = first; i < e.indices.size(); ++i) {
-          msgs::KeyframePose p;
-          p.index(e.indices[i]);
-          p.world_T_body(msgs::to_msg(e.world_T_body[i]));
-          c.poses().push_back(p);
-        }
+        c.keyframe_index(e.indices.back());
+        c.world_T_body(msgs::to_msg(e.world_T_body.back()));
       }
       due.push_back(std::move(c));
     }
@@ -252,7 +243,7 @@ void CentralServer::publish_corrections() {
 }
 
 void CentralServer::publish_status() {
-  msgs::NodeStatus s = qos::make_node_status(msgs::SERVER_NODE_ID, 0, process_, traffic_);
+  msgs::NodeStatus s = qos::make_node_status(msgs::SERVER_NODE_ID, session_id_, process_, traffic_);
   for (const auto& t : traffic_.snapshot())
     status_csv_ << std::fixed << std::setprecision(3) << s.uptime_s() << ',' << t.topic << ',' << t.bytes_sent
                 << ',' << t.samples_sent << ',' << t.bytes_received << ',' << t.samples_received << '\n';

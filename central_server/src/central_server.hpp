@@ -84,6 +84,8 @@ class CentralServer {
   void write_outputs();
 
   ServerConfig config_;
+  // Drawn at start: robots tell a restarted server's corrections (versions from 1 again) by it.
+  const std::uint32_t session_id_;
   qos::Traffic traffic_;
   qos::ProcessStats process_;
   eprosima::fastdds::dds::DomainParticipant* participant_ = nullptr;

@@ -4,6 +4,7 @@ the side-by-side table of an ablation (--ablation DIR with front_end/, loops/ an
 When the ground truth holds only each robot's start and end pose (a recording without a full
 reference), the report gives each robot's start-to-end error instead of the ATE."""
 import argparse
+import bisect
 import csv
 import json
 import os
@@ -145,6 +146,49 @@ def nearest(poses, stamp, what):
     return best
 
 
+def truth_position(truth, stamps, stamp):
+    """The truth's position at stamp, linear between its two nearest poses; None outside it or
+    across a gap of more than 1 s."""
+    i = bisect.bisect_left(stamps, stamp)
+    if i < len(stamps) and stamps[i] == stamp:
+        return truth[i][1]
+    if i == 0 or i == len(stamps) or stamps[i] - stamps[i - 1] > 1.0:
+        return None
+    a, b = truth[i - 1], truth[i]
+    w = (stamp - a[0]) / (b[0] - a[0])
+    return tuple(a[1][k] + w * (b[1][k] - a[1][k]) for k in range(3))
+
+
+def online_world_error(truth, live, alignment):
+    """RMSE (m) and count of a robot's live world poses (world.tum: what it published at each LiDAR
+    frame once aligned) against the truth, after the swarm's one SE(3) alignment of the world frame
+    to the truth (colrio_eval --joint's joint_alignment: truth = scale R p + t)."""
+    R, t, scale = alignment["rotation"], alignment["translation"], alignment["scale"]
+    stamps = [p[0] for p in truth]
+    sse, n = 0.0, 0
+    for stamp, p, _ in live:
+        g = truth_position(truth, stamps, stamp)
+        if g is None:
+            continue
+        q = [scale * sum(R[r][c] * p[c] for c in range(3)) + t[r] for r in range(3)]
+        sse += sum((q[k] - g[k]) ** 2 for k in range(3))
+        n += 1
+    return ((sse / n) ** 0.5 if n else None), n
+
+
+def correction_figures(path):
+    """From a robot's corrections.csv: the latencies (ms) of the corrections it applied, keyframe
+    written to correction applied, ascending; and how many it refused or ignored, by reason."""
+    latencies, others = [], {}
+    with open(path) as f:
+        for row in csv.DictReader(f):
+            if row["result"] == "applied" and float(row["latency_ms"]) >= 0:
+                latencies.append(float(row["latency_ms"]))
+            elif row["result"] != "applied":
+                others[row["result"]] = others.get(row["result"], 0) + 1
+    return sorted(latencies), others
+
+
 def start_to_end_error(truth, estimate, what):
     """Translation error (m) of the estimate's start-to-end motion against the truth's, each in its
     own start frame (so no alignment is needed): the figure when the ground truth holds only the
@@ -256,11 +300,34 @@ def write_mission_report(args, tmp):
                                   for i in range(1, len(series))]
         joint_entry = swarm.get("robots", {}).get(f"robot_{r}", {})
         server_robot = summary["robots"].get(str(r), {})
+        world_file = os.path.join(run, f"robot{r}", "world.tum")  # absent from runs before the live world pose
+        live = read_tum(world_file) if os.path.exists(world_file) else []
+        # The poses since the robot last entered a world frame: when the server's world moved to
+        # other robots (a lone first robot's frame given up for a group's), the poses before were
+        # in a frame the final alignment does not describe.
+        entries = done.get("world_entries", [])
+        final_world = [p for p in live if p[0] >= entries[-1]] if entries else live
+        online_rmse, online_n = (online_world_error(read_tum(truth(robot_ids)[f"robot_{r}.tum"]), final_world,
+                                                    swarm["joint_alignment"])
+                                 if final_world and "joint_alignment" in swarm else (None, 0))
+        latencies, ignored = (correction_figures(os.path.join(run, f"robot{r}", "corrections.csv"))
+                              if os.path.exists(world_file) else ([], {}))
         robots.append({
             "robot": r,
             "ate_rmse_m": joint_entry.get("rmse"),
             "own_alignment_ate_rmse_m": joint_entry.get("own_alignment", {}).get("rmse"),
             "odometry_ate_rmse_m": odo["rmse"],
+            # The live world poses as the robot published them, from its first aligned frame.
+            "online_world_ate_m": online_rmse,
+            "online_world_poses": online_n,
+            "time_to_align_s": live[0][0] - float(rows[0]["t"]) if live and rows else None,
+            "world_entries": len(entries),
+            "correction_latency_ms_median": percentile(latencies, 0.5),
+            "correction_latency_ms_p95": percentile(latencies, 0.95),
+            "corrections_applied": len(latencies),
+            "corrections_not_applied": ignored,
+            "world_pose_jumps": done.get("world_pose_jumps"),
+            "world_pose_jump_max_m": done.get("world_pose_max_jump_m"),
             "odometry_drift_percent": odo.get("drift", {}).get("translation_percent"),
             "aligned": server_robot.get("aligned", False),
             "frame_ms_median": statistics.median(frame_ms) if frame_ms else None,
@@ -342,6 +409,15 @@ def write_mission_report(args, tmp):
         md.append(f"| {x['robot']} | {fmt(x['ate_rmse_m'])} | {fmt(x['own_alignment_ate_rmse_m'])} | "
                   f"{x['odometry_ate_rmse_m']:.3f} | {x['frame_ms_median']:.1f} | {fmt(x['frame_cpu_ms_median'], 1)} | "
                   f"{x['uplink_kBps']:.1f} | {x['downlink_kBps']:.2f} | {x['keyframes_sent']} / {x['keyframes_received']} |")
+    md += ["", "The robots' live world poses, as each published them at every LiDAR frame once in the final world "
+               "frame, after the swarm's one alignment to the truth (the swarm ATE's); entries > 1: the server's world "
+               "moved to other robots and this one joined it again:", "",
+           "| robot | online world ATE m | time to align s | world entries | correction latency ms (median / p95) | corrections applied | jumps (max m) |",
+           "|---|---|---|---|---|---|---|"]
+    for x in robots:
+        md.append(f"| {x['robot']} | {fmt(x['online_world_ate_m'])} | {fmt(x['time_to_align_s'], 1)} | {x['world_entries']} | "
+                  f"{fmt(x['correction_latency_ms_median'], 0)} / {fmt(x['correction_latency_ms_p95'], 0)} | "
+                  f"{x['corrections_applied']} | {x['world_pose_jumps']} ({fmt(x['world_pose_jump_max_m'], 2)}) |")
     if report["keyframe_transit_ms_median"] is not None:
         md += ["", f"keyframe transit (taken by the server minus source timestamp): median "
                    f"{report['keyframe_transit_ms_median']:.1f} ms, p95 {report['keyframe_transit_ms_p95']:.1f} ms, "

@@ -1,11 +1,22 @@
 #include "colrio/qos/node_status.hpp"
 
+#include <chrono>
+#include <random>
+
 namespace colrio::qos {
 
 namespace {
 constexpr std::size_t kMaxTopics = 16;    // NodeStatus.traffic bound
 constexpr std::size_t kMaxCounters = 64;  // NodeStatus.counters bound
 }  // namespace
+
+std::uint32_t new_session_id() {
+  // The clock as well: a random_device may be a deterministic generator on some platforms.
+  std::random_device device;
+  const auto now = static_cast<std::uint64_t>(std::chrono::system_clock::now().time_since_epoch().count());
+  const std::uint32_t id = device() ^ static_cast<std::uint32_t>(now) ^ static_cast<std::uint32_t>(now >> 32);
+  return id == 0 ? 1 : id;
+}
 
 msgs::NodeStatus make_node_status(std::uint16_t node_id, std::uint32_t session_id, ProcessStats& process,
                                   const Traffic& traffic) {

@@ -19,6 +19,8 @@ std::string topic::correction(std::uint16_t robot_id) {
   return "colrio/correction/" + std::to_string(robot_id);
 }
 
+std::string topic::world_pose(std::uint16_t robot_id) { return "colrio/world_pose/" + std::to_string(robot_id); }
+
 std::string default_profiles_file() { return COLRIO_QOS_PROFILES_FILE; }
 
 void load_profiles(const std::string& file) {

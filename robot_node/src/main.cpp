@@ -65,8 +65,8 @@ int main(int argc, char** argv) {
   app.add_option("--uplink-kBps", uplink_kBps, "kB/s this robot's radio carries, 0 = unknown (default): keyframe "
                  "clouds are coarsened to fit it")
       ->check(CLI::Range(0.0, 1e7));
-  app.add_option("-o,--out", out_dir, "directory for corrections.csv and, with a dataset, odometry.csv, "
-                 "odometry.tum and done.json (default: none)");
+  app.add_option("-o,--out", out_dir, "directory for corrections.csv, world.tum (the live world-frame poses once aligned) and, "
+                 "with a dataset, odometry.csv, odometry.tum and done.json (default: none)");
   app.add_option("--log-level", log_level, "trace | debug | info | warn | error")
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error"}));
   CLI11_PARSE(app, argc, argv);

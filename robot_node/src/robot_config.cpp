@@ -31,6 +31,7 @@ RobotConfig load_robot_config(const std::string& path) {
   root.read("uplink_kBps", config.uplink_kBps);
   root.read("out_dir", config.out_dir);
   root.read("status_period_s", config.status_period_s);
+  root.read("jump_threshold_m", config.jump_threshold_m);
   root.reject_unknown_keys();
   try {
     check_robot_config(config);
@@ -62,6 +63,8 @@ void check_robot_config(const RobotConfig& c) {
   if (c.source == "generator" && (c.generator.robots == 0 || c.robot_id >= c.generator.robots))
     throw qos::ConfigError("key 'generator.robots': must be greater than robot_id " + std::to_string(c.robot_id));
   if (!(c.status_period_s > 0.0)) throw qos::ConfigError("key 'status_period_s': must be positive");
+  if (!(c.jump_threshold_m > 0.0) || c.jump_threshold_m > 1e3)
+    throw qos::ConfigError("key 'jump_threshold_m': must be in (0, 1000] m");
 }
 
 }  // namespace colrio::robot

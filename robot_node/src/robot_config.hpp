@@ -39,8 +39,12 @@ struct RobotConfig {
   /// kB/s the robot's radio carries for it, 0 = unknown. When set, keyframe clouds are coarsened
   /// so that the stream, with its measured wire overhead, fits it (cloud_rate_control.hpp).
   double uplink_kBps = 0.0;
-  std::string out_dir;               ///< when set, corrections.csv is written here
+  std::string out_dir;               ///< when set, corrections.csv and world.tum are written here
   double status_period_s = 1.0;
+  /// Metres: a correction that moves the live world pose by more than this counts as a jump
+  /// (world_pose_tracker.hpp). Well above what a correction moves a pose between two frames when
+  /// the estimate is settled (millimetres), well below a re-alignment (metres).
+  double jump_threshold_m = 0.1;
 };
 
 /// Reads a robot YAML file (see deploy/config/robot.yaml); throws qos::ConfigError.

@@ -6,7 +6,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iomanip>
-#include <random>
+#include <sstream>
 
 #include <spdlog/spdlog.h>
 
@@ -34,12 +34,9 @@ namespace dds = eprosima::fastdds::dds;
 using namespace std::chrono_literals;
 
 namespace {
-std::uint32_t new_session_id() {
-  std::random_device device;
-  const auto now = static_cast<std::uint64_t>(std::chrono::system_clock::now().time_since_epoch().count());
-  std::uint32_t id = device() ^ static_cast<std::uint32_t>(now) ^ static_cast<std::uint32_t>(now >> 32);
-  return id == 0 ? 1 : id;
-}
+// Keyframes whose odometry pose a correction may name. The server names the newest keyframe it has
+// solved, seconds old; 1024 keyframes are minutes of driving at one keyframe per metre.
+constexpr std::size_t kRememberedKeyframes = 1024;
 }  // namespace
 
 odometry::OdometryConfig RobotNode::odometry_config() const {
@@ -49,12 +46,15 @@ odometry::OdometryConfig RobotNode::odometry_config() const {
   return odometry;
 }
 
-RobotNode::RobotNode(RobotConfig config) : config_(std::move(config)), session_id_(new_session_id()) {
+RobotNode::RobotNode(RobotConfig config)
+    : config_(std::move(config)),
+      session_id_(qos::new_session_id()),
+      world_pose_(config_.jump_threshold_m, kRememberedKeyframes) {
   if (!config_.out_dir.empty()) {
     std::filesystem::create_directories(config_.out_dir);
     corrections_csv_.open(config_.out_dir + "/corrections.csv");
     if (!corrections_csv_) throw std::runtime_error("cannot write to output directory '" + config_.out_dir + "'");
-    corrections_csv_ << "robot_id,session_id,version,aligned,poses\n";
+    corrections_csv_ << "robot_id,session_id,version,aligned,keyframe_index,result,latency_ms\n";
   }
   if (config_.source == "dataset") {
     dataset_ = std::make_unique<io::DatasetReader>(config_.dataset.dir);
@@ -91,6 +91,8 @@ RobotNode::RobotNode(RobotConfig config) : config_(std::move(config)), session_i
   corrections_ = std::make_unique<qos::Reader<msgs::Correction, msgs::CorrectionPubSubType>>(
       participant_, subscriber_, qos::topic::correction(config_.robot_id), qos::profile::kCorrectionReader,
       traffic_, 16);
+  world_poses_ = std::make_unique<qos::Writer<msgs::WorldPose, msgs::WorldPosePubSubType>>(
+      participant_, publisher_, qos::topic::world_pose(config_.robot_id), qos::profile::kWorldPoseWriter, traffic_);
   correction_thread_ = std::thread([this] { correction_worker(); });
   // The keyframe writer's liveliness is MANUAL_BY_TOPIC (see qos/colrio_profiles.xml): assert it at
   // a quarter of the 2 s lease, from a thread of its own so a busy source never lets it lapse.
@@ -109,6 +111,7 @@ RobotNode::~RobotNode() {
   if (correction_thread_.joinable()) correction_thread_.join();
   if (liveliness_thread_.joinable()) liveliness_thread_.join();
   corrections_.reset();
+  world_poses_.reset();
   keyframes_.reset();
   ranges_.reset();
   status_.reset();
@@ -121,26 +124,98 @@ void RobotNode::correction_worker() {
     if (!corrections_->pop(item, 100ms)) continue;
     const auto& c = item.msg;
     ++corrections_received_;
-    if (corrections_csv_.is_open()) {  // every correction received, also one that is not ours
-      corrections_csv_ << c.robot_id() << ',' << c.session_id() << ',' << c.version() << ',' << int(c.aligned())
-                       << ',' << c.poses().size() << '\n';
-      corrections_csv_.flush();
-    }
+    std::lock_guard<std::mutex> lock(correction_mutex_);
+    const char* result = "applied";
+    double latency_ms = -1.0;
     if (c.robot_id() != config_.robot_id) {
       ++foreign_corrections_;
+      result = "other_robot";
       spdlog::error("robot {}: received a correction for robot {}; ignored", config_.robot_id, c.robot_id());
-      continue;
+    } else if (c.schema_version() != msgs::CORRECTION_SCHEMA_VERSION) {
+      ++corrections_refused_;
+      result = "schema_version";
+      spdlog::warn("robot {}: correction {} has schema version {}, not {}; ignored", config_.robot_id, c.version(),
+                   c.schema_version(), msgs::CORRECTION_SCHEMA_VERSION);
+    } else if (c.session_id() != session_id_) {
+      result = "other_session";  // for an earlier run of this robot
+    } else if (c.aligned() && !msgs::is_valid(c.world_T_body())) {
+      ++corrections_refused_;
+      result = "invalid_pose";
+      spdlog::warn("robot {}: correction {} has an invalid world_T_body; ignored", config_.robot_id, c.version());
+    } else {
+      WorldCorrection w;
+      w.server_session = c.server_session();
+      w.version = c.version();
+      w.aligned = c.aligned();
+      w.keyframe_index = c.keyframe_index();
+      w.world_T_body = msgs::to_eigen(c.world_T_body());
+      switch (world_pose_.apply(w)) {
+        case WorldPoseTracker::Result::applied: latency_ms = correction_latency_ms(c.keyframe_index()); break;
+        case WorldPoseTracker::Result::not_aligned: result = "not_aligned"; break;
+        case WorldPoseTracker::Result::left_world:
+          result = "left_world";
+          spdlog::info("robot {}: the server's world frame moved to other robots; odometry frame until this robot "
+                       "joins it",
+                       config_.robot_id);
+          break;
+        case WorldPoseTracker::Result::stale: result = "stale"; break;
+        case WorldPoseTracker::Result::unknown_keyframe:
+          ++corrections_refused_;
+          result = "unknown_keyframe";
+          spdlog::warn("robot {}: correction {} names keyframe {}, which this robot does not remember; ignored",
+                       config_.robot_id, c.version(), c.keyframe_index());
+          break;
+      }
     }
-    if (c.session_id() != session_id_) continue;  // for an earlier run of this robot
-    if (c.aligned() && !msgs::is_valid(c.world_T_odom())) {
-      spdlog::warn("robot {}: correction {} has an invalid world_T_odom; ignored", config_.robot_id, c.version());
-      continue;
+    if (corrections_csv_.is_open()) {  // every correction received, also one that is not ours
+      corrections_csv_ << c.robot_id() << ',' << c.session_id() << ',' << c.version() << ',' << int(c.aligned()) << ','
+                       << c.keyframe_index() << ',' << result << ',' << std::fixed << std::setprecision(1)
+                       << latency_ms << std::defaultfloat << '\n';
+      corrections_csv_.flush();
     }
-    std::lock_guard<std::mutex> lock(correction_mutex_);
-    aligned_ = c.aligned();
-    if (aligned_) world_T_odom_ = msgs::to_eigen(c.world_T_odom());
-    spdlog::debug("robot {}: correction {} (aligned {})", config_.robot_id, c.version(), c.aligned());
   }
+}
+
+double RobotNode::correction_latency_ms(std::uint64_t keyframe_index) const {
+  for (const auto& [index, at] : keyframe_written_at_)
+    if (index == keyframe_index) return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - at).count();
+  return -1.0;
+}
+
+void RobotNode::keyframe_written(std::uint64_t index, const Eigen::Isometry3d& odom_T_body) {
+  std::lock_guard<std::mutex> lock(correction_mutex_);
+  world_pose_.add_keyframe(index, odom_T_body);
+  keyframe_written_at_.emplace_back(index, std::chrono::steady_clock::now());
+  while (keyframe_written_at_.size() > kRememberedKeyframes) keyframe_written_at_.pop_front();
+}
+
+void RobotNode::publish_world_pose(double t, const Eigen::Isometry3d& odom_T_body, const Eigen::Vector3d& odom_velocity) {
+  WorldPose p;
+  {
+    std::lock_guard<std::mutex> lock(correction_mutex_);
+    p = world_pose_.at(t, odom_T_body, odom_velocity);
+  }
+  msgs::WorldPose m;
+  m.schema_version(msgs::WORLD_POSE_SCHEMA_VERSION);
+  m.robot_id(config_.robot_id);
+  m.session_id(session_id_);
+  m.stamp(t);
+  m.aligned(p.aligned);
+  m.world_T_body(msgs::to_msg(p.world_T_body));
+  m.velocity({p.velocity.x(), p.velocity.y(), p.velocity.z()});
+  m.correction_version(static_cast<std::uint32_t>(p.correction_version));
+  m.world_entries(static_cast<std::uint32_t>(p.world_entries));
+  m.jumps(static_cast<std::uint32_t>(p.jumps));
+  m.last_jump_m(static_cast<float>(p.last_jump_m));
+  m.max_jump_m(static_cast<float>(p.max_jump_m));
+  if (!world_poses_->write(m)) ++write_failures_;
+  if (p.world_entries > world_entry_stamps_.size()) world_entry_stamps_.push_back(t);
+  if (p.aligned) {
+    world_trajectory_.stamps.push_back(t);
+    world_trajectory_.poses.push_back(p.world_T_body);
+  }
+  world_jumps_ = p.jumps;
+  world_max_jump_m_ = p.max_jump_m;
 }
 
 void RobotNode::publish_status() {
@@ -150,6 +225,8 @@ void RobotNode::publish_status() {
   add("write_failures", write_failures_);
   add("corrections_received", corrections_received_);
   add("foreign_corrections", foreign_corrections_);
+  add("corrections_refused", corrections_refused_);
+  add("world_pose_jumps", world_jumps_);
   add("correction_queue", corrections_->queued());
   add("ranges_sent", ranges_sent_);
   qos::add_link_counters(s, qos::participant_link(participant_).get());
@@ -189,10 +266,12 @@ void RobotNode::publish_generated(const std::atomic<bool>& stop) {
     kf.cloud_point_count(static_cast<std::uint32_t>(g.cloud.size()));
     if (keyframes_->write(kf)) {
       ++keyframes_sent_;
+      keyframe_written(g.index, g.odom_T_body);
     } else {
       ++write_failures_;
       spdlog::error("robot {}: keyframe {} could not be written", config_.robot_id, i);
     }
+    publish_world_pose(g.stamp, g.odom_T_body, Eigen::Vector3d::Zero());
 
     msgs::RangeBatch batch;
     batch.schema_version(msgs::RANGE_BATCH_SCHEMA_VERSION);
@@ -279,6 +358,7 @@ void RobotNode::publish_keyframe(const odometry::OdometryFrame& frame) {
   }
   if (keyframes_->write(kf)) {
     ++keyframes_sent_;
+    keyframe_written(frame.keyframe_id, frame.world_T_body);
     const std::size_t bytes = qos::serialized_size<msgs::KeyframePubSubType>(kf);
     cloud_rate_.sent(frame.t, kf.cloud().size(), bytes - std::min(bytes, kf.cloud().size()), wire_overhead());
   } else {
@@ -363,6 +443,7 @@ void RobotNode::publish_recorded(EventStream& events, double t_first, double t_l
         if (config_.dataset.rate_factor == 0.0) wait_for_keyframe_acks(stop);
         publish_keyframe(f);
       }
+      publish_world_pose(f.t, f.world_T_body, f.velocity);
       tagger.add_pose(f.t, f.world_T_body, f.keyframe ? &index : nullptr, tagged);
       trajectory.stamps.push_back(f.t);
       trajectory.poses.push_back(f.world_T_body);
@@ -423,8 +504,15 @@ void RobotNode::publish_recorded(EventStream& events, double t_first, double t_l
                  c.points_non_finite);
   if (!config_.out_dir.empty()) {
     io::write_tum(config_.out_dir + "/odometry.tum", trajectory);
+    io::write_tum(config_.out_dir + "/world.tum", world_trajectory_);
+    std::ostringstream entry_stamps;  // when the robot entered a world frame (the last one is the final world's)
+    entry_stamps << std::setprecision(12);
+    for (std::size_t i = 0; i < world_entry_stamps_.size(); ++i) entry_stamps << (i ? ", " : "") << world_entry_stamps_[i];
     std::ofstream done(config_.out_dir + "/done.json");
     done << "{\"frames\": " << odometry_frames_.load() << ", \"keyframes_sent\": " << keyframes_sent_.load()
+         << ", \"world_poses_aligned\": " << world_trajectory_.stamps.size() << ", \"world_entries\": ["
+         << entry_stamps.str() << "]"
+         << ", \"world_pose_jumps\": " << world_jumps_.load() << ", \"world_pose_max_jump_m\": " << world_max_jump_m_.load()
          << ", \"ranges_sent\": " << ranges_sent_.load() << ", \"registrations_failed\": " << c.registrations_failed
          << ", \"wall_s\": " << std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count()
          << ", \"interrupted\": " << (stop ? "true" : "false") << "}\n";

@@ -1,13 +1,18 @@
 #pragma once
-// The robot process around core: one participant, writers for keyframes, ranges and status, a
-// reader for this robot's own correction topic. The source thread produces keyframes; corrections
-// are applied by their own worker and never block it.
+// The robot process around core: one participant, writers for keyframes, ranges, status and the
+// robot's live world pose, a reader for this robot's own correction topic. The source thread
+// produces keyframes and publishes the world pose at every odometry frame; corrections are applied
+// by their own worker and never block it.
 #include <atomic>
+#include <chrono>
+#include <deque>
 #include <cstdint>
 #include <fstream>
 #include <memory>
 #include <mutex>
 #include <thread>
+#include <utility>
+#include <vector>
 
 #include <Eigen/Geometry>
 
@@ -15,11 +20,14 @@
 #include <colrio/msgs/KeyframePubSubTypes.h>
 #include <colrio/msgs/NodeStatusPubSubTypes.h>
 #include <colrio/msgs/RangeBatchPubSubTypes.h>
+#include <colrio/msgs/WorldPosePubSubTypes.h>
 #include <colrio/qos/endpoint.hpp>
+#include <colrio/io/trajectory.hpp>
 #include <colrio/qos/process_stats.hpp>
 
 #include "cloud_rate_control.hpp"
 #include "robot_config.hpp"
+#include "world_pose_tracker.hpp"
 
 namespace colrio::io {
 class DatasetReader;
@@ -55,6 +63,13 @@ class RobotNode {
   /// Until the server has acknowledged every keyframe written, or stop.
   void wait_for_keyframe_acks(const std::atomic<bool>& stop);
   void correction_worker();
+  /// The live pose at an odometry frame (or a generated keyframe): published, and written to
+  /// world.tum once aligned.
+  void publish_world_pose(double t, const Eigen::Isometry3d& odom_T_body, const Eigen::Vector3d& odom_velocity);
+  /// Milliseconds since the keyframe was written, -1 when it is no longer remembered (lock held).
+  double correction_latency_ms(std::uint64_t keyframe_index) const;
+  /// A keyframe written: the tracker may be given a correction naming it.
+  void keyframe_written(std::uint64_t index, const Eigen::Isometry3d& odom_T_body);
   void publish_status();
   double wire_overhead() const;
 
@@ -69,16 +84,17 @@ class RobotNode {
   std::unique_ptr<qos::Writer<msgs::RangeBatch, msgs::RangeBatchPubSubType>> ranges_;
   std::unique_ptr<qos::Writer<msgs::NodeStatus, msgs::NodeStatusPubSubType>> status_;
   std::unique_ptr<qos::Reader<msgs::Correction, msgs::CorrectionPubSubType>> corrections_;
+  std::unique_ptr<qos::Writer<msgs::WorldPose, msgs::WorldPosePubSubType>> world_poses_;
 
   std::atomic<bool> workers_stop_{false};
   std::thread correction_thread_, liveliness_thread_;
   std::atomic<std::uint64_t> keyframes_sent_{0}, write_failures_{0};
-  std::atomic<std::uint64_t> corrections_received_{0}, foreign_corrections_{0};
+  std::atomic<std::uint64_t> corrections_received_{0}, foreign_corrections_{0}, corrections_refused_{0};
   std::atomic<std::uint64_t> ranges_sent_{0}, odometry_frames_{0}, registrations_failed_{0};
+  std::atomic<std::uint64_t> world_jumps_{0};
+  std::atomic<double> world_max_jump_m_{0.0};
 
-  // Dataset or bag source (both nullptr for the generator). Corrections give world_T_odom; the
-  // odometry itself stays the robot's own (a server pose fed back as a prior would count the
-  // robot's odometry twice).
+  // Dataset or bag source (both nullptr for the generator).
   std::unique_ptr<io::DatasetReader> dataset_;
   std::unique_ptr<bag::BagRobotStream> bag_;
   std::unique_ptr<odometry::LidarInertialOdometry> odometry_;
@@ -87,10 +103,13 @@ class RobotNode {
   double logged_voxel_ = 0.0;  // the keyframe cloud voxel last reported in the log
   Eigen::Isometry3d previous_keyframe_pose_ = Eigen::Isometry3d::Identity();
 
-  std::mutex correction_mutex_;  // guards the applied correction
-  bool aligned_ = false;
-  Eigen::Isometry3d world_T_odom_ = Eigen::Isometry3d::Identity();
+  std::mutex correction_mutex_;  // guards the tracker, the send times and corrections.csv
+  WorldPoseTracker world_pose_;
+  // When each remembered keyframe was written (steady clock), for the correction latency.
+  std::deque<std::pair<std::uint64_t, std::chrono::steady_clock::time_point>> keyframe_written_at_;
   std::ofstream corrections_csv_;
+  io::Trajectory world_trajectory_;  // the aligned live poses, world.tum
+  std::vector<double> world_entry_stamps_;  // the first pose of each stay in a world frame
 };
 
 }  // namespace colrio::robot

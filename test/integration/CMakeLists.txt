@@ -6,7 +6,8 @@ colrio_warnings(bad_publisher)
 # From fastdds-tools (deploy/install-deps.sh), for the discovery-server profile test.
 find_program(FAST_DISCOVERY_SERVER fast-discovery-server REQUIRED)
 
-add_executable(colrio_integration_tests integration_test.cpp dataset_mission_test.cpp replay_test.cpp process.cpp)
+add_executable(colrio_integration_tests integration_test.cpp dataset_mission_test.cpp replay_test.cpp mission.cpp
+  process.cpp)
 target_link_libraries(colrio_integration_tests PRIVATE GTest::gtest_main nlohmann_json::nlohmann_json Threads::Threads)
 target_compile_definitions(colrio_integration_tests PRIVATE
   CENTRAL_SERVER="$<TARGET_FILE:central_server>" ROBOT_NODE="$<TARGET_FILE:robot_node>"
@@ -52,3 +53,7 @@ set_tests_properties(BenchReport.EndsOnlyTruthGivesTheStartToEndError PROPERTIES
 add_test(NAME BenchReport.AblationTableComparesLikeWithLike
   COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/bench_report_test.py ${PROJECT_SOURCE_DIR})
 set_tests_properties(BenchReport.AblationTableComparesLikeWithLike PROPERTIES LABELS unit TIMEOUT 60)
+# deploy/tools/bench_report.py's live world-pose figures (online world ATE, correction latencies).
+add_test(NAME BenchReport.OnlineWorldErrorUsesTheSwarmAlignment
+  COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/bench_report_online_test.py ${PROJECT_SOURCE_DIR})
+set_tests_properties(BenchReport.OnlineWorldErrorUsesTheSwarmAlignment PROPERTIES LABELS unit TIMEOUT 60)

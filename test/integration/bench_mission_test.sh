@@ -2,8 +2,9 @@
 # deploy/bench.sh end to end: three robots on the first two minutes of ugv3_campus (they meet after
 # about 95 s: in the first minute only the world robot is in the world frame), simulated here, with
 # the server and every robot_node as separate processes over DDS. Checks that the mission's report
-# is complete (every key of #7, the plots) and that its figures are bounded: the swarm ATE within
-# the campus target, every keyframe taken, the per-robot budgets of frame time and bandwidth.
+# is complete (every key of #7, the plots) and that its figures are bounded: the swarm ATE and each
+# robot's live world pose within the campus target, every keyframe taken, the per-robot budgets of
+# frame time and bandwidth.
 # Robots 1 and 2 are never in line of sight of each other in these two minutes: when the server
 # kept ranges of quality 0.5 to 0.6, 19 of theirs, a metre long, bent their trajectories (swarm
 # ATE 0.18 m; 0.03 m since).
@@ -42,6 +43,14 @@ for x in r["robots"]:
     # Per-robot budgets of #7: CPU per frame (the wall time waits for a core on this machine), links.
     assert x["frame_cpu_ms_median"] < 20, x
     assert 0 < x["uplink_kBps"] < 60 and 0 < x["downlink_kBps"] < 5, x
+    # The live world pose (#24): what a robot believed online, from its first aligned correction,
+    # is within the campus target too. Robots 1 and 2 meet the others after about 95 s and may be
+    # aligned only in the last seconds (robot 1 at 115 s of 120 in one run), or at the final solve.
+    if x["online_world_poses"] > 0:
+        for key in ("online_world_ate_m", "time_to_align_s", "correction_latency_ms_median", "correction_latency_ms_p95"):
+            assert x.get(key) is not None and math.isfinite(x[key]), f"robot {x['robot']}: {key} = {x.get(key)}"
+        assert x["online_world_ate_m"] < 0.15 and x["corrections_applied"] > 0, x
+assert sum(1 for x in r["robots"] if x["online_world_poses"] > 0) >= 2, [x["online_world_poses"] for x in r["robots"]]
 PY
 grep -q "swarm ATE (one SE(3) alignment for all robots): \*\*" "$work/run/report.md" || fail "report.md lacks the swarm ATE"
 echo "bench mission: $(grep -m1 'swarm ATE' "$work/run/report.md")"

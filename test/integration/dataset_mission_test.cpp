@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
 #include <csignal>
 #include <cstdio>
 #include <cstdlib>
@@ -14,6 +15,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "mission.hpp"
 #include "process.hpp"
 
 using namespace std::chrono_literals;
@@ -21,6 +23,7 @@ using colrio::test::Process;
 using colrio::test::read_file;
 using colrio::test::wait_until;
 using colrio::test::make_temp_dir;
+using colrio::test::journal_lines;
 using colrio::test::random_domain;
 
 namespace {
@@ -34,68 +37,14 @@ std::string run_eval(const std::string& gt, const std::string& est, const std::s
   return std::system(cmd.c_str()) == 0 ? read_file(json) : std::string();
 }
 
-/// The first kSeconds of ugv3_campus simulated into dir/ugv3_campus; empty on failure.
-std::string simulate_campus(const std::string& dir) {
-  const std::string dataset = dir + "/ugv3_campus";
-  Process sim({COLRIO_SIM, "--scenario", COLRIO_SOURCE_DIR "/deploy/scenarios/ugv3_campus.yaml", "--out", dataset,
-               "--duration", std::to_string(kSeconds), "--quiet"},
-              dir + "/sim.log");
-  int code = -1;
-  return sim.wait(120s, &code) && code == 0 ? dataset : std::string();
-}
+std::string simulate_campus(const std::string& dir) { return colrio::test::simulate_campus(dir, kSeconds); }
+long wait_for_robots(const std::string& dir) { return colrio::test::wait_for_robots(dir, kRobots); }
 
-/// Waits for every robot's done.json; the keyframes they sent, or -1.
-long wait_for_robots(const std::string& dir) {
-  const bool done = wait_until([&] {
-    for (int r = 0; r < kRobots; ++r)
-      if (read_file(dir + "/robot" + std::to_string(r) + "/done.json").empty()) return false;
-    return true;
-  }, 150s);
-  if (!done) return -1;
-  long sent = 0;
-  for (int r = 0; r < kRobots; ++r)
-    sent += nlohmann::json::parse(read_file(dir + "/robot" + std::to_string(r) + "/done.json"))["keyframes_sent"].get<long>();
-  return sent;
-}
-
-/// Lines of the server's keyframe journal (one per keyframe taken).
-long journal_lines(const std::string& dir) {
-  const std::string j = read_file(dir + "/server/keyframes.csv");
-  return std::max(0L, static_cast<long>(std::count(j.begin(), j.end(), '\n')) - 1);
-}
-
-/// central_server and kRobots robot_node processes on the dataset, in a fresh domain; `extra`
-/// arguments go to the server (`server_extra`) and to every robot (`robot_extra`).
-struct Swarm {
-  std::unique_ptr<Process> server;
-  std::vector<std::unique_ptr<Process>> robots;
-
+/// The swarm of kRobots robots.
+struct Swarm : colrio::test::Swarm {
   Swarm(const std::string& dir, const std::string& dataset, const std::vector<std::string>& server_extra = {},
-        const std::vector<std::string>& robot_extra = {}) {
-    const std::string domain = std::to_string(colrio::test::random_domain());
-    std::vector<std::string> args{CENTRAL_SERVER, "--domain", domain, "--out", dir + "/server", "--dataset", dataset};
-    args.insert(args.end(), server_extra.begin(), server_extra.end());
-    server = std::make_unique<Process>(args, dir + "/server.log");
-    for (int r = 0; r < kRobots; ++r) {
-      const std::string name = "/robot" + std::to_string(r);
-      args = {ROBOT_NODE, "--robot-id", std::to_string(r), "--domain", domain, "--dataset", dataset, "--out", dir + name};
-      args.insert(args.end(), robot_extra.begin(), robot_extra.end());
-      robots.push_back(std::make_unique<Process>(args, dir + name + ".log"));
-    }
-  }
-
-  /// SIGTERM to the server, then to the robots; each must exit with 0.
-  void stop(const std::string& dir) {
-    server->signal(SIGTERM);
-    int code = -1;
-    ASSERT_TRUE(server->wait(60s, &code));
-    EXPECT_EQ(code, 0) << read_file(dir + "/server.log");
-    for (auto& r : robots) r->signal(SIGTERM);
-    for (int r = 0; r < kRobots; ++r) {
-      ASSERT_TRUE(robots[r]->wait(20s, &code));
-      EXPECT_EQ(code, 0) << read_file(dir + "/robot" + std::to_string(r) + ".log");
-    }
-  }
+        const std::vector<std::string>& robot_extra = {})
+      : colrio::test::Swarm(dir, dataset, kRobots, server_extra, robot_extra) {}
 };
 
 }  // namespace
@@ -117,8 +66,7 @@ TEST(DatasetMission, RobotsPublishKeyframesThatTrackTheTruth) {
   }
   // Every keyframe reaches the server.
   ASSERT_TRUE(wait_until([&] { return journal_lines(dir) >= sent; }, 30s)) << read_file(dir + "/server.log");
-  swarm.stop(dir);
-  if (HasFatalFailure()) return;
+  ASSERT_EQ(swarm.stop(dir), "");
 
   const auto summary = nlohmann::json::parse(read_file(dir + "/server/summary.json"));
   EXPECT_EQ(summary["keyframes"].get<long>(), sent);
@@ -136,6 +84,21 @@ TEST(DatasetMission, RobotsPublishKeyframesThatTrackTheTruth) {
                                     dir + "/keyframes_" + std::to_string(r) + ".json");
     ASSERT_FALSE(kf.empty()) << "colrio_eval failed on robot " << r << " keyframes";
     EXPECT_LT(nlohmann::json::parse(kf)["rmse"].get<double>(), 0.15) << "robot " << r << " keyframes on the server";
+  }
+  // Each robot in the world frame published its live world pose: at the server's last keyframe of
+  // it, the pose the robot published then agrees with the server's final estimate of that keyframe.
+  for (int r = 0; r < kRobots; ++r) {
+    if (!summary["robots"][std::to_string(r)]["aligned"].get<bool>()) continue;
+    const auto live = colrio::test::read_tum_positions(dir + "/robot" + std::to_string(r) + "/world.tum");
+    const auto server = colrio::test::read_tum_positions(dir + "/server/robot_" + std::to_string(r) + ".tum");
+    ASSERT_FALSE(live.empty()) << "robot " << r << " published no aligned world pose";
+    ASSERT_FALSE(server.empty());
+    const auto& last = server.back();
+    const auto at = std::find_if(live.begin(), live.end(), [&](const auto& p) { return std::abs(p.t - last.t) < 1e-6; });
+    ASSERT_NE(at, live.end()) << "robot " << r << ": no live pose at the last keyframe, t " << last.t;
+    const double gap = std::hypot(at->x - last.x, at->y - last.y, at->z - last.z);
+    std::printf("robot %d: live world pose at its last keyframe %.3f m from the server's final estimate\n", r, gap);
+    EXPECT_LT(gap, 0.05) << "robot " << r;
   }
   // The noise the graph states is the noise its factors have: the odometry's normalised error
   // against truth is below 1 (not overconfident) and not far below (an odometry stated several
@@ -181,7 +144,7 @@ TEST(DatasetMission, OnLossyLinksKeyframesArriveWhileTheRobotsReplay) {
   const double median_ms = transit[transit.size() / 2];
   std::printf("lossy links: %ld keyframes, transit median %.0f ms, max %.0f ms\n", sent, median_ms, transit.back());
   EXPECT_LT(median_ms, 5000.0) << "keyframes waited behind lost fragments";
-  swarm.stop(dir);
+  EXPECT_EQ(swarm.stop(dir), "");
 }
 
 // robot_node --bag on bad input: a truncated bag, a robot the setup does not know, a setup whose

@@ -4,18 +4,16 @@
 // which fed the same input in the same order. Bad journals and flag combinations end clearly.
 #include <gtest/gtest.h>
 
-#include <algorithm>
-#include <csignal>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
-#include <memory>
 #include <string>
 #include <vector>
 
 #include <nlohmann/json.hpp>
 
+#include "mission.hpp"
 #include "process.hpp"
 
 using namespace std::chrono_literals;
@@ -59,43 +57,15 @@ class Replay : public ::testing::Test {
   void SetUp() override { ASSERT_TRUE(failure_.empty()) << failure_; }
 
   static std::string run_mission() {
-    const std::string dataset = dir_ + "/ugv3_campus";
-    Process sim({COLRIO_SIM, "--scenario", COLRIO_SOURCE_DIR "/deploy/scenarios/ugv3_campus.yaml", "--out", dataset,
-                 "--duration", std::to_string(kSeconds), "--quiet"},
-                dir_ + "/sim.log");
-    int code = -1;
-    if (!sim.wait(120s, &code) || code != 0) return "colrio_sim failed: " + read_file(dir_ + "/sim.log");
-
-    const std::string domain = std::to_string(colrio::test::random_domain());
-    Process server({CENTRAL_SERVER, "--domain", domain, "--out", live(), "--dataset", dataset}, dir_ + "/server.log");
-    std::vector<std::unique_ptr<Process>> robots;
-    for (int r = 0; r < kRobots; ++r) {
-      const std::string name = dir_ + "/robot" + std::to_string(r);
-      robots.push_back(std::make_unique<Process>(
-          std::vector<std::string>{ROBOT_NODE, "--robot-id", std::to_string(r), "--domain", domain, "--dataset",
-                                   dataset, "--out", name},
-          name + ".log"));
-    }
-    const bool done = wait_until([&] {
-      sent_ = 0;
-      for (int r = 0; r < kRobots; ++r) {
-        const std::string json = read_file(dir_ + "/robot" + std::to_string(r) + "/done.json");
-        if (json.empty()) return false;
-        sent_ += nlohmann::json::parse(json)["keyframes_sent"].get<long>();
-      }
-      return true;
-    }, 120s);
-    if (!done) return "the robots did not finish: " + read_file(dir_ + "/robot0.log");
-    const bool taken = wait_until([&] {
-      const std::string log = read_file(live() + "/keyframes.csv");
-      return static_cast<long>(std::count(log.begin(), log.end(), '\n')) - 1 >= sent_;
-    }, 30s);
-    if (!taken) return "the server did not take every keyframe: " + read_file(dir_ + "/server.log");
-    server.signal(SIGTERM);
-    if (!server.wait(60s, &code) || code != 0) return "the server did not stop cleanly: " + read_file(dir_ + "/server.log");
-    for (auto& r : robots) r->signal(SIGTERM);
-    for (auto& r : robots) r->wait(20s);
-    return "";
+    const std::string dataset = colrio::test::simulate_campus(dir_, kSeconds);
+    if (dataset.empty()) return "colrio_sim failed: " + read_file(dir_ + "/sim.log");
+    // The live server writes to dir_/server, live().
+    colrio::test::Swarm swarm(dir_, dataset, kRobots);
+    sent_ = colrio::test::wait_for_robots(dir_, kRobots);
+    if (sent_ < 0) return "the robots did not finish: " + read_file(dir_ + "/robot0.log");
+    if (!wait_until([&] { return colrio::test::journal_lines(dir_) >= sent_; }, 30s))
+      return "the server did not take every keyframe: " + read_file(dir_ + "/server.log");
+    return swarm.stop(dir_);
   }
 
   static std::string live() { return dir_ + "/server"; }

@@ -245,7 +245,6 @@ std::vector<TrajectoryEstimate> SwarmMapper::estimates() const {
     e.indices = t->indices;
     e.stamps = t->stamps;
     for (std::size_t i = 0; i < t->indices.size(); ++i) e.world_T_body.push_back(graph_.pose(t->key_at(i)));
-    if (!t->indices.empty()) e.world_T_odom = e.world_T_body.back() * t->odom.back().inverse();
     out.push_back(std::move(e));
   }
   return out;

@@ -46,6 +46,12 @@ TEST(QosProfiles, EveryEndpointProfileLoads) {
   EXPECT_EQ(writer_qos(publisher, profile::kStatusWriter).reliability().kind, fdds::BEST_EFFORT_RELIABILITY_QOS);
   EXPECT_EQ(reader_qos(subscriber, profile::kStatusReader).reliability().kind, fdds::BEST_EFFORT_RELIABILITY_QOS);
 
+  const auto world_pose_writer = writer_qos(publisher, profile::kWorldPoseWriter);
+  EXPECT_EQ(world_pose_writer.reliability().kind, fdds::BEST_EFFORT_RELIABILITY_QOS);
+  EXPECT_EQ(world_pose_writer.history().depth, 1);
+  EXPECT_EQ(world_pose_writer.durability().kind, fdds::VOLATILE_DURABILITY_QOS);
+  EXPECT_EQ(reader_qos(subscriber, profile::kWorldPoseReader).history().depth, 1);
+
   participant()->delete_publisher(publisher);
   participant()->delete_subscriber(subscriber);
 }

@@ -12,6 +12,10 @@
 
 namespace colrio::qos {
 
+/// A session id for a process start: random, never 0. A robot's tells its keyframes of this run
+/// from an earlier run's; the server's tells its corrections from a restarted server's.
+std::uint32_t new_session_id();
+
 msgs::NodeStatus make_node_status(std::uint16_t node_id, std::uint32_t session_id, ProcessStats& process,
                                   const Traffic& traffic);
 

@@ -32,14 +32,18 @@ inline constexpr const char* kCorrectionWriter = "colrio.correction.writer";
 inline constexpr const char* kCorrectionReader = "colrio.correction.reader";
 inline constexpr const char* kStatusWriter = "colrio.status.writer";
 inline constexpr const char* kStatusReader = "colrio.status.reader";
+inline constexpr const char* kWorldPoseWriter = "colrio.world_pose.writer";
+inline constexpr const char* kWorldPoseReader = "colrio.world_pose.reader";
 }  // namespace profile
 
-/// Topic names. Corrections use one topic per robot so that each robot receives only its own.
+/// Topic names. Corrections use one topic per robot so that each robot receives only its own; each
+/// robot publishes its live world pose on a topic of its own.
 namespace topic {
 inline constexpr const char* kKeyframe = "colrio/keyframe";
 inline constexpr const char* kRange = "colrio/range";
 inline constexpr const char* kStatus = "colrio/status";
 std::string correction(std::uint16_t robot_id);
+std::string world_pose(std::uint16_t robot_id);
 }  // namespace topic
 
 /// How a process joins the DDS network.

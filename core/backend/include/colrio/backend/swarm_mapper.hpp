@@ -49,7 +49,6 @@ struct TrajectoryEstimate {
   std::uint16_t robot = 0;
   std::uint32_t session = 0;
   bool aligned = false;  ///< in the world frame (else poses are in its own odometry frame)
-  Eigen::Isometry3d world_T_odom = Eigen::Isometry3d::Identity();  ///< newest keyframe's correction
   std::vector<std::uint32_t> indices;
   std::vector<double> stamps;
   std::vector<Eigen::Isometry3d> world_T_body;

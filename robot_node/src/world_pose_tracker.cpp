@@ -1,0 +1,69 @@
+#include "world_pose_tracker.hpp"
+
+#include <algorithm>
+
+namespace colrio::robot {
+
+WorldPoseTracker::WorldPoseTracker(double jump_threshold_m, std::size_t remembered_keyframes)
+    : jump_threshold_m_(jump_threshold_m), remembered_(std::max<std::size_t>(1, remembered_keyframes)) {}
+
+void WorldPoseTracker::add_keyframe(std::uint64_t index, const Eigen::Isometry3d& odom_T_body) {
+  keyframes_.emplace_back(index, odom_T_body);
+  while (keyframes_.size() > remembered_) keyframes_.pop_front();
+}
+
+WorldPoseTracker::Result WorldPoseTracker::apply(const WorldCorrection& c) {
+  if (any_correction_ && c.server_session == server_session_ && c.version <= version_) return Result::stale;
+  if (!c.aligned) {
+    const bool left = aligned_ && c.server_session == server_session_;
+    take(c);
+    if (!left) return Result::not_aligned;
+    aligned_ = false;
+    world_T_odom_ = Eigen::Isometry3d::Identity();
+    return Result::left_world;
+  }
+  const auto it = std::lower_bound(keyframes_.begin(), keyframes_.end(), c.keyframe_index,
+                                   [](const auto& kf, std::uint64_t index) { return kf.first < index; });
+  if (it == keyframes_.end() || it->first != c.keyframe_index) return Result::unknown_keyframe;
+  take(c);
+  if (!aligned_) ++entries_;
+  aligned_ = true;
+  world_T_odom_ = c.world_T_body * it->second.inverse();
+  return Result::applied;
+}
+
+void WorldPoseTracker::take(const WorldCorrection& c) {
+  any_correction_ = true;
+  server_session_ = c.server_session;
+  version_ = c.version;
+}
+
+WorldPose WorldPoseTracker::at(double t, const Eigen::Isometry3d& odom_T_body, const Eigen::Vector3d& odom_velocity) {
+  // A jump is a move of the live pose within one world frame; entering a world changes frames.
+  if (aligned_ && published_aligned_ && entries_ == published_entries_) {
+    const double moved =
+        ((world_T_odom_ * odom_T_body).translation() - (published_world_T_odom_ * odom_T_body).translation()).norm();
+    if (moved > jump_threshold_m_) {
+      ++jumps_;
+      last_jump_m_ = moved;
+      max_jump_m_ = std::max(max_jump_m_, moved);
+    }
+  }
+  published_aligned_ = aligned_;
+  published_entries_ = entries_;
+  published_world_T_odom_ = world_T_odom_;
+
+  WorldPose p;
+  p.t = t;
+  p.aligned = aligned_;
+  p.world_T_body = world_T_odom_ * odom_T_body;
+  p.velocity = world_T_odom_.linear() * odom_velocity;
+  p.correction_version = version_;
+  p.world_entries = entries_;
+  p.jumps = jumps_;
+  p.last_jump_m = last_jump_m_;
+  p.max_jump_m = max_jump_m_;
+  return p;
+}
+
+}  // namespace colrio::robot

@@ -1,0 +1,42 @@
+#pragma once
+// A short simulated mission for integration tests: a ugv3_campus slice simulated by colrio_sim,
+// and central_server with robot_node processes on it over DDS in a fresh domain.
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "process.hpp"
+
+namespace colrio::test {
+
+/// The first `seconds` of ugv3_campus simulated into dir/ugv3_campus; empty on failure (the log
+/// is dir/sim.log).
+std::string simulate_campus(const std::string& dir, double seconds);
+
+/// Waits for done.json of robots 0..robots-1 under dir/robotN; the keyframes they sent, or -1.
+long wait_for_robots(const std::string& dir, int robots);
+
+/// Lines of the server's keyframe journal dir/server/keyframes.csv (one per keyframe taken).
+long journal_lines(const std::string& dir);
+
+/// Stamp and position of every pose of a TUM file, in file order (empty when it is missing).
+struct TumPosition {
+  double t, x, y, z;
+};
+std::vector<TumPosition> read_tum_positions(const std::string& path);
+
+/// central_server (out dir/server) and `robots` robot_node processes (out dir/robotN) on the
+/// dataset, in a fresh domain; `server_extra` and `robot_extra` are appended to their arguments.
+struct Swarm {
+  std::unique_ptr<Process> server;
+  std::vector<std::unique_ptr<Process>> robots;
+
+  Swarm(const std::string& dir, const std::string& dataset, int robots, const std::vector<std::string>& server_extra = {},
+        const std::vector<std::string>& robot_extra = {});
+
+  /// SIGTERM to the server, then to the robots; empty when each exited with 0, else what failed
+  /// with its log.
+  std::string stop(const std::string& dir);
+};
+
+}  // namespace colrio::test
