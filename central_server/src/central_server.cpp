@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <filesystem>
+#include <fstream>
 #include <iomanip>
 
 #include <nlohmann/json.hpp>
@@ -20,6 +21,21 @@ namespace colrio::server {
 namespace dds = eprosima::fastdds::dds;
 using namespace std::chrono_literals;
 
+namespace {
+// The world robot a run before wrote (record_world_root); nullopt without one, or unreadable.
+std::optional<std::pair<std::uint16_t, std::uint32_t>> read_world_root(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) return std::nullopt;
+  try {
+    const nlohmann::json j = nlohmann::json::parse(in);
+    return std::make_pair(j.at("robot").get<std::uint16_t>(), j.at("session").get<std::uint32_t>());
+  } catch (const std::exception& e) {
+    spdlog::warn("'{}' is not a world robot ({}); the first robot to send becomes the world", path, e.what());
+    return std::nullopt;
+  }
+}
+}  // namespace
+
 CentralServer::CentralServer(ServerConfig config)
     : config_(std::move(config)), session_id_(qos::new_session_id()), settings_(mapper_settings(config_)) {
   feed_ = std::make_unique<BackendFeed>(settings_);
@@ -34,6 +50,10 @@ CentralServer::CentralServer(ServerConfig config)
   nodes_csv_ << "server_uptime_s,node_id,session_id,node_uptime_s,cpu_percent,rss_bytes,topic,bytes_sent,"
                 "samples_sent,bytes_received,samples_received\n";
   backend_journal_ = std::make_unique<JournalWriter>(config_.out_dir, settings_);
+  awaited_root_ = read_world_root(config_.out_dir + "/world_root.json");
+  if (awaited_root_)
+    spdlog::info("restarted: the world robot was robot {} (session {}); waiting up to {} s for it", awaited_root_->first,
+                 awaited_root_->second, config_.restart_root_wait_s);
 
   participant_ = qos::create_participant(config_.dds);
   publisher_ = participant_->create_publisher(dds::PUBLISHER_QOS_DEFAULT);
@@ -146,17 +166,73 @@ void CentralServer::push_input(BackendInput input) {
 }
 
 void CentralServer::backend_worker() {
-  std::deque<BackendInput> taken;
+  std::deque<BackendInput> taken, held;
+  auto hold_deadline = std::chrono::steady_clock::time_point::max();
   for (;;) {
+    bool stopping = false;
     {
       std::unique_lock<std::mutex> lock(backend_mutex_);
       input_ready_.wait_for(lock, 100ms, [this] { return !input_.empty() || backend_stop_; });
-      if (input_.empty() && backend_stop_) return;
+      stopping = input_.empty() && backend_stop_;
+      if (stopping && held.empty()) return;
       taken.swap(input_);
+    }
+    if (awaited_root_) {
+      if (held.empty() && !taken.empty())
+        hold_deadline = std::chrono::steady_clock::now() +
+                        std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                            std::chrono::duration<double>(config_.restart_root_wait_s));
+      for (auto& input : taken) held.push_back(std::move(input));
+      taken.clear();
+      if (!feed_world_root_first(held, stopping || std::chrono::steady_clock::now() >= hold_deadline)) continue;
     }
     for (auto& input : taken) feed(input);
     taken.clear();
   }
+}
+
+bool CentralServer::feed_world_root_first(std::deque<BackendInput>& held, bool give_up) {
+  const auto root = std::find_if(held.begin(), held.end(), [this](const BackendInput& input) {
+    const auto* kf = std::get_if<AcceptedKeyframe>(&input);
+    return kf && kf->message.robot_id() == awaited_root_->first && kf->message.session_id() == awaited_root_->second;
+  });
+  // The world robot restarted too (another session of it): it will not come back as it was.
+  const bool restarted = std::any_of(held.begin(), held.end(), [this](const BackendInput& input) {
+    const auto* kf = std::get_if<AcceptedKeyframe>(&input);
+    return kf && kf->message.robot_id() == awaited_root_->first && kf->message.session_id() != awaited_root_->second;
+  });
+  if (root == held.end() && !give_up && !restarted) return false;
+  if (root != held.end()) {
+    spdlog::info("restarted: robot {} is the world robot again", awaited_root_->first);
+    feed(*root);
+    held.erase(root);
+  } else {
+    spdlog::warn("restarted: robot {} (session {}) {}; the world frame is new", awaited_root_->first,
+                 awaited_root_->second,
+                 restarted ? "restarted too" : "did not come within " + std::to_string(config_.restart_root_wait_s) + " s");
+  }
+  awaited_root_.reset();
+  for (auto& input : held) feed(input);
+  held.clear();
+  return true;
+}
+
+void CentralServer::record_world_root() {
+  const auto root = feed_->mapper().world_root();
+  if (!root || root == recorded_root_) return;
+  const std::string path = config_.out_dir + "/world_root.json";
+  {
+    std::ofstream out(path + ".tmp");
+    out << nlohmann::json{{"robot", root->first}, {"session", root->second}}.dump() << '\n';
+    if (!out) {
+      spdlog::warn("cannot write '{}'", path);
+      return;
+    }
+  }
+  std::error_code error;
+  std::filesystem::rename(path + ".tmp", path, error);
+  if (error) spdlog::warn("cannot write '{}': {}", path, error.message());
+  else recorded_root_ = root;
 }
 
 void CentralServer::feed(BackendInput& input) {
@@ -171,6 +247,7 @@ void CentralServer::feed(BackendInput& input) {
   if (!feed_->update_due()) return;
   backend_journal_->update_marker();
   feed_->update();
+  record_world_root();
   auto estimates = feed_->mapper().estimates();
   std::lock_guard<std::mutex> lock(backend_mutex_);
   estimates_ = std::move(estimates);

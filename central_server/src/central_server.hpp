@@ -12,6 +12,7 @@
 #include <fstream>
 #include <map>
 #include <memory>
+#include <optional>
 #include <mutex>
 #include <thread>
 #include <variant>
@@ -76,6 +77,11 @@ class CentralServer {
   /// Journals one input, feeds it, and updates the mapper when an update is due (journalling the
   /// marker first, so a journal of a crash ends with what caused it); new estimates go to the corrections.
   void feed(BackendInput& input);
+  /// While a restarted server awaits the last run's world robot: feeds `held` once a keyframe of it
+  /// is there (that one first, then the rest in order), or in order when `give_up`; true then.
+  bool feed_world_root_first(std::deque<BackendInput>& held, bool give_up);
+  /// world_root.json in the output directory, when the mapper's world robot changed.
+  void record_world_root();
   void handle_liveliness_events();
   void publish_corrections();
   void publish_status();
@@ -111,6 +117,9 @@ class CentralServer {
   MapperSettings settings_;
   std::unique_ptr<BackendFeed> feed_;
   std::unique_ptr<JournalWriter> backend_journal_;
+  // The world robot (robot, session) of the run before, from world_root.json, until it is fed;
+  // and the one last written.
+  std::optional<std::pair<std::uint16_t, std::uint32_t>> awaited_root_, recorded_root_;
 
   mutable std::mutex state_mutex_;  // guards everything below
   KeyframeStore store_;

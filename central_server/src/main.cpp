@@ -81,8 +81,11 @@ int main(int argc, char** argv) {
                "publishes one correction topic per robot, and on shutdown (SIGINT/SIGTERM) writes\n"
                "robot_<id>.tum trajectories (world frame), graph.g2o, ranges.csv, map.pcd and summary.json;\n"
                "keyframes.csv, status.csv, nodes.csv (every robot's reported traffic) and\n"
-               "backend_journal.bin (the back end's input, for --replay) as it runs. The back end updates\n"
-               "after every K keyframes it takes in (K = robots so far x backend.update_keyframes_per_robot).\n"
+               "backend_journal.bin (the back end's input, for --replay) and world_root.json (the robot whose\n"
+               "frame is the world) as it runs. The back end updates after every K keyframes it takes in\n"
+               "(K = robots so far x backend.update_keyframes_per_robot). Restarted on an output directory\n"
+               "with world_root.json, it waits up to backend.restart_root_wait_s for that robot's keyframes\n"
+               "so the world frame stays the same.\n"
                "\n"
                "central_server --replay DIR --out OUT reruns the back end on DIR/backend_journal.bin\n"
                "without DDS: the tool a developer uses to bisect a mission."};

@@ -16,6 +16,8 @@ backend:
                                     # about once per keyframe period of each robot (a keyframe per
                                     # metre), the cadence the mapper's solve budget is set for
   map_voxel_m: 0.2                  # resolution of the merged map written on shutdown
+  restart_root_wait_s: 10           # restarted (world_root.json in out_dir): wait this long for the
+                                    # last run's world robot, so the world frame stays the same
   # dataset: /path/to/dataset       # its dataset.yaml gives the antenna lever arms
   # setup: deploy/datasets/s3e.yaml # or, for a recorded bag, its setup file does (not both)
   # uwb_min_quality: 0.6            # ranges below are dropped as likely NLOS; for another radio,

@@ -302,6 +302,7 @@ void RobotNode::publish_generated(const std::atomic<bool>& stop) {
       std::this_thread::sleep_for(std::min<std::chrono::steady_clock::duration>(50ms, next - now));
   }
   spdlog::info("robot {}: published {} keyframes", config_.robot_id, keyframes_sent_.load());
+  if (!config_.out_dir.empty()) io::write_tum(config_.out_dir + "/world.tum", world_trajectory_);
 }
 
 void RobotNode::publish_keyframe(const odometry::OdometryFrame& frame) {

@@ -2,7 +2,9 @@
 // test in its own random DDS domain and temporary directory.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <csignal>
+#include <filesystem>
 #include <thread>
 #include <algorithm>
 #include <map>
@@ -14,6 +16,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "mission.hpp"
 #include "process.hpp"
 
 using namespace std::chrono_literals;
@@ -182,24 +185,39 @@ TEST_F(Mission, EveryKeyframeArrivesOnceInOrder) {
 
 // 2. The server is killed with SIGKILL midway and restarted: the new server ends with every
 // keyframe of every robot, handed over by the robots' transient-local history.
-TEST_F(Mission, ServerRestartRecoversEveryKeyframe) {
-  auto first = start_server("first");
+TEST_F(Mission, ServerRestartRecoversEveryKeyframeAndKeepsTheWorldRobot) {
+  auto first = start_server("server");
   std::vector<std::unique_ptr<Process>> robots;
   for (int r = 0; r < 3; ++r) robots.push_back(start_robot(r));
-  ASSERT_TRUE(wait_until([&] { return read_journal(journal("first")).lines >= 60; }, 60s)) << log("first");
+  const std::string world_root = dir_ + "/server/world_root.json";
+  ASSERT_TRUE(wait_until([&] { return read_journal(journal("server")).lines >= 60 && !read_file(world_root).empty(); }, 60s))
+      << log("server");
   first->signal(SIGKILL);
   ASSERT_TRUE(first->wait(10s));
-  const std::size_t before = read_journal(journal("first")).lines;
+  const std::size_t before = read_journal(journal("server")).lines;
   EXPECT_LT(before, 3u * kKeyframes) << "the kill came too late to test anything";
+  const auto root = nlohmann::json::parse(read_file(world_root));
+  std::filesystem::copy_file(dir_ + "/server.log", dir_ + "/killed.log");
 
-  auto second = start_server("second");
-  ASSERT_TRUE(wait_until([&] { return read_journal(journal("second")).lines >= 3 * kKeyframes; }, 90s))
-      << read_journal(journal("second")).lines << " keyframes\n" << log("second");
+  // Restarted on the same output directory: the robots' writers hand every keyframe again, in
+  // whatever order they come, and the world robot of the run before is the world again.
+  auto second = start_server("server");
+  ASSERT_TRUE(wait_until([&] { return read_journal(journal("server")).lines >= 3 * kKeyframes; }, 90s))
+      << read_journal(journal("server")).lines << " keyframes\n" << log("server");
   std::this_thread::sleep_for(1s);
-  stop_server(*second, "second");
-  const Journal j = read_journal(journal("second"));
+  stop_server(*second, "server");
+  const Journal j = read_journal(journal("server"));
   EXPECT_EQ(j.lines, 3u * kKeyframes);
   expect_every_keyframe_once_in_order(j, 3, kKeyframes);
+  EXPECT_NE(log("server").find("is the world robot again"), std::string::npos) << log("server");
+  EXPECT_EQ(nlohmann::json::parse(read_file(world_root)), root) << log("server");
+  // So the world robot's live world pose went on in one frame through the restart: each step is
+  // the generator's 1 m, none a jump (above 0.2 m more).
+  const auto live = colrio::test::read_tum_positions(dir_ + "/robot" + std::to_string(root["robot"].get<int>()) + "/world.tum");
+  ASSERT_GT(live.size(), kKeyframes / 2);
+  for (std::size_t i = 1; i < live.size(); ++i)
+    EXPECT_LT(std::hypot(live[i].x - live[i - 1].x, live[i].y - live[i - 1].y, live[i].z - live[i - 1].z), 1.0 + 0.2)
+        << "live world pose " << i;
 }
 
 // 3. A robot is killed: the server reports it gone within its liveliness lease; restarted, it is

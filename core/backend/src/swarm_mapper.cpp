@@ -182,6 +182,7 @@ bool SwarmMapper::apply(const AlignmentDecision& d, Trajectory& joining, MapperU
     for (auto& t : book_) t->aligned = false;
     Trajectory& root = book_[d.new_root->id];
     root.aligned = root.joined_this_update = true;
+    world_root_ = root.id;
     update.newly_aligned.push_back(root.robot);
     ++counters_.world_moves;
   }
@@ -233,6 +234,11 @@ void SwarmMapper::solve(MapperUpdate& update, bool poses_moved) {
   update.solve_ms = ms_since(t0);
   ++counters_.solves;
   graph_changed_ = poses_moved_ = false;
+}
+
+std::optional<std::pair<std::uint16_t, std::uint32_t>> SwarmMapper::world_root() const {
+  if (world_root_ >= book_.size()) return std::nullopt;
+  return std::make_pair(book_[world_root_].robot, book_[world_root_].session);
 }
 
 std::vector<TrajectoryEstimate> SwarmMapper::estimates() const {

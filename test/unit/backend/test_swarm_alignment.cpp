@@ -153,10 +153,12 @@ TEST(SwarmMapperAlignment, TwoRobotsThatShareAFrameTakeTheWorldFromALoneFirstRob
     k.odom_T_body.translation() = Eigen::Vector3d(i, 0.0, 0.0);
     m.add_keyframe(k);
   }
+  EXPECT_EQ(m.world_root(), std::make_pair(std::uint16_t(5), std::uint32_t(1)));
   s.add_keyframes(m);
   for (const int i : {5, 12, 28, 36}) m.add_loop(s.loop(i, s.offset));
   m.update();
   EXPECT_EQ(m.counters().world_moves, 1u) << m.counters().last_alignment;
+  EXPECT_EQ(m.world_root(), std::make_pair(std::uint16_t(0), std::uint32_t(1)));  // what a restarted server waits for
   for (const auto& e : m.estimates()) {
     EXPECT_EQ(e.aligned, e.robot != 5) << "robot " << e.robot;
     if (e.robot == 1) {  // in robot 0's odometry frame, the world now

@@ -24,6 +24,7 @@
 // share a frame while it is still alone.
 #include <cstdint>
 #include <map>
+#include <optional>
 #include <string>
 #include <utility>
 #include <vector>
@@ -75,6 +76,9 @@ class SwarmMapper {
   MapperUpdate finish();
 
   std::vector<TrajectoryEstimate> estimates() const;
+  /// The (robot, session) whose odometry frame is the world: the first trajectory opened, or the
+  /// one the world moved to (frame_alignment.hpp, new_root); nullopt before any keyframe.
+  std::optional<std::pair<std::uint16_t, std::uint32_t>> world_root() const;
   const MapperCounters& counters() const { return counters_; }
   /// The estimated range bias of each robot pair (lower id first) that has range factors.
   std::map<std::pair<std::uint16_t, std::uint16_t>, double> range_biases() const;
@@ -99,6 +103,7 @@ class SwarmMapper {
   SwarmMapperConfig config_;  // first: the pieces below keep a reference to it
   PoseGraph graph_;
   TrajectoryBook book_;
+  std::size_t world_root_ = 0;  // the trajectory whose odometry frame is the world
   LoopCloser loops_;
   RangeIntake ranges_;
   NoiseCalibration calibration_;
