@@ -176,17 +176,20 @@ def online_world_error(truth, live, alignment):
     return ((sse / n) ** 0.5 if n else None), n
 
 
-def correction_figures(path):
-    """From a robot's corrections.csv: the latencies (ms) of the corrections it applied, keyframe
-    written to correction applied, ascending; and how many it refused or ignored, by reason."""
-    latencies, others = [], {}
-    with open(path) as f:
+def correction_figures(corrections, latency):
+    """From a robot's corrections.csv and correction_latency.csv: the latencies (ms) of its
+    keyframes, each from its write to the first correction including it, ascending; the corrections
+    it applied; and how many it refused or ignored, by reason."""
+    applied, others = 0, {}
+    with open(corrections) as f:
         for row in csv.DictReader(f):
-            if row["result"] == "applied" and float(row["latency_ms"]) >= 0:
-                latencies.append(float(row["latency_ms"]))
-            elif row["result"] != "applied":
+            if row["result"] == "applied":
+                applied += 1
+            else:
                 others[row["result"]] = others.get(row["result"], 0) + 1
-    return sorted(latencies), others
+    with open(latency) as f:
+        latencies = sorted(float(row["latency_ms"]) for row in csv.DictReader(f))
+    return latencies, applied, others
 
 
 def start_to_end_error(truth, estimate, what):
@@ -310,8 +313,9 @@ def write_mission_report(args, tmp):
         online_rmse, online_n = (online_world_error(read_tum(truth(robot_ids)[f"robot_{r}.tum"]), final_world,
                                                     swarm["joint_alignment"])
                                  if final_world and "joint_alignment" in swarm else (None, 0))
-        latencies, ignored = (correction_figures(os.path.join(run, f"robot{r}", "corrections.csv"))
-                              if os.path.exists(world_file) else ([], {}))
+        latencies, applied, ignored = (correction_figures(os.path.join(run, f"robot{r}", "corrections.csv"),
+                                                          os.path.join(run, f"robot{r}", "correction_latency.csv"))
+                                       if os.path.exists(world_file) else ([], 0, {}))
         robots.append({
             "robot": r,
             "ate_rmse_m": joint_entry.get("rmse"),
@@ -324,7 +328,7 @@ def write_mission_report(args, tmp):
             "world_entries": len(entries),
             "correction_latency_ms_median": percentile(latencies, 0.5),
             "correction_latency_ms_p95": percentile(latencies, 0.95),
-            "corrections_applied": len(latencies),
+            "corrections_applied": applied,
             "corrections_not_applied": ignored,
             "world_pose_jumps": done.get("world_pose_jumps"),
             "world_pose_jump_max_m": done.get("world_pose_max_jump_m"),

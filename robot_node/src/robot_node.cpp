@@ -54,7 +54,9 @@ RobotNode::RobotNode(RobotConfig config)
     std::filesystem::create_directories(config_.out_dir);
     corrections_csv_.open(config_.out_dir + "/corrections.csv");
     if (!corrections_csv_) throw std::runtime_error("cannot write to output directory '" + config_.out_dir + "'");
-    corrections_csv_ << "robot_id,session_id,version,aligned,keyframe_index,result,latency_ms\n";
+    corrections_csv_ << "robot_id,session_id,version,aligned,keyframe_index,result\n";
+    latency_csv_.open(config_.out_dir + "/correction_latency.csv");
+    latency_csv_ << "keyframe_index,latency_ms\n";
   }
   if (config_.source == "dataset") {
     dataset_ = std::make_unique<io::DatasetReader>(config_.dataset.dir);
@@ -126,7 +128,6 @@ void RobotNode::correction_worker() {
     ++corrections_received_;
     std::lock_guard<std::mutex> lock(correction_mutex_);
     const char* result = "applied";
-    double latency_ms = -1.0;
     if (c.robot_id() != config_.robot_id) {
       ++foreign_corrections_;
       result = "other_robot";
@@ -150,7 +151,7 @@ void RobotNode::correction_worker() {
       w.keyframe_index = c.keyframe_index();
       w.world_T_body = msgs::to_eigen(c.world_T_body());
       switch (world_pose_.apply(w)) {
-        case WorldPoseTracker::Result::applied: latency_ms = correction_latency_ms(c.keyframe_index()); break;
+        case WorldPoseTracker::Result::applied: record_latency(c.keyframe_index()); break;
         case WorldPoseTracker::Result::not_aligned: result = "not_aligned"; break;
         case WorldPoseTracker::Result::left_world:
           result = "left_world";
@@ -169,17 +170,27 @@ void RobotNode::correction_worker() {
     }
     if (corrections_csv_.is_open()) {  // every correction received, also one that is not ours
       corrections_csv_ << c.robot_id() << ',' << c.session_id() << ',' << c.version() << ',' << int(c.aligned()) << ','
-                       << c.keyframe_index() << ',' << result << ',' << std::fixed << std::setprecision(1)
-                       << latency_ms << std::defaultfloat << '\n';
+                       << c.keyframe_index() << ',' << result << '\n';
       corrections_csv_.flush();
     }
   }
 }
 
-double RobotNode::correction_latency_ms(std::uint64_t keyframe_index) const {
-  for (const auto& [index, at] : keyframe_written_at_)
-    if (index == keyframe_index) return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - at).count();
-  return -1.0;
+void RobotNode::record_latency(std::uint64_t keyframe_index) {
+  // Each keyframe once, by the first correction that includes it (the one naming it or a later
+  // one): from its write to now, both ways over the link, the server's queue and its solve. The
+  // first correction applied counts only the keyframe it names: the ones before waited for the
+  // robot to be placed in the world (time_to_align), not for a solve.
+  const auto now = std::chrono::steady_clock::now();
+  for (const auto& [index, at] : keyframe_written_at_) {
+    if (index > keyframe_index) break;
+    if (latency_recorded_through_ ? index <= *latency_recorded_through_ : index < keyframe_index) continue;
+    if (latency_csv_.is_open())
+      latency_csv_ << index << ',' << std::fixed << std::setprecision(1)
+                   << std::chrono::duration<double, std::milli>(now - at).count() << std::defaultfloat << '\n';
+  }
+  if (!latency_recorded_through_ || keyframe_index > *latency_recorded_through_) latency_recorded_through_ = keyframe_index;
+  if (latency_csv_.is_open()) latency_csv_.flush();
 }
 
 void RobotNode::keyframe_written(std::uint64_t index, const Eigen::Isometry3d& odom_T_body) {

@@ -10,6 +10,7 @@
 #include <fstream>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <thread>
 #include <utility>
 #include <vector>
@@ -66,8 +67,9 @@ class RobotNode {
   /// The live pose at an odometry frame (or a generated keyframe): published, and written to
   /// world.tum once aligned.
   void publish_world_pose(double t, const Eigen::Isometry3d& odom_T_body, const Eigen::Vector3d& odom_velocity);
-  /// Milliseconds since the keyframe was written, -1 when it is no longer remembered (lock held).
-  double correction_latency_ms(std::uint64_t keyframe_index) const;
+  /// A correction naming `keyframe_index` was applied: the latency of every keyframe up to it that
+  /// no correction included before, to correction_latency.csv (lock held).
+  void record_latency(std::uint64_t keyframe_index);
   /// A keyframe written: the tracker may be given a correction naming it.
   void keyframe_written(std::uint64_t index, const Eigen::Isometry3d& odom_T_body);
   void publish_status();
@@ -103,11 +105,12 @@ class RobotNode {
   double logged_voxel_ = 0.0;  // the keyframe cloud voxel last reported in the log
   Eigen::Isometry3d previous_keyframe_pose_ = Eigen::Isometry3d::Identity();
 
-  std::mutex correction_mutex_;  // guards the tracker, the send times and corrections.csv
+  std::mutex correction_mutex_;  // guards the tracker, the send times, corrections.csv and correction_latency.csv
   WorldPoseTracker world_pose_;
   // When each remembered keyframe was written (steady clock), for the correction latency.
   std::deque<std::pair<std::uint64_t, std::chrono::steady_clock::time_point>> keyframe_written_at_;
-  std::ofstream corrections_csv_;
+  std::ofstream corrections_csv_, latency_csv_;
+  std::optional<std::uint64_t> latency_recorded_through_;  // the newest keyframe whose latency is written
   io::Trajectory world_trajectory_;  // the aligned live poses, world.tum
   std::vector<double> world_entry_stamps_;  // the first pose of each stay in a world frame
 };

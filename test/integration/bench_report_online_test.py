@@ -39,13 +39,15 @@ gapped = truth[:20] + truth[40:]
 assert bench_report.online_world_error(gapped, [(3.05, in_world((3.05, 0, 0)), (0, 0, 0, 1))], alignment) == (None, 0)
 
 with tempfile.TemporaryDirectory() as tmp:
-    path = os.path.join(tmp, "corrections.csv")
-    with open(path, "w") as f:
-        f.write("robot_id,session_id,version,aligned,keyframe_index,result,latency_ms\n")
-        for v, (result, latency) in enumerate([("not_aligned", -1), ("applied", 900), ("applied", 300),
-                                               ("stale", -1), ("applied", 600), ("unknown_keyframe", -1)]):
-            f.write(f"3,77,{v + 1},1,{v},{result},{latency}\n")
-    latencies, others = bench_report.correction_figures(path)
-    assert latencies == [300.0, 600.0, 900.0], latencies
+    corrections, latency = os.path.join(tmp, "corrections.csv"), os.path.join(tmp, "correction_latency.csv")
+    with open(corrections, "w") as f:
+        f.write("robot_id,session_id,version,aligned,keyframe_index,result\n")
+        for v, result in enumerate(["not_aligned", "applied", "applied", "stale", "applied", "unknown_keyframe"]):
+            f.write(f"3,77,{v + 1},1,{v},{result}\n")
+    with open(latency, "w") as f:
+        f.write("keyframe_index,latency_ms\n4,900.0\n5,300.5\n6,600.0\n")
+    latencies, applied, others = bench_report.correction_figures(corrections, latency)
+    assert latencies == [300.5, 600.0, 900.0], latencies
+    assert applied == 3, applied
     assert others == {"not_aligned": 1, "stale": 1, "unknown_keyframe": 1}, others
 print("ok")
