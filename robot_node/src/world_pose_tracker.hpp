@@ -59,10 +59,6 @@ class WorldPoseTracker {
   /// the newest correction; counts a jump when a correction moved this pose since the last call.
   WorldPose at(double t, const Eigen::Isometry3d& odom_T_body, const Eigen::Vector3d& odom_velocity);
 
-  bool aligned() const { return aligned_; }
-  /// world_T_odom of the newest applied correction (identity before the first aligned one).
-  const Eigen::Isometry3d& world_T_odom() const { return world_T_odom_; }
-
  private:
   void take(const WorldCorrection& c);  // records its session and version
 
