@@ -15,7 +15,9 @@ void WorldPoseTracker::add_keyframe(std::uint64_t index, const Eigen::Isometry3d
 WorldPoseTracker::Result WorldPoseTracker::apply(const WorldCorrection& c) {
   if (any_correction_ && c.server_session == server_session_ && c.version <= version_) return Result::stale;
   if (!c.aligned) {
-    const bool left = aligned_ && c.server_session == server_session_;
+    // Only the server session that placed the robot can take it out: a restarted server says
+    // "not aligned" until it has rebuilt its world, which is the same one (world_root.json).
+    const bool left = aligned_ && c.server_session == aligned_by_session_;
     take(c);
     if (!left) return Result::not_aligned;
     aligned_ = false;
@@ -28,6 +30,7 @@ WorldPoseTracker::Result WorldPoseTracker::apply(const WorldCorrection& c) {
   take(c);
   if (!aligned_) ++entries_;
   aligned_ = true;
+  aligned_by_session_ = c.server_session;
   world_T_odom_ = c.world_T_body * it->second.inverse();
   return Result::applied;
 }

@@ -67,6 +67,7 @@ class WorldPoseTracker {
   std::deque<std::pair<std::uint64_t, Eigen::Isometry3d>> keyframes_;  // ascending index
   bool aligned_ = false;
   std::uint64_t server_session_ = 0, version_ = 0;
+  std::uint64_t aligned_by_session_ = 0;  // the server session of the correction that placed the robot
   bool any_correction_ = false;
   Eigen::Isometry3d world_T_odom_ = Eigen::Isometry3d::Identity();
   // The frame the last published pose used: a jump is measured against it at the next frame.

@@ -105,14 +105,17 @@ TEST(WorldPoseTracker, ARestartedServerIsHeardAndItsFrameTakenOnceAligned) {
   restarted.server_session = 8;
   restarted.version = 1;
   EXPECT_EQ(tracker.apply(restarted), WorldPoseTracker::Result::not_aligned);
+  restarted.version = 2;  // and again, until it has rebuilt its world: not a move of the world
+  EXPECT_EQ(tracker.apply(restarted), WorldPoseTracker::Result::not_aligned);
   auto p = tracker.at(1.0, pose(20, 0, 0), Eigen::Vector3d::Zero());
   EXPECT_TRUE(p.aligned);
   EXPECT_LT((p.world_T_body.translation() - Eigen::Vector3d(20, 2, 0)).norm(), 1e-12);  // the frame kept
-  EXPECT_EQ(tracker.apply(correction(2, 25, pose(25, 2.01, 0), 8)), WorldPoseTracker::Result::applied);
+  EXPECT_EQ(tracker.apply(correction(3, 25, pose(25, 2.01, 0), 8)), WorldPoseTracker::Result::applied);
   p = tracker.at(1.1, pose(26, 0, 0), Eigen::Vector3d::Zero());
   EXPECT_LT((p.world_T_body.translation() - Eigen::Vector3d(26, 2.01, 0)).norm(), 1e-12);
-  EXPECT_EQ(p.correction_version, 2u);
+  EXPECT_EQ(p.correction_version, 3u);
   EXPECT_EQ(p.jumps, 0u);
+  EXPECT_EQ(p.world_entries, 1u);
 }
 
 // The server's world moves to other robots (a lone first robot's frame is given up for a group's):
