@@ -321,7 +321,7 @@ def write_mission_report(args, tmp):
             "ate_rmse_m": joint_entry.get("rmse"),
             "own_alignment_ate_rmse_m": joint_entry.get("own_alignment", {}).get("rmse"),
             "odometry_ate_rmse_m": odo["rmse"],
-            # The live world poses as the robot published them, from its first aligned frame.
+            # The live world poses as the robot published them, since it last entered the final world.
             "online_world_ate_m": online_rmse,
             "online_world_poses": online_n,
             "time_to_align_s": live[0][0] - float(rows[0]["t"]) if live and rows else None,

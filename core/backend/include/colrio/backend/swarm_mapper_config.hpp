@@ -80,7 +80,7 @@ struct SwarmMapperConfig {
   /// and the odometry are stated looser than they are (`colrio_bench graph-check` on a campus mission:
   /// normalised error per dof 0.07 and 0.34 at the truth), so ranges stated at their own noise
   /// outweigh them: one campus graph re-solved with its ranges at 0.10 m gave 0.042 m, at 0.15 m
-  /// 0.028 m (docs/BENCHMARKS.md, 2026-12-22).
+  /// 0.028 m (commit da8de8e).
   /// range_bias_sigma: the constant bias of each robot pair (antenna delays; the radio's specified
   /// accuracy, LinkTrack's +-0.1 m), estimated in the graph as a scalar variable with this prior
   /// (0: none, ranges unbiased). Unmodelled, the pair biases moved drones apart
