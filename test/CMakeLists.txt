@@ -43,3 +43,8 @@ if(TARGET colrio_eval_tests AND TARGET colrio_eval_cli)
   target_link_libraries(colrio_eval_tests PRIVATE nlohmann_json::nlohmann_json)
   add_dependencies(colrio_eval_tests colrio_eval_cli)
 endif()
+# ... and the colrio_plot command line (deploy/tools/colrio_plot.cpp), which draws the reports' plots.
+if(TARGET colrio_eval_tests AND TARGET colrio_plot_cli)
+  target_compile_definitions(colrio_eval_tests PRIVATE COLRIO_PLOT_TOOL="$<TARGET_FILE:colrio_plot_cli>")
+  add_dependencies(colrio_eval_tests colrio_plot_cli)
+endif()

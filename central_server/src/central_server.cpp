@@ -345,6 +345,8 @@ void CentralServer::publish_status() {
 
 // Every node's own traffic counters over time (robots count what they send and receive), so
 // reports can plot uplink and downlink per robot. Best effort: a lost status only thins the curve.
+// The node's uptime to the microsecond: two statuses a robot sends within a millisecond (its last
+// one of the data, then its first while it stays up) must stay two samples.
 void CentralServer::record_node_statuses() {
   qos::Received<msgs::NodeStatus> item;
   while (node_status_->pop(item, std::chrono::milliseconds(0))) {
@@ -352,7 +354,8 @@ void CentralServer::record_node_statuses() {
     if (s.schema_version() != msgs::NODE_STATUS_SCHEMA_VERSION || s.node_id() == msgs::SERVER_NODE_ID) continue;
     for (const auto& t : s.traffic())
       nodes_csv_ << std::fixed << std::setprecision(3) << process_.uptime_s() << ',' << s.node_id() << ','
-                 << s.session_id() << ',' << s.uptime_s() << ',' << s.cpu_percent() << ',' << s.rss_bytes() << ','
+                 << s.session_id() << ',' << std::setprecision(6) << s.uptime_s() << std::setprecision(3) << ','
+                 << s.cpu_percent() << ',' << s.rss_bytes() << ','
                  << t.topic() << ',' << t.bytes_sent() << ',' << t.samples_sent() << ',' << t.bytes_received() << ','
                  << t.samples_received() << '\n';
   }

@@ -7,6 +7,7 @@ import argparse
 import bisect
 import csv
 import json
+import math
 import os
 import statistics
 import subprocess
@@ -32,45 +33,97 @@ def evaluate(tool, gt, est, joint, plot=None):
     return data
 
 
-def traffic_series(nodes_csv, robot):
-    """(node uptime s, bytes sent, bytes received) per status sample of a robot, summed over topics."""
-    rows = {}
+def status_samples(nodes_csv, robot):
+    """A robot's status samples from the server's nodes.csv, in the order received: (server clock s,
+    session id, node uptime s, bytes sent, bytes received), summed over its topics. One status
+    message is a run of consecutive rows (the server writes them together), one row per topic: a
+    message starts where the node's fields change or a topic repeats, so two messages sent within
+    the same millisecond stay two samples."""
+    samples, key, topics = [], None, set()
     with open(nodes_csv) as f:
         for row in csv.DictReader(f):
             if int(row["node_id"]) != robot:
+                key = None
                 continue
-            key = (row["session_id"], float(row["node_uptime_s"]))
-            sent, received = rows.get(key, (0, 0))
-            rows[key] = (sent + int(row["bytes_sent"]), received + int(row["bytes_received"]))
-    series = sorted((t, s, r) for (_, t), (s, r) in rows.items())
-    return series
+            k = (row["session_id"], row["node_uptime_s"], row["cpu_percent"], row["rss_bytes"])
+            if k != key or row["topic"] in topics:
+                samples.append([float(row["server_uptime_s"]), int(row["session_id"]), float(row["node_uptime_s"]), 0, 0])
+                key, topics = k, set()
+            topics.add(row["topic"])
+            samples[-1][3] += int(row["bytes_sent"])
+            samples[-1][4] += int(row["bytes_received"])
+    return [tuple(x) for x in samples]
 
 
-def svg_lines(path, title, series, unit):
-    """A small line plot: series = {name: [(x, y), ...]}."""
-    w, h, m = 640, 320, 50
-    xs = [x for pts in series.values() for x, _ in pts] or [0, 1]
-    ys = [y for pts in series.values() for _, y in pts] or [0, 1]
-    x0, x1, y1 = min(xs), max(xs) or 1, max(ys) or 1
-    sx = lambda x: m + (x - x0) / max(x1 - x0, 1e-9) * (w - 2 * m)
-    sy = lambda y: h - m - y / y1 * (h - 2 * m)
-    colours = ["#1f77b4", "#d62728", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f", "#bcbd22",
-               "#17becf"]
-    out = [f'<svg xmlns="http://www.w3.org/2000/svg" width="{w}" height="{h}" font-family="sans-serif" font-size="12">',
-           f'<text x="{w/2}" y="20" text-anchor="middle">{title}</text>',
-           f'<line x1="{m}" y1="{h-m}" x2="{w-m}" y2="{h-m}" stroke="black"/>',
-           f'<line x1="{m}" y1="{m}" x2="{m}" y2="{h-m}" stroke="black"/>',
-           f'<text x="{w/2}" y="{h-15}" text-anchor="middle">time (s)</text>',
-           f'<text x="12" y="{m-10}">{y1:.1f} {unit}</text>']
-    for i, (name, pts) in enumerate(sorted(series.items())):
-        c = colours[i % len(colours)]
-        if pts:
-            out.append(f'<polyline fill="none" stroke="{c}" points="' +
-                       " ".join(f"{sx(x):.1f},{sy(y):.1f}" for x, y in pts) + '"/>')
-        out.append(f'<text x="{w-m+5}" y="{m+15*i}" fill="{c}">{name}</text>')
-    out.append("</svg>")
-    with open(path, "w") as f:
-        f.write("\n".join(out))
+def interpolate(xs, ys, x):
+    """ys at x, linear between the neighbouring points of the ascending xs (x within them)."""
+    i = bisect.bisect_left(xs, x)
+    if xs[i] == x:
+        return ys[i]
+    return ys[i - 1] + (ys[i] - ys[i - 1]) * (x - xs[i - 1]) / (xs[i] - xs[i - 1])
+
+
+def counter_rates(samples, field, interval_s=5.0):
+    """Rates (kB/s) of a cumulative byte counter (samples[i][field]) over whole intervals of the
+    node's own clock (its uptime, samples[i][2]): the counter interpolated linearly at each interval
+    boundary and differenced, so samples sent a millisecond apart or lost on the way neither spike
+    nor dip the curve. Each session is a segment of its own (a restarted node counts from 0 again),
+    as is the stretch after a counter went down within a session; a segment's first and last
+    partial intervals are dropped. Returns [(x, rate)], x the interval's end on the server's clock
+    (the uptime plus the segment's median of server time minus uptime), with (None, None) between
+    segments, where a plot breaks its line."""
+    sessions = {}
+    for sample in samples:
+        sessions.setdefault(sample[1], {})[sample[2]] = sample  # one sample per uptime
+    segments = []
+    for by_uptime in sessions.values():
+        segments.append([])
+        for uptime in sorted(by_uptime):
+            if segments[-1] and by_uptime[uptime][field] < segments[-1][-1][field]:
+                segments.append([])
+            segments[-1].append(by_uptime[uptime])
+    out = []
+    for seg in segments:
+        offset = statistics.median(s[0] - s[2] for s in seg)
+        up, count = [s[2] for s in seg], [s[field] for s in seg]
+        rates = []
+        k = math.ceil(up[0] / interval_s)
+        while (k + 1) * interval_s <= up[-1]:
+            t0, t1 = k * interval_s, (k + 1) * interval_s
+            rates.append((t1 + offset, (interpolate(up, count, t1) - interpolate(up, count, t0)) / 1e3 / interval_s))
+            k += 1
+        if rates and out:
+            out.append((None, None))
+        out += rates
+    return out
+
+
+def plot(tool, path, panels):
+    """An SVG of line panels through colrio_plot (the project's one plotter, core/eval/svg_plot)."""
+    with tempfile.NamedTemporaryFile("w", suffix=".json", delete=False) as f:
+        json.dump({"panels": panels}, f)
+        spec = f.name
+    r = subprocess.run([tool, spec, path], capture_output=True, text=True)
+    os.unlink(spec)
+    if r.returncode != 0:
+        raise RuntimeError(f"colrio_plot failed on {path}: {r.stderr.strip()}")
+
+
+def series(label, points):
+    """A colrio_plot series from [(x, y)] (None for a break)."""
+    return {"label": label, "x": [p[0] for p in points], "y": [p[1] for p in points]}
+
+
+def histogram_steps(values, edges):
+    """A step outline [(x, count)] of the values counted in the bins between consecutive edges."""
+    counts = [0] * (len(edges) - 1)
+    for v in values:
+        i = min(len(counts) - 1, max(0, bisect.bisect_right(edges, v) - 1))
+        counts[i] += 1
+    pts = [(edges[0], 0)]
+    for i, c in enumerate(counts):
+        pts += [(edges[i], c), (edges[i + 1], c)]
+    return pts + [(edges[-1], 0)]
 
 
 def percentile(sorted_values, q):
@@ -159,21 +212,26 @@ def truth_position(truth, stamps, stamp):
     return tuple(a[1][k] + w * (b[1][k] - a[1][k]) for k in range(3))
 
 
-def online_world_error(truth, live, alignment):
-    """RMSE (m) and count of a robot's live world poses (world.tum: what it published at each LiDAR
-    frame once aligned) against the truth, after the swarm's one SE(3) alignment of the world frame
-    to the truth (colrio_eval --joint's joint_alignment: truth = scale R p + t)."""
+def online_world_errors(truth, live, alignment):
+    """[(stamp, position error m)] of a robot's live world poses (world.tum: what it published at
+    each LiDAR frame once aligned) against the truth, after the swarm's one SE(3) alignment of the
+    world frame to the truth (colrio_eval --joint's joint_alignment: truth = scale R p + t); poses
+    where the truth has no position (outside it, or across a gap) are left out."""
     R, t, scale = alignment["rotation"], alignment["translation"], alignment["scale"]
     stamps = [p[0] for p in truth]
-    sse, n = 0.0, 0
+    errors = []
     for stamp, p, _ in live:
         g = truth_position(truth, stamps, stamp)
         if g is None:
             continue
         q = [scale * sum(R[r][c] * p[c] for c in range(3)) + t[r] for r in range(3)]
-        sse += sum((q[k] - g[k]) ** 2 for k in range(3))
-        n += 1
-    return ((sse / n) ** 0.5 if n else None), n
+        errors.append((stamp, sum((q[k] - g[k]) ** 2 for k in range(3)) ** 0.5))
+    return errors
+
+
+def rmse_of(errors):
+    """RMSE of [(stamp, error)]; None when empty."""
+    return (sum(e * e for _, e in errors) / len(errors)) ** 0.5 if errors else None
 
 
 def correction_figures(corrections, latency):
@@ -271,7 +329,7 @@ def write_mission_report(args, tmp):
     pooled_transit = sorted(t for ts in transit.values() for t in ts)
 
     robots = []
-    uplink, downlink = {}, {}
+    uplink, downlink, world_error = [], [], []
     for r in range(args.robots):
         done = json.load(open(os.path.join(run, f"robot{r}", "done.json")))
         # Written at shutdown: payload per topic, and with --link what went on the wire.
@@ -286,7 +344,7 @@ def write_mission_report(args, tmp):
         frame_ms = [float(x["process_ms"]) for x in rows]
         frame_cpu_ms = [float(x["cpu_ms"]) for x in rows if x.get("cpu_ms") not in (None, "")]
         data_s = float(rows[-1]["t"]) - float(rows[0]["t"]) if rows else 0.0
-        series = traffic_series(os.path.join(run, "server", "nodes.csv"), r)
+        samples = status_samples(os.path.join(run, "server", "nodes.csv"), r)
         # Per second of data: what the link must carry when the mission runs in real time (a run
         # faster than real time squeezes the same bytes into less wall time).
         # The totals come from the robot's own counters at shutdown (traffic.json), so a robot
@@ -294,13 +352,11 @@ def write_mission_report(args, tmp):
         payload_received = sum(t["bytes_received"] for t in traffic["traffic"])
         up, down = payload_sent / 1e3 / max(data_s, 1e-9), payload_received / 1e3 / max(data_s, 1e-9)
         up_wall = down_wall = None
-        if series:
-            _, s1, r1 = series[-1]
-            up_wall, down_wall = s1 / 1e3 / max(series[-1][0], 1e-9), r1 / 1e3 / max(series[-1][0], 1e-9)
-        uplink[f"robot {r}"] = [(series[i][0], (series[i][1] - series[i - 1][1]) / 1e3 / max(series[i][0] - series[i - 1][0], 1e-9))
-                                for i in range(1, len(series))]
-        downlink[f"robot {r}"] = [(series[i][0], (series[i][2] - series[i - 1][2]) / 1e3 / max(series[i][0] - series[i - 1][0], 1e-9))
-                                  for i in range(1, len(series))]
+        if samples:  # the newest session's totals over its uptime
+            last = max((x for x in samples if x[1] == samples[-1][1]), key=lambda x: x[2])
+            up_wall, down_wall = last[3] / 1e3 / max(last[2], 1e-9), last[4] / 1e3 / max(last[2], 1e-9)
+        uplink.append(series(f"robot {r}", counter_rates(samples, 3)))
+        downlink.append(series(f"robot {r}", counter_rates(samples, 4)))
         joint_entry = swarm.get("robots", {}).get(f"robot_{r}", {})
         server_robot = summary["robots"].get(str(r), {})
         world_file = os.path.join(run, f"robot{r}", "world.tum")  # absent from runs before the live world pose
@@ -310,9 +366,12 @@ def write_mission_report(args, tmp):
         # in a frame the final alignment does not describe.
         entries = done.get("world_entries", [])
         final_world = [p for p in live if p[0] >= entries[-1]] if entries else live
-        online_rmse, online_n = (online_world_error(read_tum(truth(robot_ids)[f"robot_{r}.tum"]), final_world,
-                                                    swarm["joint_alignment"])
-                                 if final_world and "joint_alignment" in swarm else (None, 0))
+        errors = (online_world_errors(read_tum(truth(robot_ids)[f"robot_{r}.tum"]), final_world,
+                                      swarm["joint_alignment"])
+                  if final_world and "joint_alignment" in swarm else [])
+        online_rmse, online_n = rmse_of(errors), len(errors)
+        data_start = float(rows[0]["t"]) if rows else 0.0
+        world_error.append(series(f"robot {r}", [(t - data_start, e) for t, e in errors]))
         latencies, applied, ignored = (correction_figures(os.path.join(run, f"robot{r}", "corrections.csv"),
                                                           os.path.join(run, f"robot{r}", "correction_latency.csv"))
                                        if os.path.exists(world_file) else ([], 0, {}))
@@ -355,8 +414,25 @@ def write_mission_report(args, tmp):
             "wire_kBps": link["bytes_sent"] / 1e3 / traffic["uptime_s"] if link and traffic.get("uptime_s") else None,
             "link": link,
         })
-    svg_lines(os.path.join(run, "uplink.svg"), "uplink per robot", uplink, "kB/s")
-    svg_lines(os.path.join(run, "downlink.svg"), "downlink per robot", downlink, "kB/s")
+    plot_tool = args.plot or os.path.join(os.path.dirname(args.eval), "colrio_plot")
+    clock = "server clock (s)"
+    plot(plot_tool, os.path.join(run, "uplink.svg"),
+         [{"title": "uplink per robot (payload sent, 5 s intervals)", "x_label": clock, "y_label": "kB/s",
+           "y_from_zero": True, "series": uplink}])
+    plot(plot_tool, os.path.join(run, "downlink.svg"),
+         [{"title": "downlink per robot (payload received, 5 s intervals)", "x_label": clock, "y_label": "kB/s",
+           "y_from_zero": True, "series": downlink}])
+    plot(plot_tool, os.path.join(run, "world_error.svg"),
+         [{"title": "live world-frame error (as published, after the swarm's one alignment)",
+           "x_label": "time since the robot's first frame (s)", "y_label": "position error (m)",
+           "y_from_zero": True, "series": world_error}])
+    if pooled_transit:
+        top = pooled_transit[-1] if pooled_transit[-1] > 0 else 1.0
+        edges = [top * i / 40 for i in range(41)]
+        plot(plot_tool, os.path.join(run, "transit.svg"),
+             [{"title": "keyframe transit (taken by the server minus source stamp)", "x_label": "transit (ms)",
+               "y_label": "keyframes per bin", "y_from_zero": True,
+               "series": [series(f"robot {r}", histogram_steps(transit[r], edges)) for r in sorted(transit)]}])
     loops = summary.get("backend", {}).get("loops", {})
     ranges = summary.get("backend", {}).get("ranges", {})
     wall = max((float(json.load(open(os.path.join(run, f"robot{r}", "done.json"))).get("wall_s", 0)) for r in range(args.robots)), default=0)
@@ -428,7 +504,8 @@ def write_mission_report(args, tmp):
                    f"max {report['keyframe_transit_ms_max']:.1f} ms"]
     if "robot_wire_overhead" in report:
         md += ["", f"robots' bytes on the wire / payload written: {report['robot_wire_overhead']:.2f}"]
-    md += ["", "Plots: trajectories.svg, uplink.svg, downlink.svg"]
+    md += ["", "Plots: trajectories.svg, uplink.svg, downlink.svg, world_error.svg" +
+           (", transit.svg" if pooled_transit else "")]
     open(os.path.join(run, "report.md"), "w").write("\n".join(md) + "\n")
     print("\n".join(md))
 
@@ -486,6 +563,7 @@ def main():
     p.add_argument("--run")
     p.add_argument("--robots", type=int)
     p.add_argument("--eval")
+    p.add_argument("--plot", help="colrio_plot executable (default: next to --eval)")
     p.add_argument("--loops", type=int, default=1)
     p.add_argument("--uwb", type=int, default=1)
     p.add_argument("--ablation")

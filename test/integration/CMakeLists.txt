@@ -57,3 +57,7 @@ set_tests_properties(BenchReport.AblationTableComparesLikeWithLike PROPERTIES LA
 add_test(NAME BenchReport.OnlineWorldErrorUsesTheSwarmAlignment
   COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/bench_report_online_test.py ${PROJECT_SOURCE_DIR})
 set_tests_properties(BenchReport.OnlineWorldErrorUsesTheSwarmAlignment PROPERTIES LABELS unit TIMEOUT 60)
+# deploy/tools/bench_report.py's traffic rates: robots stopping at different times and restarting.
+add_test(NAME BenchReport.RatesNeitherSpikeNorGoNegative
+  COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/bench_report_rates_test.py ${PROJECT_SOURCE_DIR})
+set_tests_properties(BenchReport.RatesNeitherSpikeNorGoNegative PROPERTIES LABELS unit TIMEOUT 60)

@@ -17,7 +17,7 @@ fail() { echo "FAIL: $*" >&2; exit 1; }
 
 BUILD_DIR="$BUILD" "$ROOT/deploy/bench.sh" ugv3_campus --robots 3 --duration 120 --data "$work/data" \
   --out "$work/run" > "$work/bench.log" 2>&1 || fail "bench.sh failed: $(tail -20 "$work/bench.log")"
-for f in report.json report.md trajectories.svg uplink.svg downlink.svg; do
+for f in report.json report.md trajectories.svg uplink.svg downlink.svg world_error.svg transit.svg; do
   [ -s "$work/run/$f" ] || fail "no $f in the mission's output"
 done
 python3 - "$work/run/report.json" <<'PY' || fail "report: $(cat "$work/run/report.md")"

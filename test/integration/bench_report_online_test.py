@@ -31,12 +31,16 @@ for k in range(50):
     p = (stamp, 0.3 if k >= 25 else 0.0, 0.0)
     live.append((stamp, in_world(p), (0, 0, 0, 1)))
 live.append((50.0, (0.0, 0.0, 0.0), (0, 0, 0, 1)))
-rmse, n = bench_report.online_world_error(truth, live, alignment)
-assert n == 50, n
+errors = bench_report.online_world_errors(truth, live, alignment)
+assert len(errors) == 50, len(errors)
+assert [t for t, _ in errors] == [p[0] for p in live[:50]], "each live pose's error at its stamp"
+assert all(abs(e - (0.3 if k >= 25 else 0.0)) < 1e-9 for k, (_, e) in enumerate(errors)), errors
+rmse = bench_report.rmse_of(errors)
 assert abs(rmse - math.sqrt(0.5 * 0.09)) < 1e-9, rmse
+assert bench_report.rmse_of([]) is None
 # A gap of more than 1 s in the truth is not bridged.
 gapped = truth[:20] + truth[40:]
-assert bench_report.online_world_error(gapped, [(3.05, in_world((3.05, 0, 0)), (0, 0, 0, 1))], alignment) == (None, 0)
+assert bench_report.online_world_errors(gapped, [(3.05, in_world((3.05, 0, 0)), (0, 0, 0, 1))], alignment) == []
 
 with tempfile.TemporaryDirectory() as tmp:
     corrections, latency = os.path.join(tmp, "corrections.csv"), os.path.join(tmp, "correction_latency.csv")

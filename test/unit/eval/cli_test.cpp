@@ -5,13 +5,13 @@
 #include <gtest/gtest.h>
 #ifdef COLRIO_EVAL_TOOL
 #include <nlohmann/json.hpp>
+
+#include "tool_run.hpp"
 #endif
 
 #include <cmath>
-#include <cstdlib>
 #include <filesystem>
 #include <fstream>
-#include <sstream>
 
 #include <unistd.h>
 
@@ -21,18 +21,8 @@ namespace {
 
 #ifdef COLRIO_EVAL_TOOL
 
-struct ToolRun {
-  int exit_code = -1;
-  std::string out;
-  std::string err;
-};
-
-std::string slurp(const fs::path& path) {
-  std::ifstream in(path);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+using colrio::test::slurp;
+using colrio::test::ToolRun;
 
 class EvalCli : public ::testing::Test {
  protected:
@@ -44,18 +34,7 @@ class EvalCli : public ::testing::Test {
   }
   void TearDown() override { fs::remove_all(dir_); }
 
-  ToolRun run(const std::string& arguments) {
-    const fs::path out = dir_ / "stdout.txt";
-    const fs::path err = dir_ / "stderr.txt";
-    const std::string command = std::string("'") + COLRIO_EVAL_TOOL + "' " + arguments + " >'" + out.string() +
-                                "' 2>'" + err.string() + "'";
-    const int status = std::system(command.c_str());
-    ToolRun r;
-    r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-    r.out = slurp(out);
-    r.err = slurp(err);
-    return r;
-  }
+  ToolRun run(const std::string& arguments) { return colrio::test::run_tool(COLRIO_EVAL_TOOL, arguments, dir_); }
 
   /// A robot driving a wavy loop; the estimate is the truth shifted by `offset` (same for every pose).
   void write_robot(const std::string& name, double radius, const Eigen::Vector3d& offset, bool with_estimate) {
