@@ -241,9 +241,17 @@
         <durability><kind>VOLATILE</kind></durability>
       </qos>
     </data_writer>
+    <!-- One instance per node: the 64 robots the keyframe and range readers admit and the server
+         itself (its reader sees its own status). Fast DDS's default of 10 instances silently
+         refused the eleventh node of a 10-robot run. -->
     <data_reader profile_name="colrio.status.reader">
       <topic>
         <historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos>
+        <resourceLimitsQos>
+          <max_samples>65</max_samples>
+          <max_instances>65</max_instances>
+          <max_samples_per_instance>1</max_samples_per_instance>
+        </resourceLimitsQos>
       </topic>
       <qos>
         <reliability><kind>BEST_EFFORT</kind></reliability>

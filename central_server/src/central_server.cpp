@@ -22,6 +22,16 @@ namespace dds = eprosima::fastdds::dds;
 using namespace std::chrono_literals;
 
 namespace {
+
+// Throws when a reader's profile admits fewer instances than `needed` (max_instances <= 0: no bound).
+void require_instances(dds::DataReader* reader, const char* profile, std::size_t needed) {
+  const std::int32_t admitted = reader->get_qos().resource_limits().max_instances;
+  if (admitted > 0 && static_cast<std::size_t>(admitted) < needed)
+    throw qos::QosError(std::string("QoS profile ") + profile + " admits " + std::to_string(admitted) +
+                        " nodes (resourceLimitsQos max_instances), fewer than the " + std::to_string(needed) +
+                        " that --max-robots needs");
+}
+
 // The world robot a run before wrote (record_world_root); nullopt without one, or unreadable.
 std::optional<std::pair<std::uint16_t, std::uint32_t>> read_world_root(const std::string& path) {
   std::ifstream in(path);
@@ -73,6 +83,14 @@ CentralServer::CentralServer(ServerConfig config)
         if (events_.size() < 1024)
           events_.push_back({s.last_publication_handle, s.alive_count_change, s.not_alive_count_change});
       });
+
+  // Each reader keeps an instance per node (the topics are keyed by it), and DDS refuses a node
+  // beyond the profile's max_instances without a word: one robot of ten never appeared in the
+  // status with Fast DDS's default of 10, the server's own status being the eleventh.
+  const std::size_t robots = config_.limits.max_robots;
+  require_instances(keyframes_->raw(), qos::profile::kKeyframeReader, robots);
+  require_instances(ranges_->raw(), qos::profile::kRangeReader, robots);
+  require_instances(node_status_->raw(), qos::profile::kStatusReader, robots + 1);
 
   keyframe_thread_ = std::thread([this] { keyframe_worker(); });
   range_thread_ = std::thread([this] { range_worker(); });

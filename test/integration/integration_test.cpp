@@ -295,6 +295,17 @@ TEST_F(Mission, DiscoveryServerProfile) {
   expect_every_keyframe_once_in_order(read_journal(journal("server")), 2, 20);
 }
 
+// 5b. A server asked to accept more robots than its QoS profiles' readers keep instances for
+// refuses to start, naming the profile, instead of losing the robots beyond it without a word.
+TEST_F(Mission, ServerRefusesMoreRobotsThanItsReadersAdmit) {
+  Process server({CENTRAL_SERVER, "--domain", std::to_string(domain_), "--out", dir_ + "/server", "--max-robots", "100"},
+                 dir_ + "/server.log");
+  int code = -1;
+  ASSERT_TRUE(server.wait(20s, &code)) << log("server");
+  EXPECT_NE(code, 0);
+  EXPECT_NE(log("server").find("colrio.keyframe.reader admits 64 nodes"), std::string::npos) << log("server");
+}
+
 // 6. Through lossy links (20% of every process's outgoing datagrams dropped inside the DDS stack,
 // each process with its own seed), reliable keyframes still arrive once each and in order.
 TEST_F(Mission, EveryKeyframeArrivesThroughTwentyPercentLoss) {

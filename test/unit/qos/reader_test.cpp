@@ -11,6 +11,7 @@
 #include <thread>
 #include <vector>
 
+#include <colrio/msgs/NodeStatusPubSubTypes.h>
 #include <colrio/msgs/RangeBatchPubSubTypes.h>
 #include <colrio/qos/endpoint.hpp>
 #include <colrio/qos/participant.hpp>
@@ -65,6 +66,44 @@ TEST(Reader, TakesTheRobotsInTurnWhenItsWorkerFallsBehind) {
     EXPECT_NE(order[i], order[i - 1]) << "sample " << i << ": robot " << order[i] << " twice in a row";
   }
   for (std::uint16_t robot = 0; robot < 3; ++robot) EXPECT_NEAR(taken[robot], 10, 1) << "robot " << robot;
+
+  writers.clear();
+  reader.reset();
+  participant()->delete_publisher(publisher);
+  participant()->delete_subscriber(subscriber);
+}
+
+// Every node of the largest swarm the keyframe and range readers admit (64 robots, their
+// max_instances) and the server, whose own status its reader also sees, reach the status reader.
+// With Fast DDS's default of 10 instances per reader, the 11th node of a 10-robot run never did.
+TEST(Reader, StatusReaderHearsEveryNodeOfTheLargestSwarm) {
+  auto* publisher = participant()->create_publisher(fdds::PUBLISHER_QOS_DEFAULT);
+  auto* subscriber = participant()->create_subscriber(fdds::SUBSCRIBER_QOS_DEFAULT);
+  ASSERT_NE(publisher, nullptr);
+  ASSERT_NE(subscriber, nullptr);
+  qos::Traffic traffic;
+  constexpr int kNodes = 64 + 1;
+  auto reader = std::make_unique<qos::Reader<msgs::NodeStatus, msgs::NodeStatusPubSubType>>(
+      participant(), subscriber, "colrio/test/status", qos::profile::kStatusReader, traffic, 4 * kNodes);
+  std::vector<std::unique_ptr<qos::Writer<msgs::NodeStatus, msgs::NodeStatusPubSubType>>> writers;
+  for (int i = 0; i < kNodes; ++i)
+    writers.push_back(std::make_unique<qos::Writer<msgs::NodeStatus, msgs::NodeStatusPubSubType>>(
+        participant(), publisher, "colrio/test/status", qos::profile::kStatusWriter, traffic));
+  std::map<std::uint16_t, int> heard;
+  qos::Received<msgs::NodeStatus> item;
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(20);
+  // Best effort: a status is sent again each round, as nodes do every second, until all are heard.
+  while (static_cast<int>(heard.size()) < kNodes && std::chrono::steady_clock::now() < deadline) {
+    for (int i = 0; i < kNodes; ++i) {
+      msgs::NodeStatus s;
+      s.schema_version(msgs::NODE_STATUS_SCHEMA_VERSION);
+      s.node_id(static_cast<std::uint16_t>(i == kNodes - 1 ? msgs::SERVER_NODE_ID : i));
+      writers[static_cast<std::size_t>(i)]->write(s);
+    }
+    while (reader->pop(item, std::chrono::milliseconds(200))) ++heard[item.msg.node_id()];
+  }
+  EXPECT_EQ(static_cast<int>(heard.size()), kNodes) << "nodes heard: " << heard.size();
+  EXPECT_EQ(heard.count(msgs::SERVER_NODE_ID), 1u);
 
   writers.clear();
   reader.reset();
