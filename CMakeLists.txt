@@ -40,7 +40,7 @@ find_package(Ceres REQUIRED)
 find_library(COLRIO_OPENBLAS_LIBRARY NAMES openblas libopenblas.so.0 REQUIRED)
 get_target_property(_ceres_libraries Ceres::ceres INTERFACE_LINK_LIBRARIES)
 set_target_properties(Ceres::ceres PROPERTIES INTERFACE_LINK_LIBRARIES "${COLRIO_OPENBLAS_LIBRARY};${_ceres_libraries}")
-find_package(PCL 1.12 REQUIRED COMPONENTS common io)
+find_package(PCL 1.12 REQUIRED COMPONENTS common io kdtree)
 find_package(fastcdr REQUIRED)
 find_package(fastrtps 2.9 REQUIRED)
 # Bag storages (core/bag): sqlite3 for rosbag2, lz4 and zstd for MCAP chunks, bz2 and lz4 for ROS 1.

@@ -30,3 +30,7 @@ endforeach()
 
 add_library(colrio_core INTERFACE)
 target_link_libraries(colrio_core INTERFACE ${COLRIO_CORE_MODULES})
+
+# PCL interop (pcl::PointCloud conversions, maps written through pcl::io), for users who embed the
+# library: outside colrio_core, so that only what links colrio_pcl_interop loads PCL's io and VTK.
+add_subdirectory(pcl_interop)

@@ -8,6 +8,7 @@ get_filename_component(COLRIO_SHARED_DATA ${PROJECT_SOURCE_DIR}/../shared/data A
 # (or, where COLRIO_TEST_CORE_<dir> names them, only the modules it tests, so that it builds without
 # the rest), plus the process libraries for the directories that test them.
 set(COLRIO_TEST_CORE_bag colrio_bag nlohmann_json::nlohmann_json SQLite::SQLite3)
+set(COLRIO_TEST_CORE_pcl_interop colrio_pcl_interop colrio_io ${PCL_IO_LIBRARY})  # the tests read back with pcl::io
 set(COLRIO_TEST_LIBS_server colrio_server)
 set(COLRIO_TEST_LIBS_robot colrio_robot)
 set(COLRIO_TEST_LIBS_qos colrio_qos colrio_msgs)

@@ -1,7 +1,8 @@
 // colrio_bench gicp: aligns a source scan to a target scan with our GICP and reports accuracy
 // against a reference transform and timings. The target is built once (as a scan-to-map
 // odometry reuses its map); each run times a "frame": preprocessing of the raw source
-// (downsampling + covariances) plus the alignment, as in DESIGN.md section 8.
+// (downsampling + covariances) plus the alignment, as in DESIGN.md section 8. With --kdtree it
+// also compares our kd-tree with PCL's and nanoflann's on the same clouds (kdtree_compare.hpp).
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
@@ -16,6 +17,7 @@
 #include <vector>
 
 #include "bench_command.hpp"
+#include "kdtree_compare.hpp"
 #include "colrio/geometry/so3.hpp"
 #include "colrio/io/pcd.hpp"
 #include "colrio/registration/gicp.hpp"
@@ -58,6 +60,7 @@ int run_gicp(int argc, char** argv) {
   reg::GicpSettings settings;
   int runs = 20;
   bool perturb = false, no_intensity = false;
+  std::string kdtree;
   app.add_option("--target", target_path, "target PCD")->required();
   app.add_option("--source", source_path, "source PCD")->required();
   app.add_option("--reference", reference_path, "4x4 T_target_source text file to compare with");
@@ -73,6 +76,10 @@ int run_gicp(int argc, char** argv) {
   app.add_option("--runs", runs, "timed runs")->check(CLI::Range(1, 10000));
   app.add_flag("--perturb", perturb, "start 0.5 m and 10 deg away from the reference instead of at identity");
   app.add_flag("--no-intensity", no_intensity, "turn the intensity stage off");
+  app.add_option("--kdtree", kdtree,
+                 "also time kd-tree build and k-nearest queries (k 10, 20) on the downsampled clouds: ours "
+                 "against PCL's KdTreeFLANN, nanoflann or both (all), --runs times")
+      ->check(CLI::IsMember({"ours", "pcl", "nanoflann", "all"}));
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -138,6 +145,12 @@ int run_gicp(int argc, char** argv) {
     out["runs"] = runs;
     Eigen::Matrix4d pose = result.pose.matrix();
     out["pose"] = std::vector<double>(pose.data(), pose.data() + 16);  // column-major
+    if (!kdtree.empty()) {
+      // Source points where the alignment left them: the correspondence search's queries.
+      std::vector<Eigen::Vector3f> moved;
+      for (const Eigen::Vector3f& p : source.points) moved.push_back((result.pose.cast<float>() * p).eval());
+      out["kdtree"] = compare_kdtrees(target.cloud().points, moved, kdtree_selection(kdtree), runs);
+    }
     return out;
   });
 }
