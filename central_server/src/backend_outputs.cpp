@@ -2,11 +2,13 @@
 
 #include <algorithm>
 #include <numeric>
+#include <stdexcept>
 
 #include <spdlog/spdlog.h>
 
 #include <colrio/io/pcd.hpp>
 #include <colrio/io/trajectory.hpp>
+#include <colrio/pcl_interop/pcl_cloud.hpp>
 
 namespace colrio::server {
 
@@ -81,7 +83,15 @@ io::Trajectory robot_trajectory(const std::vector<backend::TrajectoryEstimate>& 
 
 }  // namespace
 
-nlohmann::json write_mapper_outputs(const BackendFeed& feed, const std::string& out_dir, double map_voxel_m) {
+MapFormat parse_map_format(const std::string& name) {
+  if (name == "pcd") return MapFormat::kPcd;
+  if (name == "pcd-compressed") return MapFormat::kPcdCompressed;
+  if (name == "ply") return MapFormat::kPly;
+  throw std::invalid_argument("map format '" + name + "' is not one of " + kMapFormats);
+}
+
+nlohmann::json write_mapper_outputs(const BackendFeed& feed, const std::string& out_dir, double map_voxel_m,
+                                    MapFormat map_format) {
   const backend::SwarmMapper& mapper = feed.mapper();
   const auto estimates = mapper.estimates();
   nlohmann::json robots = nlohmann::json::object();
@@ -106,7 +116,14 @@ nlohmann::json write_mapper_outputs(const BackendFeed& feed, const std::string& 
   try {
     mapper.write_g2o(out_dir + "/graph.g2o");
     mapper.write_ranges_csv(out_dir + "/ranges.csv");
-    io::write_pcd(out_dir + "/map.pcd", mapper.merged_map(map_voxel_m));
+    const geometry::PointCloud map = mapper.merged_map(map_voxel_m);
+    switch (map_format) {
+      case MapFormat::kPcd: io::write_pcd(out_dir + "/map.pcd", map); break;
+      case MapFormat::kPcdCompressed:
+        pcl_interop::write_pcl_map(out_dir + "/map.pcd", map, pcl_interop::MapFormat::kPcdBinaryCompressed);
+        break;
+      case MapFormat::kPly: pcl_interop::write_pcl_map(out_dir + "/map.ply", map, pcl_interop::MapFormat::kPlyBinary); break;
+    }
   } catch (const std::exception& e) {
     spdlog::error("cannot write the graph or the map: {}", e.what());
   }

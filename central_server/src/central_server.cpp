@@ -6,6 +6,8 @@
 #include <fstream>
 #include <iomanip>
 
+#include <malloc.h>
+
 #include <nlohmann/json.hpp>
 #include <spdlog/spdlog.h>
 
@@ -14,6 +16,7 @@
 #include <colrio/qos/traffic_report.hpp>
 
 #include "backend_outputs.hpp"
+#include "memory_growth.hpp"
 #include "message_to_mapper.hpp"
 
 namespace colrio::server {
@@ -53,10 +56,12 @@ CentralServer::CentralServer(ServerConfig config)
   keyframe_log_.open(config_.out_dir + "/keyframes.csv");
   status_csv_.open(config_.out_dir + "/status.csv");
   nodes_csv_.open(config_.out_dir + "/nodes.csv");
-  if (!keyframe_log_ || !status_csv_ || !nodes_csv_)
+  memory_csv_.open(config_.out_dir + "/memory.csv");
+  if (!keyframe_log_ || !status_csv_ || !nodes_csv_ || !memory_csv_)
     throw std::runtime_error("cannot write to output directory '" + config_.out_dir + "'");
   keyframe_log_ << "robot_id,session_id,index,stamp,cloud_bytes,points,transit_ms\n";
   status_csv_ << "uptime_s,topic,bytes_sent,samples_sent,bytes_received,samples_received\n";
+  memory_csv_ << "uptime_s,keyframes,rss_bytes\n";
   nodes_csv_ << "server_uptime_s,node_id,session_id,node_uptime_s,cpu_percent,rss_bytes,topic,bytes_sent,"
                 "samples_sent,bytes_received,samples_received\n";
   backend_journal_ = std::make_unique<JournalWriter>(config_.out_dir, settings_);
@@ -132,7 +137,7 @@ bool CentralServer::accept_keyframe(const qos::Received<msgs::Keyframe>& item) {
   geometry::PointCloud cloud;
   auto problem = validate(kf, config_.limits, &cloud);
   std::lock_guard<std::mutex> lock(state_mutex_);
-  if (!problem) problem = store_.insert(kf);
+  if (!problem) problem = ledger_.insert(kf);
   if (problem) {
     reject("keyframe", kf.robot_id(), kf.index(), *problem);
     return false;
@@ -338,6 +343,11 @@ void CentralServer::publish_corrections() {
 }
 
 void CentralServer::publish_status() {
+  // Hand the freed heap back to the system first: a whole-graph solve or a burst of loop
+  // verifications allocates tens of MB for a moment, which glibc would otherwise keep resident
+  // for the rest of the mission (a campus run: 63 -> 80 MB in one step, the RSS growth per keyframe
+  // 93 kB with it). The RSS reported is then what the server holds.
+  malloc_trim(0);
   msgs::NodeStatus s = qos::make_node_status(msgs::SERVER_NODE_ID, session_id_, process_, traffic_);
   for (const auto& t : traffic_.snapshot())
     status_csv_ << std::fixed << std::setprecision(3) << s.uptime_s() << ',' << t.topic << ',' << t.bytes_sent
@@ -346,13 +356,17 @@ void CentralServer::publish_status() {
   auto add = [&s](const std::string& name, std::uint64_t value) { qos::add_counter(s, name, value); };
   {
     std::lock_guard<std::mutex> lock(state_mutex_);
-    add("keyframes", store_.total_keyframes());
+    add("keyframes", ledger_.total_keyframes());
+    memory_.emplace_back(ledger_.total_keyframes(), s.rss_bytes());
+    memory_csv_ << std::fixed << std::setprecision(3) << s.uptime_s() << ',' << ledger_.total_keyframes() << ','
+                << s.rss_bytes() << '\n';
+    memory_csv_.flush();
     add("range_batches", range_batches_);
     add("ranges", range_count_);
     std::uint64_t alive = 0;
     for (const auto& [id, r] : robots_) alive += r.alive ? 1 : 0;
     add("robots_alive", alive);
-    add("robots_known", store_.robots().size());
+    add("robots_known", ledger_.robots().size());
     for (std::size_t i = 0; i < rejections_.size(); ++i)
       if (rejections_[i]) add(std::string("rejected.") + to_string(static_cast<Rejection>(i)), rejections_[i]);
   }
@@ -412,7 +426,7 @@ void CentralServer::run(const std::atomic<bool>& stop) {
 void CentralServer::write_outputs() {
   std::lock_guard<std::mutex> lock(state_mutex_);
   nlohmann::json summary;
-  summary["keyframes"] = store_.total_keyframes();
+  summary["keyframes"] = ledger_.total_keyframes();
   summary["range_batches"] = range_batches_;
   summary["ranges"] = range_count_;
   nlohmann::json rejected = nlohmann::json::object();
@@ -422,7 +436,13 @@ void CentralServer::write_outputs() {
   summary["traffic"] = qos::traffic_json(traffic_);
   summary["link"] = qos::link_json(qos::participant_link(participant_).get());
   summary["uptime_s"] = process_.uptime_s();
-  const nlohmann::json mapper = write_mapper_outputs(*feed_, config_.out_dir, config_.map_voxel_m);
+  // Resident memory before the outputs are made (the merged map is a passing peak), and its growth
+  // per keyframe (memory_growth.hpp).
+  summary["rss_mb"] = double(qos::ProcessStats::rss_bytes()) / 1e6;
+  const auto per_keyframe = memory_per_keyframe(memory_);
+  summary["rss_bytes_per_keyframe"] = per_keyframe ? nlohmann::json(*per_keyframe) : nlohmann::json(nullptr);
+  const nlohmann::json mapper = write_mapper_outputs(*feed_, config_.out_dir, config_.map_voxel_m,
+                                                    parse_map_format(config_.map_format));
   summary["backend"] = mapper["backend"];
   summary["robots"] = mapper["robots"];
   for (auto& [id, robot] : summary["robots"].items()) {
@@ -430,7 +450,7 @@ void CentralServer::write_outputs() {
     robot["alive"] = r != robots_.end() && r->second.alive;
   }
   std::ofstream(config_.out_dir + "/summary.json") << summary.dump(2) << '\n';
-  spdlog::info("central_server: wrote {} trajectories and summary.json to '{}'", store_.robots().size(),
+  spdlog::info("central_server: wrote {} trajectories and summary.json to '{}'", ledger_.robots().size(),
                config_.out_dir);
 }
 

@@ -26,7 +26,7 @@
 
 #include "backend_feed.hpp"
 #include "backend_journal.hpp"
-#include "keyframe_store.hpp"
+#include "keyframe_ledger.hpp"
 #include "mapper_settings.hpp"
 #include "server_config.hpp"
 
@@ -122,12 +122,14 @@ class CentralServer {
   std::optional<std::pair<std::uint16_t, std::uint32_t>> awaited_root_, recorded_root_;
 
   mutable std::mutex state_mutex_;  // guards everything below
-  KeyframeStore store_;
+  KeyframeLedger ledger_;
   std::map<std::uint16_t, RobotState> robots_;
   std::map<eprosima::fastdds::dds::InstanceHandle_t, std::uint16_t> writer_robot_;
   std::array<std::uint64_t, static_cast<std::size_t>(Rejection::kCount)> rejections_{};
   std::uint64_t range_batches_ = 0, range_count_ = 0;
-  std::ofstream keyframe_log_, status_csv_, nodes_csv_;  // keyframes.csv, status.csv, nodes.csv
+  // Resident memory at each status (memory.csv): keyframes taken so far and RSS, for summary.json.
+  std::vector<std::pair<std::size_t, std::uint64_t>> memory_;
+  std::ofstream keyframe_log_, status_csv_, nodes_csv_, memory_csv_;  // keyframes.csv, ..., memory.csv
 
   std::mutex events_mutex_;
   std::deque<LivelinessEvent> events_;  // bounded: a handful of writers change state at a time

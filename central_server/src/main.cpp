@@ -24,7 +24,7 @@ struct Flags {
   int domain = -1;
   std::string out_dir, transport, discovery_server, profiles, link, log_level = "info";
   int max_robots = -1;
-  std::string dataset_dir, setup_file, replay_dir;
+  std::string dataset_dir, setup_file, replay_dir, map_format;
   bool no_loops = false, no_uwb = false;
 };
 
@@ -70,6 +70,7 @@ colrio::server::ServerConfig live_config(const Flags& f) {
   if (!f.setup_file.empty()) config.setup_file = f.setup_file;
   if (f.no_loops) config.loops = false;
   if (f.no_uwb) config.ranges = false;
+  if (!f.map_format.empty()) config.map_format = f.map_format;
   return config;
 }
 
@@ -79,8 +80,8 @@ int main(int argc, char** argv) {
   CLI::App app{"CoLRIO-DDS central server: validates every robot's keyframes and ranges, detects and\n"
                "verifies loop closures, adds UWB range factors, solves one robust pose graph (PCM, GNC),\n"
                "publishes one correction topic per robot, and on shutdown (SIGINT/SIGTERM) writes\n"
-               "robot_<id>.tum trajectories (world frame), graph.g2o, ranges.csv, map.pcd and summary.json;\n"
-               "keyframes.csv, status.csv, nodes.csv (every robot's reported traffic) and\n"
+               "robot_<id>.tum trajectories (world frame), graph.g2o, ranges.csv, map.pcd (or map.ply) and\n"
+               "summary.json; keyframes.csv, status.csv, memory.csv, nodes.csv (every robot's traffic) and\n"
                "backend_journal.bin (the back end's input, for --replay) and world_root.json (the robot whose\n"
                "frame is the world) as it runs. The back end updates after every K keyframes it takes in\n"
                "(K = robots so far x backend.update_keyframes_per_robot). Restarted on an output directory\n"
@@ -96,11 +97,16 @@ int main(int argc, char** argv) {
       "DIR: rerun the back end on DIR/backend_journal.bin, a live server's output directory, without DDS\n"
       "(no participant): its keyframes and range batches in the journal's order, updates where the\n"
       "live server's were, the settings from the journal's header. Writes robot_<id>.tum, graph.g2o,\n"
-      "ranges.csv, map.pcd and summary.json (no traffic, link or uptime: live only) to --out, which\n"
+      "ranges.csv, the map and summary.json (no traffic, link or uptime: live only) to --out, which\n"
       "must be given and differ from DIR. The tool a developer uses to bisect a mission: replay a\n"
-      "journal (or a copy cut short) with and without a change. Takes no other flag but --log-level.")
+      "journal (or a copy cut short) with and without a change. Takes no other flag but --map-format\n"
+      "and --log-level.")
       ->check(CLI::ExistingDirectory);
   for (auto* option : live) replay->excludes(option);
+  app.add_option("--map-format", f.map_format,
+                 "the merged map written on shutdown: pcd (binary, map.pcd; default), pcd-compressed (map.pcd)\n"
+                 "or ply (map.ply), the last two through pcl::io (overrides backend.map_format)")
+      ->check(CLI::IsMember({"pcd", "pcd-compressed", "ply"}));
   app.add_option("--log-level", f.log_level, "trace | debug | info | warn | error")
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error"}));
   CLI11_PARSE(app, argc, argv);
@@ -114,7 +120,8 @@ int main(int argc, char** argv) {
 
   try {
     if (!f.replay_dir.empty()) {
-      colrio::server::replay_journal(f.replay_dir, f.out_dir);
+      colrio::server::replay_journal(f.replay_dir, f.out_dir,
+                                     colrio::server::parse_map_format(f.map_format.empty() ? "pcd" : f.map_format));
       return 0;
     }
     const colrio::server::ServerConfig config = live_config(f);

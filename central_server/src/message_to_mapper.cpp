@@ -18,6 +18,7 @@ backend::MapperKeyframe to_mapper_keyframe(const msgs::Keyframe& kf, geometry::P
   m.odom_T_body = msgs::to_eigen(kf.odom_T_body());
   m.relative_covariance = Eigen::Map<const Eigen::Matrix<double, 6, 6, Eigen::RowMajor>>(kf.relative_covariance().data());
   m.cloud = std::move(cloud);
+  m.coded_cloud = kf.cloud();  // what the mapper keeps (it decodes to `cloud`: validate() decoded it)
   if (!kf.descriptor().empty()) {
     codec::QuantizedDescriptor d;
     d.rows = kf.descriptor_rows();

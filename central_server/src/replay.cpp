@@ -52,7 +52,7 @@ void log_progress(const JournalReader& reader, const JournalRecord& r, const Fed
 
 }  // namespace
 
-void replay_journal(const std::string& dir, const std::string& out_dir) {
+void replay_journal(const std::string& dir, const std::string& out_dir, MapFormat map_format) {
   std::error_code ec;
   if (fs::exists(out_dir, ec) && fs::equivalent(dir, out_dir, ec))
     throw std::runtime_error("--out '" + out_dir + "' is the replayed directory: its live outputs would be overwritten");
@@ -81,7 +81,7 @@ void replay_journal(const std::string& dir, const std::string& out_dir) {
 
   fs::create_directories(out_dir, ec);
   if (ec) throw std::runtime_error("cannot create output directory '" + out_dir + "': " + ec.message());
-  nlohmann::json summary = write_mapper_outputs(feed, out_dir, reader.settings().map_voxel_m);
+  nlohmann::json summary = write_mapper_outputs(feed, out_dir, reader.settings().map_voxel_m, map_format);
   const FedInput& fed = feed.fed();
   summary["keyframes"] = fed.keyframes;
   summary["range_batches"] = fed.range_batches;

@@ -4,13 +4,15 @@
 // change to the back end compared on the same input.
 #include <string>
 
+#include "backend_outputs.hpp"
+
 namespace colrio::server {
 
 /// Writes to out_dir what the live server writes of the mapper (robot_<id>.tum, graph.g2o,
-/// ranges.csv, map.pcd) and summary.json (its backend and robots parts, the input's counts, and a
+/// ranges.csv, the map in `map_format`) and summary.json (its backend and robots parts, the input's counts, and a
 /// "replay" part; nothing live-only: traffic, link, uptime, rejections, robots' liveliness).
 /// Progress goes to the log every 10 % of the file. Throws JournalError for a bad journal, and
 /// std::runtime_error when out_dir is the replayed directory or cannot be written.
-void replay_journal(const std::string& dir, const std::string& out_dir);
+void replay_journal(const std::string& dir, const std::string& out_dir, MapFormat map_format = MapFormat::kPcd);
 
 }  // namespace colrio::server

@@ -5,6 +5,8 @@
 
 #include <colrio/qos/config.hpp>
 
+#include "backend_outputs.hpp"
+
 namespace colrio::server {
 
 ServerConfig load_server_config(const std::string& path) {
@@ -24,6 +26,7 @@ ServerConfig load_server_config(const std::string& path) {
   backend.read("dataset", config.dataset_dir);
   backend.read("setup", config.setup_file);
   backend.read("map_voxel_m", config.map_voxel_m);
+  backend.read("map_format", config.map_format);
   backend.read("restart_root_wait_s", config.restart_root_wait_s);
   double min_quality = std::numeric_limits<double>::quiet_NaN();  // NaN: absent
   backend.read("uwb_min_quality", min_quality);
@@ -58,6 +61,11 @@ ServerConfig load_server_config(const std::string& path) {
     throw qos::ConfigError("config '" + path + "': key 'backend.restart_root_wait_s': must be in [0, 3600] s");
   if (!(config.map_voxel_m > 0.0))
     throw qos::ConfigError("config '" + path + "': key 'backend.map_voxel_m': must be positive");
+  try {
+    (void)parse_map_format(config.map_format);
+  } catch (const std::invalid_argument& e) {
+    throw qos::ConfigError("config '" + path + "': key 'backend.map_format': " + e.what());
+  }
   if (config.queue_capacity == 0)
     throw qos::ConfigError("config '" + path + "': key 'queue_capacity': must be positive");
   return config;

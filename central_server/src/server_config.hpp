@@ -38,6 +38,7 @@ struct ServerConfig {
   std::string setup_file;
   std::map<std::uint16_t, Eigen::Vector3d> antennas;  ///< and those of dataset_dir or setup_file (mapper_settings.hpp)
   double map_voxel_m = 0.2;             ///< resolution of the merged map written on shutdown
+  std::string map_format = "pcd";       ///< its file (backend_outputs.hpp, MapFormat): pcd, pcd-compressed or ply
   /// Ranges reported below this signal quality are dropped as likely non-line-of-sight; unset:
   /// the mapper's default, set for the simulated LinkTrack (SwarmMapperConfig::min_quality).
   /// Another radio: midway between its mean quality in line of sight and when blocked.

@@ -1,5 +1,5 @@
 # Server back-end: pose-graph factors, chordal initialisation, LM in Ceres, GNC-TLS and PCM.
-colrio_module(backend DEPS colrio_place colrio_registration colrio_lidar colrio_geometry colrio_io)
+colrio_module(backend DEPS colrio_place colrio_registration colrio_lidar colrio_geometry colrio_io colrio_codec)
 # Ceres only inside the .cpp files: private, so no public header depends on it.
 target_link_libraries(colrio_backend PRIVATE Ceres::ceres)
 # CHOLMOD (SuiteSparse, which Ceres uses too) for the supernodal Cholesky of the chordal systems,

@@ -16,6 +16,7 @@ backend:
                                     # about once per keyframe period of each robot (a keyframe per
                                     # metre), the cadence the mapper's solve budget is set for
   map_voxel_m: 0.2                  # resolution of the merged map written on shutdown
+  map_format: pcd                   # its file: pcd (binary), pcd-compressed or ply (through pcl::io)
   restart_root_wait_s: 10           # restarted (world_root.json in out_dir): wait this long for the
                                     # last run's world robot, so the world frame stays the same
   # dataset: /path/to/dataset       # its dataset.yaml gives the antenna lever arms

@@ -1,7 +1,8 @@
 // central_server --replay: a short real mission (server and three robot_node processes over DDS on
 // a simulated ugv3_campus slice) journals the back end's input; two replays of that journal,
 // without DDS, write the same graph, ranges and trajectories as each other and as the live server,
-// which fed the same input in the same order. Bad journals and flag combinations end clearly.
+// which fed the same input in the same order; the map, written by core/io or through pcl::io, holds
+// the same points. Bad journals and flag combinations end clearly.
 #include <gtest/gtest.h>
 
 #include <cstdlib>
@@ -12,6 +13,8 @@
 #include <vector>
 
 #include <nlohmann/json.hpp>
+
+#include <colrio/io/pcd.hpp>
 
 #include "mission.hpp"
 #include "process.hpp"
@@ -80,8 +83,10 @@ class Replay : public ::testing::Test {
 TEST_F(Replay, TwoReplaysAndTheLiveRunWriteTheSameGraph) {
   const std::string journal = live() + "/backend_journal.bin";
   ASSERT_GT(std::filesystem::file_size(journal), 0u);
-  for (const char* name : {"a", "b"})
-    ASSERT_EQ(run_server({"--replay", live(), "--out", out(name)}, out(name) + ".log"), 0) << read_file(out(name) + ".log");
+  // Replay b writes its map through pcl::io (--map-format): the same points as a's.
+  ASSERT_EQ(run_server({"--replay", live(), "--out", out("a")}, out("a.log")), 0) << read_file(out("a.log"));
+  ASSERT_EQ(run_server({"--replay", live(), "--out", out("b"), "--map-format", "pcd-compressed"}, out("b.log")), 0)
+      << read_file(out("b.log"));
   EXPECT_NE(read_file(out("a") + ".log").find("replay: 100 %"), std::string::npos) << read_file(out("a") + ".log");
 
   std::vector<std::string> files{"graph.g2o", "ranges.csv"};
@@ -92,6 +97,22 @@ TEST_F(Replay, TwoReplaysAndTheLiveRunWriteTheSameGraph) {
     EXPECT_EQ(a, bytes_of(out("b") + "/" + file)) << file << " differs between two replays";
     EXPECT_EQ(a, bytes_of(live() + "/" + file)) << file << " differs between the live run and its replay";
   }
+  const colrio::geometry::PointCloud map = colrio::io::read_pcd(out("a") + "/map.pcd");
+  ASSERT_GT(map.size(), 1000u);
+  colrio::io::PcdReadInfo info;
+  const colrio::geometry::PointCloud compressed = colrio::io::read_pcd(out("b") + "/map.pcd", &info);
+  EXPECT_EQ(info.data_format, "binary_compressed");
+  EXPECT_EQ(compressed.xyz, map.xyz);
+  EXPECT_EQ(compressed.intensity, map.intensity);
+  EXPECT_EQ(bytes_of(out("a") + "/map.pcd"), bytes_of(live() + "/map.pcd"));
+  // ... and --map-format ply writes map.ply (binary PLY) instead of map.pcd.
+  ASSERT_EQ(run_server({"--replay", live(), "--out", out("c"), "--map-format", "ply"}, out("c.log")), 0)
+      << read_file(out("c.log"));
+  const std::string ply = read_file(out("c") + "/map.ply");
+  EXPECT_EQ(ply.rfind("ply\nformat binary_little_endian 1.0", 0), 0u) << ply.substr(0, 80);
+  EXPECT_NE(ply.find("element vertex " + std::to_string(map.size()) + "\n"), std::string::npos) << ply.substr(0, 300);
+  EXPECT_FALSE(std::filesystem::exists(out("c") + "/map.pcd"));
+
   const auto live_summary = summary_of(live()), replayed = summary_of(out("a"));
   EXPECT_EQ(replayed["keyframes"], sent_);
   EXPECT_EQ(replayed["keyframes"], live_summary["keyframes"]);
@@ -132,6 +153,7 @@ TEST_F(Replay, BadJournalsAndFlagCombinationsEndClearly) {
   EXPECT_NE(run_server({"--replay", live(), "--out", out("x"), "--domain", "3"}, out("x.log")), 0);
   EXPECT_NE(read_file(out("x.log")).find("excludes"), std::string::npos) << read_file(out("x.log"));
   EXPECT_NE(run_server({"--replay", live(), "--out", out("y"), "--no-loops"}, out("y.log")), 0);
+  EXPECT_NE(run_server({"--replay", live(), "--out", out("v"), "--map-format", "las"}, out("v.log")), 0);
   EXPECT_NE(run_server({"--replay", live()}, out("z.log")), 0);
   EXPECT_NE(read_file(out("z.log")).find("--replay needs --out"), std::string::npos) << read_file(out("z.log"));
   EXPECT_EQ(run_server({"--replay", live(), "--out", live()}, out("w.log")), 1);

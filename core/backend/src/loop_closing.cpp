@@ -68,12 +68,17 @@ std::optional<LoopMeasurement> LoopCloser::verify(Key query, Key candidate, cons
 
   // The candidate and its neighbours, placed with the current estimate in the candidate's frame.
   const Eigen::Isometry3d candidate_T_world = graph.pose(candidate).inverse();
-  std::vector<SubmapCloud> neighbours;
   const std::size_t n = static_cast<std::size_t>(config_.submap_neighbours);
-  for (std::size_t k = ci >= n ? ci - n : 0; k <= std::min(ct.indices.size() - 1, ci + n); ++k)
-    if (k != ci) neighbours.push_back({&ct.clouds[k], candidate_T_world * graph.pose(ct.key_at(k))});
-  const LoopSubmap submap = verifier_.build_submap(ct.clouds[ci], neighbours);
-  const LoopVerification v = verifier_.verify(qt.clouds[qt.position_of(query)], submap, initial, seeded);
+  const std::size_t first = ci >= n ? ci - n : 0, last = std::min(ct.indices.size() - 1, ci + n);
+  std::vector<geometry::PointCloud> clouds;  // the book keeps them coded
+  clouds.reserve(last - first + 1);
+  std::vector<SubmapCloud> neighbours;
+  for (std::size_t k = first; k <= last; ++k) {
+    clouds.push_back(ct.cloud(k));
+    if (k != ci) neighbours.push_back({&clouds.back(), candidate_T_world * graph.pose(ct.key_at(k))});
+  }
+  const LoopSubmap submap = verifier_.build_submap(clouds[ci - first], neighbours);
+  const LoopVerification v = verifier_.verify(qt.cloud(qt.position_of(query)), submap, initial, seeded);
   ++counters.verified;
   if (!v.accepted()) {
     ++counters.verification_rejections[to_string(v.decision)];

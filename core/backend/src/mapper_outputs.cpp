@@ -42,7 +42,7 @@ geometry::PointCloud merged_map(const PoseGraph& graph, const TrajectoryBook& bo
     if (!t->aligned) continue;
     for (std::size_t i = 0; i < t->indices.size(); ++i) {
       const Eigen::Isometry3f T = graph.pose(t->key_at(i)).cast<float>();
-      const geometry::PointCloud& c = t->clouds[i];
+      const geometry::PointCloud c = t->cloud(i);
       for (const auto& p : c.xyz) all.xyz.push_back(T * p);
       if (c.has_intensity()) all.intensity.insert(all.intensity.end(), c.intensity.begin(), c.intensity.end());
     }

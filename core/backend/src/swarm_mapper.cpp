@@ -11,6 +11,7 @@
 #include "colrio/backend/frame_alignment.hpp"
 #include "colrio/backend/mapper_outputs.hpp"
 #include "colrio/backend/world_joining.hpp"
+#include "colrio/codec/cloud_codec.hpp"
 
 namespace colrio::backend {
 
@@ -79,9 +80,15 @@ void SwarmMapper::add_keyframe(MapperKeyframe kf) {
     t.odometry_factors.push_back(graph_.add(
         BetweenFactor{prev, key, prev_T_body, t.odometry_information_scale * information}, /*known_inlier=*/true));
   }
-  t.append(kf.index, kf.stamp, kf.odom_T_body, std::move(kf.cloud));
+  if (kf.coded_cloud.empty()) {
+    codec::EncodeOptions lossless;
+    lossless.codec = codec::Codec::kLossless;
+    lossless.keep_time = lossless.keep_ring = true;
+    kf.coded_cloud = codec::encode_cloud(kf.cloud, lossless);
+  }
+  t.append(kf.index, kf.stamp, kf.odom_T_body, std::move(kf.coded_cloud));
   if (config_.loops) {
-    if (loops_.insert(t, kf.index, kf.stamp, kf.descriptor, t.clouds.back())) pending_queries_.push_back(key);
+    if (loops_.insert(t, kf.index, kf.stamp, kf.descriptor, kf.cloud)) pending_queries_.push_back(key);
     else ++counters_.keyframes_without_descriptor;
   }
   ++counters_.keyframes;

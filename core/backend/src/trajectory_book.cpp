@@ -1,5 +1,7 @@
 #include "colrio/backend/trajectory_book.hpp"
 
+#include "colrio/codec/cloud_codec.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <iterator>
@@ -18,15 +20,17 @@ Eigen::Isometry3d interpolate(const Eigen::Isometry3d& a, const Eigen::Isometry3
 }  // namespace
 
 void Trajectory::append(std::uint32_t index, double stamp, const Eigen::Isometry3d& odom_T_body,
-                        geometry::PointCloud cloud) {
+                        std::vector<std::uint8_t> coded_cloud) {
   travelled.push_back(odom.empty() ? 0.0 : travelled.back() + (odom.back().inverse() * odom_T_body).translation().norm());
   position[index] = indices.size();
   samples[stamp] = {indices.size(), Eigen::Isometry3d::Identity()};
   indices.push_back(index);
   stamps.push_back(stamp);
   odom.push_back(odom_T_body);
-  clouds.push_back(std::move(cloud));
+  coded_clouds.push_back(std::move(coded_cloud));
 }
+
+geometry::PointCloud Trajectory::cloud(std::size_t i) const { return codec::decode_cloud(coded_clouds.at(i)); }
 
 Trajectory& TrajectoryBook::open(std::uint16_t robot, std::uint32_t session) {
   if (Trajectory* t = find(robot, session)) return *t;

@@ -7,7 +7,7 @@
 #include <colrio/msgs/NodeStatus.h>
 #include <colrio/msgs/convert.hpp>
 
-#include "keyframe_store.hpp"
+#include "keyframe_ledger.hpp"
 #include "server_config.hpp"
 #include "validation.hpp"
 
@@ -185,19 +185,22 @@ TEST(Validation, EveryReasonHasAName) {
     EXPECT_STRNE(server::to_string(static_cast<Rejection>(i)), "unknown") << i;
 }
 
-TEST(KeyframeStore, OrderAndDuplicatesPerSession) {
-  server::KeyframeStore store;
-  EXPECT_FALSE(store.insert(good(1, 0)));
-  EXPECT_FALSE(store.insert(good(1, 1)));
-  EXPECT_EQ(store.insert(good(1, 1))->reason, Rejection::kDuplicate);
-  EXPECT_FALSE(store.insert(good(1, 3)));
-  EXPECT_EQ(store.insert(good(1, 2))->reason, Rejection::kOutOfOrder);
-  EXPECT_FALSE(store.insert(good(2, 0)));  // another robot has its own order
+TEST(KeyframeLedger, OrderAndDuplicatesPerSession) {
+  server::KeyframeLedger ledger;
+  EXPECT_FALSE(ledger.insert(good(1, 0)));
+  EXPECT_FALSE(ledger.insert(good(1, 1)));
+  EXPECT_EQ(ledger.insert(good(1, 1))->reason, Rejection::kDuplicate);
+  EXPECT_FALSE(ledger.insert(good(1, 3)));
+  EXPECT_EQ(ledger.insert(good(1, 2))->reason, Rejection::kOutOfOrder);
+  EXPECT_FALSE(ledger.insert(good(2, 0)));  // another robot has its own order
   auto restarted = good(1, 0);
   restarted.session_id(6);  // a restarted robot starts a new session at index 0
-  EXPECT_FALSE(store.insert(restarted));
-  EXPECT_EQ(store.keyframe_count(1), 4u);
-  EXPECT_EQ(store.sessions(1).size(), 2u);
-  EXPECT_EQ(store.total_keyframes(), 5u);
-  EXPECT_TRUE(store.sessions(9).empty());
+  EXPECT_FALSE(ledger.insert(restarted));
+  EXPECT_EQ(ledger.keyframe_count(1), 4u);
+  ASSERT_EQ(ledger.sessions(1).size(), 2u);
+  EXPECT_EQ(ledger.sessions(1)[0].count, 3u);
+  EXPECT_EQ(ledger.sessions(1)[0].last_index, 3u);
+  EXPECT_EQ(ledger.sessions(1)[1].session_id, 6u);
+  EXPECT_EQ(ledger.total_keyframes(), 5u);
+  EXPECT_TRUE(ledger.sessions(9).empty());
 }

@@ -3,6 +3,7 @@
 // verified elsewhere.
 #include <cstdint>
 #include <optional>
+#include <vector>
 
 #include <Eigen/Geometry>
 
@@ -20,6 +21,10 @@ struct MapperKeyframe {
   Eigen::Isometry3d odom_T_body = Eigen::Isometry3d::Identity();
   Matrix6d relative_covariance = Matrix6d::Identity() * 1e-4;  ///< of the motion from the previous keyframe
   geometry::PointCloud cloud;                  ///< body frame, decoded
+  /// The same cloud as the robot coded it (core/codec), which it must decode to: what the back
+  /// end keeps, a fifth of the decoded points' memory at the robots' quantised codec, decoding it
+  /// where it needs the points. Empty: the mapper codes `cloud` losslessly itself.
+  std::vector<std::uint8_t> coded_cloud;
   std::optional<place::ScanContext> descriptor;  ///< nullopt: kept aside from place recognition
 };
 

@@ -40,7 +40,8 @@ struct Trajectory {
   std::vector<double> stamps;
   std::vector<Eigen::Isometry3d> odom;  ///< odom_T_body as the robot sent it
   std::vector<double> travelled;        ///< metres along the odometry up to each keyframe
-  std::vector<geometry::PointCloud> clouds;
+  /// Each keyframe's cloud as coded (MapperKeyframe::coded_cloud); cloud() decodes one.
+  std::vector<std::vector<std::uint8_t>> coded_clouds;
   std::optional<double> height_above_ground;  ///< of the first keyframe, from its cloud
   std::map<std::uint32_t, std::size_t> position;  ///< index -> position in the vectors above
   /// Body poses by time: each keyframe, and each range this robot measured (an offset from a keyframe).
@@ -64,8 +65,11 @@ struct Trajectory {
   std::map<std::size_t, std::uint32_t> last_loop_query;
 
   /// A new keyframe after the last (the caller checks the order): its odometry, its place along
-  /// the path, its pose sample and its cloud.
-  void append(std::uint32_t index, double stamp, const Eigen::Isometry3d& odom_T_body, geometry::PointCloud cloud);
+  /// the path, its pose sample and its coded cloud.
+  void append(std::uint32_t index, double stamp, const Eigen::Isometry3d& odom_T_body,
+              std::vector<std::uint8_t> coded_cloud);
+  /// The cloud of the keyframe at position i, decoded (about 0.15 ms for a robot's keyframe).
+  geometry::PointCloud cloud(std::size_t i) const;
   Key key_at(std::size_t i) const { return make_key(id, indices[i]); }
   std::size_t position_of(Key key) const { return position.at(index_of_key(key)); }
   /// Aligned before the update under way (so its poses have been solved with its factors).
