@@ -22,3 +22,4 @@ status_period_s: 1.0
 # uplink_kBps: 32                     # the radio's rate for this robot: keyframe clouds are coarsened to fit it (0 = unknown)
 # out_dir: robot0_out               # corrections.csv and world.tum (the live world poses) are written here when set
 jump_threshold_m: 0.1               # a correction moving the live world pose by more than this counts as a jump
+world_pose_imu_rate_hz: 200         # the world pose between LiDAR frames, carried by the IMU; 0: frames only

@@ -25,6 +25,7 @@ int main(int argc, char** argv) {
   std::string config_path, source, transport, discovery_server, profiles, out_dir, link, log_level = "info";
   int robot_id = -1, domain = -1, keyframes = -1, points = -1, robots = -1;
   double rate = -1.0, keyframe_rate_kBps = -1.0, uplink_kBps = -1.0, rate_factor = -1.0, duration = -1.0, cloud_step = -1.0;
+  double world_pose_rate = -1.0;
   std::string dataset_dir, bag_path, setup_path, robot_name;
   bool no_intensity = false;
   app.add_option("-c,--config", config_path, "YAML configuration file (see deploy/config/robot.yaml)")
@@ -65,6 +66,9 @@ int main(int argc, char** argv) {
   app.add_option("--uplink-kBps", uplink_kBps, "kB/s this robot's radio carries, 0 = unknown (default): keyframe "
                  "clouds are coarsened to fit it")
       ->check(CLI::Range(0.0, 1e7));
+  app.add_option("--world-pose-rate", world_pose_rate, "dataset and bag: the world pose between LiDAR frames, "
+                 "carried forward by the IMU, at most this many times a second; 0 = at LiDAR frames only "
+                 "(default 200)")->check(CLI::Range(0.0, 10000.0));
   app.add_option("-o,--out", out_dir, "directory for corrections.csv, world.tum (the live world-frame poses once aligned) and, "
                  "with a dataset, odometry.csv, odometry.tum and done.json (default: none)");
   app.add_option("--log-level", log_level, "trace | debug | info | warn | error")
@@ -110,6 +114,7 @@ int main(int argc, char** argv) {
     if (!profiles.empty()) config.dds.profiles_file = profiles;
     if (keyframe_rate_kBps >= 0.0) config.dds.keyframe_rate_kBps = keyframe_rate_kBps;
     if (uplink_kBps >= 0.0) config.uplink_kBps = uplink_kBps;
+    if (world_pose_rate >= 0.0) config.world_pose_imu_rate_hz = world_pose_rate;
     if (!out_dir.empty()) config.out_dir = out_dir;
     colrio::robot::check_robot_config(config);
     spdlog::set_pattern("[%H:%M:%S.%e] [robot " + std::to_string(config.robot_id) + "] [%l] %v");

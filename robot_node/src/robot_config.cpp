@@ -32,6 +32,7 @@ RobotConfig load_robot_config(const std::string& path) {
   root.read("out_dir", config.out_dir);
   root.read("status_period_s", config.status_period_s);
   root.read("jump_threshold_m", config.jump_threshold_m);
+  root.read("world_pose_imu_rate_hz", config.world_pose_imu_rate_hz);
   root.reject_unknown_keys();
   try {
     check_robot_config(config);
@@ -65,6 +66,8 @@ void check_robot_config(const RobotConfig& c) {
   if (!(c.status_period_s > 0.0)) throw qos::ConfigError("key 'status_period_s': must be positive");
   if (!(c.jump_threshold_m > 0.0) || c.jump_threshold_m > 1e3)
     throw qos::ConfigError("key 'jump_threshold_m': must be in (0, 1000] m");
+  if (!(c.world_pose_imu_rate_hz >= 0.0) || c.world_pose_imu_rate_hz > 10000.0)
+    throw qos::ConfigError("key 'world_pose_imu_rate_hz': must be in [0, 10000] Hz");
 }
 
 }  // namespace colrio::robot

@@ -45,6 +45,10 @@ struct RobotConfig {
   /// (world_pose_tracker.hpp). Well above what a correction moves a pose between two frames when
   /// the estimate is settled (millimetres), well below a re-alignment (metres).
   double jump_threshold_m = 0.1;
+  /// Between LiDAR frames the world pose is also published carried forward by the IMU, at most
+  /// this many times a second (at every IMU sample when the IMU is slower): a controller's rate,
+  /// not the LiDAR's 10 Hz. 0: at LiDAR frames only.
+  double world_pose_imu_rate_hz = 200.0;
 };
 
 /// Reads a robot YAML file (see deploy/config/robot.yaml); throws qos::ConfigError.

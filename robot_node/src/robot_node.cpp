@@ -37,6 +37,22 @@ namespace {
 // Keyframes whose odometry pose a correction may name. The server names the newest keyframe it has
 // solved, seconds old; 1024 keyframes are minutes of driving at one keyframe per metre.
 constexpr std::size_t kRememberedKeyframes = 1024;
+
+// A trajectory file in time order: a LiDAR frame is processed once the IMU covers its end, so
+// from a driver that publishes a sweep after its end, poses the IMU carried past that end are
+// published before the frame's own.
+void write_in_time_order(const std::string& path, const io::Trajectory& trajectory) {
+  std::vector<std::size_t> order(trajectory.size());
+  for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
+  std::stable_sort(order.begin(), order.end(),
+                   [&](std::size_t a, std::size_t b) { return trajectory.stamps[a] < trajectory.stamps[b]; });
+  io::Trajectory sorted;
+  for (const std::size_t i : order) {
+    sorted.stamps.push_back(trajectory.stamps[i]);
+    sorted.poses.push_back(trajectory.poses[i]);
+  }
+  io::write_tum(path, sorted);
+}
 }  // namespace
 
 odometry::OdometryConfig RobotNode::odometry_config() const {
@@ -200,7 +216,8 @@ void RobotNode::keyframe_written(std::uint64_t index, const Eigen::Isometry3d& o
   while (keyframe_written_at_.size() > kRememberedKeyframes) keyframe_written_at_.pop_front();
 }
 
-void RobotNode::publish_world_pose(double t, const Eigen::Isometry3d& odom_T_body, const Eigen::Vector3d& odom_velocity) {
+void RobotNode::publish_world_pose(double t, const Eigen::Isometry3d& odom_T_body, const Eigen::Vector3d& odom_velocity,
+                                   bool imu_propagated) {
   WorldPose p;
   {
     std::lock_guard<std::mutex> lock(correction_mutex_);
@@ -211,6 +228,7 @@ void RobotNode::publish_world_pose(double t, const Eigen::Isometry3d& odom_T_bod
   m.robot_id(config_.robot_id);
   m.session_id(session_id_);
   m.stamp(t);
+  m.imu_propagated(imu_propagated);
   m.aligned(p.aligned);
   m.world_T_body(msgs::to_msg(p.world_T_body));
   m.velocity({p.velocity.x(), p.velocity.y(), p.velocity.z()});
@@ -221,6 +239,7 @@ void RobotNode::publish_world_pose(double t, const Eigen::Isometry3d& odom_T_bod
   m.max_jump_m(static_cast<float>(p.max_jump_m));
   if (!world_poses_->write(m)) ++write_failures_;
   if (p.world_entries > world_entry_stamps_.size()) world_entry_stamps_.push_back(t);
+  if (imu_propagated) ++world_poses_imu_propagated_;
   if (p.aligned) {
     world_trajectory_.stamps.push_back(t);
     world_trajectory_.poses.push_back(p.world_T_body);
@@ -313,7 +332,7 @@ void RobotNode::publish_generated(const std::atomic<bool>& stop) {
       std::this_thread::sleep_for(std::min<std::chrono::steady_clock::duration>(50ms, next - now));
   }
   spdlog::info("robot {}: published {} keyframes", config_.robot_id, keyframes_sent_.load());
-  if (!config_.out_dir.empty()) io::write_tum(config_.out_dir + "/world.tum", world_trajectory_);
+  if (!config_.out_dir.empty()) write_in_time_order(config_.out_dir + "/world.tum", world_trajectory_);
 }
 
 void RobotNode::publish_keyframe(const odometry::OdometryFrame& frame) {
@@ -424,6 +443,7 @@ void RobotNode::publish_recorded(EventStream& events, double t_first, double t_l
                     "map_points,inlier_ratio,warning\n";
   }
   RangeTagger tagger;
+  double last_world_pose_t = -1e300;  // stamp of the last world pose published
   std::vector<odometry::OdometryFrame> frames;
   std::vector<TaggedRange> tagged;
   std::uint32_t batch_index = 0;
@@ -440,8 +460,12 @@ void RobotNode::publish_recorded(EventStream& events, double t_first, double t_l
     // CPU time of the whole process (the GICP pool included) per frame: on a machine shared with
     // other robots, process_ms is wall time and counts the waits for a core.
     const double cpu_before_s = qos::process_cpu_seconds();
+    double imu_time = 0.0;
     switch (event.kind) {
-      case EventStream::Kind::Imu: odometry_->add_imu(events.imu(), frames); break;
+      case EventStream::Kind::Imu:
+        imu_time = events.imu().t;
+        odometry_->add_imu(events.imu(), frames);
+        break;
       case EventStream::Kind::Lidar: odometry_->add_lidar(events.lidar(), frames); break;
       case EventStream::Kind::Uwb: tagger.add_range(events.uwb()); break;
     }
@@ -456,6 +480,7 @@ void RobotNode::publish_recorded(EventStream& events, double t_first, double t_l
         publish_keyframe(f);
       }
       publish_world_pose(f.t, f.world_T_body, f.velocity);
+      last_world_pose_t = f.t;
       tagger.add_pose(f.t, f.world_T_body, f.keyframe ? &index : nullptr, tagged);
       trajectory.stamps.push_back(f.t);
       trajectory.poses.push_back(f.world_T_body);
@@ -465,6 +490,17 @@ void RobotNode::publish_recorded(EventStream& events, double t_first, double t_l
         odometry_csv << std::setprecision(12) << f.t << ',' << std::setprecision(6) << f.process_ms << ',' << cpu_ms << ','
                      << f.keyframe << ',' << f.keyframe_id << ',' << f.registered << ',' << f.degenerate_directions
                      << ',' << f.scan_points << ',' << f.map_points << ',' << f.inlier_ratio << ',' << warning << '\n';
+      }
+    }
+    // Between frames, the newest frame's state carried forward by this IMU sample.
+    if (event.kind == EventStream::Kind::Imu && frames.empty() && config_.world_pose_imu_rate_hz > 0.0 &&
+        imu_time - last_world_pose_t >= 1.0 / config_.world_pose_imu_rate_hz - 1e-6) {
+      if (const auto s = odometry_->propagate(imu_time)) {
+        Eigen::Isometry3d odom_T_body = Eigen::Isometry3d::Identity();
+        odom_T_body.linear() = s->R;
+        odom_T_body.translation() = s->p;
+        publish_world_pose(imu_time, odom_T_body, s->v, /*imu_propagated=*/true);
+        last_world_pose_t = imu_time;
       }
     }
     if (!tagged.empty()) {
@@ -516,13 +552,14 @@ void RobotNode::publish_recorded(EventStream& events, double t_first, double t_l
                  c.points_non_finite);
   if (!config_.out_dir.empty()) {
     io::write_tum(config_.out_dir + "/odometry.tum", trajectory);
-    io::write_tum(config_.out_dir + "/world.tum", world_trajectory_);
+    write_in_time_order(config_.out_dir + "/world.tum", world_trajectory_);
     std::ostringstream entry_stamps;  // when the robot entered a world frame (the last one is the final world's)
     entry_stamps << std::setprecision(12);
     for (std::size_t i = 0; i < world_entry_stamps_.size(); ++i) entry_stamps << (i ? ", " : "") << world_entry_stamps_[i];
     std::ofstream done(config_.out_dir + "/done.json");
     done << "{\"frames\": " << odometry_frames_.load() << ", \"keyframes_sent\": " << keyframes_sent_.load()
-         << ", \"world_poses_aligned\": " << world_trajectory_.stamps.size() << ", \"world_entries\": ["
+         << ", \"world_poses_aligned\": " << world_trajectory_.stamps.size()
+         << ", \"world_poses_imu_propagated\": " << world_poses_imu_propagated_ << ", \"world_entries\": ["
          << entry_stamps.str() << "]"
          << ", \"world_pose_jumps\": " << world_jumps_.load() << ", \"world_pose_max_jump_m\": " << world_max_jump_m_.load()
          << ", \"ranges_sent\": " << ranges_sent_.load() << ", \"registrations_failed\": " << c.registrations_failed

@@ -64,9 +64,10 @@ class RobotNode {
   /// Until the server has acknowledged every keyframe written, or stop.
   void wait_for_keyframe_acks(const std::atomic<bool>& stop);
   void correction_worker();
-  /// The live pose at an odometry frame (or a generated keyframe): published, and written to
-  /// world.tum once aligned.
-  void publish_world_pose(double t, const Eigen::Isometry3d& odom_T_body, const Eigen::Vector3d& odom_velocity);
+  /// The live pose at an odometry frame (or a generated keyframe), or carried forward by the IMU
+  /// from the newest frame: published, and written to world.tum once aligned.
+  void publish_world_pose(double t, const Eigen::Isometry3d& odom_T_body, const Eigen::Vector3d& odom_velocity,
+                          bool imu_propagated = false);
   /// A correction naming `keyframe_index` was applied: the latency of every keyframe up to it that
   /// no correction included before, to correction_latency.csv (lock held).
   void record_latency(std::uint64_t keyframe_index);
@@ -113,6 +114,7 @@ class RobotNode {
   std::optional<std::uint64_t> latency_recorded_through_;  // the newest keyframe whose latency is written
   io::Trajectory world_trajectory_;  // the aligned live poses, world.tum
   std::vector<double> world_entry_stamps_;  // the first pose of each stay in a world frame
+  std::uint64_t world_poses_imu_propagated_ = 0;
 };
 
 }  // namespace colrio::robot

@@ -93,6 +93,10 @@ TEST(DatasetMission, RobotsPublishKeyframesThatTrackTheTruth) {
     const auto server = colrio::test::read_tum_positions(dir + "/server/robot_" + std::to_string(r) + ".tum");
     ASSERT_FALSE(live.empty()) << "robot " << r << " published no aligned world pose";
     ASSERT_FALSE(server.empty());
+    // Between its 10 Hz LiDAR frames the IMU (200 Hz) carried the pose forward, in time order.
+    const auto done = nlohmann::json::parse(read_file(dir + "/robot" + std::to_string(r) + "/done.json"));
+    EXPECT_GT(done["world_poses_imu_propagated"].get<long>(), 10 * done["frames"].get<long>()) << "robot " << r;
+    EXPECT_TRUE(std::is_sorted(live.begin(), live.end(), [](const auto& a, const auto& b) { return a.t < b.t; }));
     const auto& last = server.back();
     const auto at = std::find_if(live.begin(), live.end(), [&](const auto& p) { return std::abs(p.t - last.t) < 1e-6; });
     ASSERT_NE(at, live.end()) << "robot " << r << ": no live pose at the last keyframe, t " << last.t;

@@ -125,6 +125,16 @@ void LidarInertialOdometry::try_align_gravity() {
   }
 }
 
+std::optional<imu::ImuState> LidarInertialOdometry::propagate(double t) const {
+  if (smoother_.size() == 0 || imu_.empty() || !(t >= state_.t) || t > imu_.back().t) return std::nullopt;
+  if (t == state_.t) return state_;
+  try {
+    return ImuPoseTrack(state_, imu_since(state_.t), t, imu_config_).end_state();
+  } catch (const imu::ImuError&) {
+    return std::nullopt;  // a gap in the IMU: no motion model across it
+  }
+}
+
 std::vector<io::ImuSample> LidarInertialOdometry::imu_since(double t) const {
   std::size_t k = 0;
   while (k + 1 < imu_.size() && imu_[k + 1].t <= t) ++k;

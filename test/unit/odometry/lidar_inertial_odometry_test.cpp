@@ -212,3 +212,63 @@ TEST(LidarInertialOdometry, ASweepArrivingAfterLaterImuSamplesGivesTheSameFrames
   }
   EXPECT_GE(keyframes, 6u);
 }
+
+// Between LiDAR frames the IMU carries the newest state forward: the propagated poses track the
+// truth about as well as the frames, and join the next frame without a jump.
+TEST(LidarInertialOdometry, PropagatesTheStateWithTheImuBetweenFrames) {
+  const io::DatasetReader reader(slice_dir());
+  odometry::LidarInertialOdometry lio({}, reader.metadata().robot(0), reader.metadata().gravity);
+  io::RobotEventStream events = reader.events(0);
+  io::RobotEventStream::Event e;
+  std::vector<odometry::OdometryFrame> out;
+  io::Trajectory propagated, frames;
+  double largest_join = 0.0;
+  Eigen::Vector3d last_propagated = Eigen::Vector3d::Zero();
+  bool any_propagated = false;
+  while (events.next(e)) {
+    out.clear();
+    if (e.kind == io::RobotEventStream::Kind::Lidar) {
+      lio.add_lidar(events.lidar(), out);
+      continue;
+    }
+    if (e.kind != io::RobotEventStream::Kind::Imu) continue;
+    const io::ImuSample sample = events.imu();
+    if (frames.size() == 0) {
+      EXPECT_FALSE(lio.propagate(sample.t)) << "no state before the first sweep";
+    }
+    lio.add_imu(sample, out);
+    for (const auto& f : out) {
+      // A keyframe's state is the smoother's, which may move it by centimetres: not the IMU's doing.
+      if (any_propagated && !f.keyframe)
+        largest_join = std::max(largest_join, (f.world_T_body.translation() - last_propagated).norm());
+      frames.stamps.push_back(f.t);
+      frames.poses.push_back(f.world_T_body);
+    }
+    if (!out.empty()) {  // at the newest frame's time, its own state
+      const auto at_frame = lio.propagate(out.back().t);
+      ASSERT_TRUE(at_frame) << out.back().t;
+      EXPECT_LT((at_frame->p - out.back().world_T_body.translation()).norm(), 1e-9);
+    }
+    if (!out.empty() || frames.size() == 0) continue;
+    EXPECT_FALSE(lio.propagate(sample.t + 0.01)) << "after the newest IMU sample";
+    EXPECT_FALSE(lio.propagate(frames.stamps.back() - 0.01)) << "before the newest state";
+    const auto s = lio.propagate(sample.t);
+    ASSERT_TRUE(s) << sample.t;
+    EXPECT_NEAR(s->t, sample.t, 1e-9);
+    Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+    T.linear() = s->R;
+    T.translation() = s->p;
+    propagated.stamps.push_back(sample.t);
+    propagated.poses.push_back(T);
+    last_propagated = s->p;
+    any_propagated = true;
+  }
+  ASSERT_GT(propagated.size(), 10 * frames.size()) << "200 Hz IMU, 10 Hz LiDAR";
+  const double frames_ate = ate_rmse(frames), propagated_ate = ate_rmse(propagated);
+  std::printf("ATE frames %.4f m, IMU-propagated %.4f m; largest step from a propagated pose to the next "
+              "non-keyframe %.4f m\n", frames_ate, propagated_ate, largest_join);
+  EXPECT_LT(propagated_ate, frames_ate + 0.01);
+  // A frame corrects what the IMU predicted over its 0.1 s by millimetres, and the ground robot
+  // moves about a centimetre between an IMU sample and the sweep's end after it.
+  EXPECT_LT(largest_join, 0.02);
+}

@@ -33,7 +33,7 @@ TEST(RobotConfig, ReadsEveryKey) {
   const auto c = robot::load_robot_config(write_temp(
       "robot_id: 2\ndds: {domain: 9}\nsource: generator\n"
       "generator: {keyframes: 5, points: 100, rate_hz: 2.5, robots: 4}\nout_dir: o\nstatus_period_s: 2\n"
-      "uplink_kBps: 32\n"));
+      "uplink_kBps: 32\nworld_pose_imu_rate_hz: 50\n"));
   EXPECT_EQ(c.robot_id, 2);
   EXPECT_EQ(c.dds.domain_id, 9);
   EXPECT_EQ(c.generator.keyframes, 5u);
@@ -43,6 +43,7 @@ TEST(RobotConfig, ReadsEveryKey) {
   EXPECT_EQ(c.out_dir, "o");
   EXPECT_DOUBLE_EQ(c.status_period_s, 2.0);
   EXPECT_DOUBLE_EQ(c.uplink_kBps, 32.0);
+  EXPECT_DOUBLE_EQ(c.world_pose_imu_rate_hz, 50.0);
 }
 
 TEST(RobotConfig, ErrorsNameTheKey) {
@@ -50,6 +51,7 @@ TEST(RobotConfig, ErrorsNameTheKey) {
   EXPECT_NE(error_of("robot_id: 65535\n").find("reserved for the server"), std::string::npos);
   EXPECT_NE(error_of("source: lidar\n").find("key 'source'"), std::string::npos);
   EXPECT_NE(error_of("uplink_kBps: -1\n").find("key 'uplink_kBps'"), std::string::npos);
+  EXPECT_NE(error_of("world_pose_imu_rate_hz: -5\n").find("key 'world_pose_imu_rate_hz'"), std::string::npos);
   EXPECT_NE(error_of("generator: {rate_hz: 0}\n").find("generator.rate_hz"), std::string::npos);
   EXPECT_NE(error_of("generator: {points: 0}\n").find("generator.points"), std::string::npos);
   EXPECT_NE(error_of("robot_id: 3\ngenerator: {robots: 3}\n").find("generator.robots"), std::string::npos);

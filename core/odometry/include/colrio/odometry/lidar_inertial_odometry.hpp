@@ -135,6 +135,11 @@ class LidarInertialOdometry {
   /// Queues a sweep until the IMU covers it. Empty or out-of-order sweeps are counted and skipped.
   void add_lidar(const io::LidarFrame& frame, std::vector<OdometryFrame>& out);
 
+  /// The newest sweep's state carried forward by the IMU to time t, bias-corrected with its
+  /// estimate: the pose and velocity between LiDAR frames, at the IMU's rate. nullopt before the
+  /// first sweep, for t before that state or after the newest IMU sample, or across an IMU gap.
+  std::optional<imu::ImuState> propagate(double t) const;
+
   bool initialised() const { return initialised_; }
   const OdometryCounters& counters() const { return counters_; }
   const OdometryConfig& config() const { return config_; }
