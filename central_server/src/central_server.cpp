@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 #include <spdlog/spdlog.h>
 
+#include <colrio/codec/cloud_codec.hpp>
 #include <colrio/msgs/convert.hpp>
 #include <colrio/qos/node_status.hpp>
 #include <colrio/qos/traffic_report.hpp>
@@ -61,7 +62,7 @@ CentralServer::CentralServer(ServerConfig config)
     throw std::runtime_error("cannot write to output directory '" + config_.out_dir + "'");
   keyframe_log_ << "robot_id,session_id,index,stamp,cloud_bytes,points,transit_ms\n";
   status_csv_ << "uptime_s,topic,bytes_sent,samples_sent,bytes_received,samples_received\n";
-  memory_csv_ << "uptime_s,keyframes,rss_bytes\n";
+  memory_csv_ << "uptime_s,keyframes,rss_bytes,heap_bytes\n";
   nodes_csv_ << "server_uptime_s,node_id,session_id,node_uptime_s,cpu_percent,rss_bytes,topic,bytes_sent,"
                 "samples_sent,bytes_received,samples_received\n";
   backend_journal_ = std::make_unique<JournalWriter>(config_.out_dir, settings_);
@@ -134,8 +135,7 @@ void CentralServer::keyframe_worker() {
 
 bool CentralServer::accept_keyframe(const qos::Received<msgs::Keyframe>& item) {
   const auto& kf = item.msg;
-  geometry::PointCloud cloud;
-  auto problem = validate(kf, config_.limits, &cloud);
+  auto problem = validate(kf, config_.limits);
   std::lock_guard<std::mutex> lock(state_mutex_);
   if (!problem) problem = ledger_.insert(kf);
   if (problem) {
@@ -160,7 +160,7 @@ bool CentralServer::accept_keyframe(const qos::Received<msgs::Keyframe>& item) {
                 << kf.stamp() << ',' << kf.cloud().size() << ',' << kf.cloud_point_count() << ','
                 << std::setprecision(6) << static_cast<double>(item.transit_ns) * 1e-6 << '\n';
   keyframe_log_.flush();  // the log must survive a SIGKILL
-  push_input(AcceptedKeyframe{kf, to_mapper_keyframe(kf, std::move(cloud))});
+  push_input(AcceptedKeyframe{kf});
   return true;
 }
 
@@ -261,7 +261,9 @@ void CentralServer::record_world_root() {
 void CentralServer::feed(BackendInput& input) {
   if (auto* kf = std::get_if<AcceptedKeyframe>(&input)) {
     backend_journal_->keyframe(kf->message);
-    feed_->add_keyframe(std::move(kf->decoded));
+    const auto& cloud = kf->message.cloud();  // validated: it decodes
+    feed_->add_keyframe(
+        to_mapper_keyframe(kf->message, codec::decode_cloud(cloud.data(), cloud.size(), config_.limits.max_cloud_points)));
   } else {
     const auto& batch = std::get<AcceptedRanges>(input).message;
     backend_journal_->ranges(batch);
@@ -343,11 +345,6 @@ void CentralServer::publish_corrections() {
 }
 
 void CentralServer::publish_status() {
-  // Hand the freed heap back to the system first: a whole-graph solve or a burst of loop
-  // verifications allocates tens of MB for a moment, which glibc would otherwise keep resident
-  // for the rest of the mission (a campus run: 63 -> 80 MB in one step, the RSS growth per keyframe
-  // 93 kB with it). The RSS reported is then what the server holds.
-  malloc_trim(0);
   msgs::NodeStatus s = qos::make_node_status(msgs::SERVER_NODE_ID, session_id_, process_, traffic_);
   for (const auto& t : traffic_.snapshot())
     status_csv_ << std::fixed << std::setprecision(3) << s.uptime_s() << ',' << t.topic << ',' << t.bytes_sent
@@ -358,8 +355,11 @@ void CentralServer::publish_status() {
     std::lock_guard<std::mutex> lock(state_mutex_);
     add("keyframes", ledger_.total_keyframes());
     memory_.emplace_back(ledger_.total_keyframes(), s.rss_bytes());
+    // Beside the RSS, the bytes malloc has handed out and not had back: what the data holds, apart
+    // from code, stacks and the allocator's own slack.
+    const struct mallinfo2 heap = mallinfo2();
     memory_csv_ << std::fixed << std::setprecision(3) << s.uptime_s() << ',' << ledger_.total_keyframes() << ','
-                << s.rss_bytes() << '\n';
+                << s.rss_bytes() << ',' << heap.uordblks + heap.hblkhd << '\n';
     memory_csv_.flush();
     add("range_batches", range_batches_);
     add("ranges", range_count_);

@@ -54,11 +54,11 @@ class CentralServer {
     int not_alive_change = 0;
   };
 
-  /// A sample as it was accepted, with what the back end takes of it (a keyframe's cloud is
-  /// decoded once, by the validation).
+  /// A sample as it was accepted. A keyframe waits coded: when the back end falls behind (ten
+  /// drones on 2 cores), hundreds wait, and decoded they held 105 kB each instead of 17; the
+  /// back end decodes its cloud again when it takes it (0.14 ms).
   struct AcceptedKeyframe {
     msgs::Keyframe message;
-    backend::MapperKeyframe decoded;
   };
   struct AcceptedRanges {
     msgs::RangeBatch message;
@@ -66,7 +66,7 @@ class CentralServer {
   using BackendInput = std::variant<AcceptedKeyframe, AcceptedRanges>;
 
   void keyframe_worker();
-  /// Validates (decoding the cloud), stores and logs a keyframe, follows its robot joining or
+  /// Validates (decoding the cloud), enters in the ledger and logs a keyframe, follows its robot joining or
   /// coming back, and queues it for the back end; false (and counted) if it is rejected.
   bool accept_keyframe(const qos::Received<msgs::Keyframe>& item);
   void range_worker();

@@ -35,7 +35,8 @@ def evaluate(tool, gt, est, joint, plot=None):
 
 def status_samples(nodes_csv, robot):
     """A robot's status samples from the server's nodes.csv, in the order received: (server clock s,
-    session id, node uptime s, bytes sent, bytes received), summed over its topics. One status
+    session id, node uptime s, bytes sent, bytes received, resident memory bytes, keyframes sent),
+    the bytes summed over its topics. One status
     message is a run of consecutive rows (the server writes them together), one row per topic: a
     message starts where the node's fields change or a topic repeats, so two messages sent within
     the same millisecond stay two samples."""
@@ -47,12 +48,32 @@ def status_samples(nodes_csv, robot):
                 continue
             k = (row["session_id"], row["node_uptime_s"], row["cpu_percent"], row["rss_bytes"])
             if k != key or row["topic"] in topics:
-                samples.append([float(row["server_uptime_s"]), int(row["session_id"]), float(row["node_uptime_s"]), 0, 0])
+                samples.append([float(row["server_uptime_s"]), int(row["session_id"]), float(row["node_uptime_s"]), 0, 0,
+                                int(row["rss_bytes"]), 0])
                 key, topics = k, set()
             topics.add(row["topic"])
             samples[-1][3] += int(row["bytes_sent"])
             samples[-1][4] += int(row["bytes_received"])
+            if row["topic"] == "colrio/keyframe":
+                samples[-1][6] = int(row["samples_sent"])
     return [tuple(x) for x in samples]
+
+
+def memory_per_keyframe(points):
+    """Bytes of resident memory per keyframe: the least-squares slope of [(keyframes, rss)] over the
+    second half of the keyframes (the first also fill what does not grow with them: sample pools,
+    allocator arenas), as central_server/src/memory_growth.hpp; None without two keyframe counts."""
+    if not points:
+        return None
+    half = 0.5 * points[-1][0]
+    pts = [(float(k), float(m)) for k, m in points if k >= half]
+    n = len(pts)
+    sx, sy = sum(x for x, _ in pts), sum(y for _, y in pts)
+    sxx, sxy = sum(x * x for x, _ in pts), sum(x * y for x, y in pts)
+    variance = n * sxx - sx * sx
+    if n < 2 or not variance > 1e-9 * n * sxx:
+        return None
+    return (n * sxy - sx * sy) / variance
 
 
 def interpolate(xs, ys, x):
@@ -352,8 +373,9 @@ def write_mission_report(args, tmp):
         payload_received = sum(t["bytes_received"] for t in traffic["traffic"])
         up, down = payload_sent / 1e3 / max(data_s, 1e-9), payload_received / 1e3 / max(data_s, 1e-9)
         up_wall = down_wall = None
+        newest = sorted((x for x in samples if samples and x[1] == samples[-1][1]), key=lambda x: x[2])
         if samples:  # the newest session's totals over its uptime
-            last = max((x for x in samples if x[1] == samples[-1][1]), key=lambda x: x[2])
+            last = newest[-1]
             up_wall, down_wall = last[3] / 1e3 / max(last[2], 1e-9), last[4] / 1e3 / max(last[2], 1e-9)
         uplink.append(series(f"robot {r}", counter_rates(samples, 3)))
         downlink.append(series(f"robot {r}", counter_rates(samples, 4)))
@@ -398,6 +420,9 @@ def write_mission_report(args, tmp):
             "frame_cpu_ms_median": statistics.median(frame_cpu_ms) if frame_cpu_ms else None,
             "uplink_kBps": up,
             "downlink_kBps": down,
+            # The robot process's resident memory (its newest session), last reported and per keyframe sent.
+            "rss_mb": newest[-1][5] / 1e6 if newest else None,
+            "rss_bytes_per_keyframe": memory_per_keyframe([(x[6], x[5]) for x in newest]),
             "uplink_kBps_wall": up_wall,
             "downlink_kBps_wall": down_wall,
             "keyframes_sent": done["keyframes_sent"],
@@ -460,6 +485,8 @@ def write_mission_report(args, tmp):
         "keyframe_transit_ms_p95": percentile(pooled_transit, 0.95),
         "keyframe_transit_ms_max": pooled_transit[-1] if pooled_transit else None,
         "server_link": summary.get("link"),
+        "server_rss_mb": summary.get("rss_mb"),
+        "server_rss_bytes_per_keyframe": summary.get("rss_bytes_per_keyframe"),
         "server_uptime_s": summary.get("uptime_s"),
     }
     # Bytes on the wire (payload, retransmissions, heartbeats, acknowledgements, discovery) over
@@ -502,6 +529,13 @@ def write_mission_report(args, tmp):
         md += ["", f"keyframe transit (taken by the server minus source timestamp): median "
                    f"{report['keyframe_transit_ms_median']:.1f} ms, p95 {report['keyframe_transit_ms_p95']:.1f} ms, "
                    f"max {report['keyframe_transit_ms_max']:.1f} ms"]
+    if report["server_rss_mb"] is not None:
+        per_robot = [x["rss_bytes_per_keyframe"] for x in robots if x["rss_bytes_per_keyframe"] is not None]
+        md += ["", f"resident memory (the slope over the second half of the keyframes): server "
+                   f"{report['server_rss_mb']:.0f} MB, {fmt((report['server_rss_bytes_per_keyframe'] or 0) / 1e3, 1)} kB "
+                   f"per keyframe; robots {min(x['rss_mb'] or 0 for x in robots):.0f} to "
+                   f"{max(x['rss_mb'] or 0 for x in robots):.0f} MB" +
+                   (f", {min(per_robot) / 1e3:.0f} to {max(per_robot) / 1e3:.0f} kB per keyframe sent" if per_robot else "")]
     if "robot_wire_overhead" in report:
         md += ["", f"robots' bytes on the wire / payload written: {report['robot_wire_overhead']:.2f}"]
     md += ["", "Plots: trajectories.svg, uplink.svg, downlink.svg, world_error.svg" +

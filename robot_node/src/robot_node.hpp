@@ -1,8 +1,8 @@
 #pragma once
 // The robot process around core: one participant, writers for keyframes, ranges, status and the
 // robot's live world pose, a reader for this robot's own correction topic. The source thread
-// produces keyframes and publishes the world pose at every odometry frame; corrections are applied
-// by their own worker and never block it.
+// produces keyframes and publishes the world pose at every odometry frame and, carried by the
+// IMU, between frames; corrections are applied by their own worker and never block it.
 #include <atomic>
 #include <chrono>
 #include <deque>

@@ -25,7 +25,7 @@ import json, math, sys
 r = json.load(open(sys.argv[1]))
 for key in ("swarm_ate_rmse_m", "world_ate_rmse_m", "per_robot_ate_rmse_m", "odometry_pooled_ate_rmse_m",
             "robots_aligned", "loops_accepted", "loops_rejected", "ranges_accepted", "ranges_rejected",
-            "real_time_factor", "keyframe_transit_ms_median"):
+            "real_time_factor", "keyframe_transit_ms_median", "server_rss_mb", "server_rss_bytes_per_keyframe"):
     assert key in r, f"report.json lacks {key}"
 assert len(r["robots"]) == 3 and r["robots_aligned"] == 3, r["robots_aligned"]
 # The campus target (#7).
@@ -39,6 +39,7 @@ for x in r["robots"]:
                 "ranges_sent"):
         assert x.get(key) is not None and math.isfinite(x[key]), f"robot {x['robot']}: {key} = {x.get(key)}"
     assert x["keyframes_sent"] > 20 and x["keyframes_received"] == x["keyframes_sent"], x
+    assert x["rss_mb"] > 0 and x["rss_bytes_per_keyframe"] is not None, x
     assert x["ate_rmse_m"] < 0.15, x
     # Per-robot budgets of #7: CPU per frame (the wall time waits for a core on this machine), links.
     assert x["frame_cpu_ms_median"] < 20, x

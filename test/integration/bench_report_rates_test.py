@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
 """deploy/tools/bench_report.py's traffic rates from the robots' status counters: robots that stop
 at different times, one that restarts (its counters start again at 0), statuses sent a millisecond
-apart and statuses lost on the way give rates that neither go negative nor spike.
+apart and statuses lost on the way give rates that neither go negative nor spike. And the memory
+per keyframe is the slope past the first keyframes.
 
 Usage: bench_report_rates_test.py REPO_ROOT
 """
@@ -76,4 +77,10 @@ with tempfile.TemporaryDirectory() as tmp:
     # The step outline of a histogram counts each value once, the top edge included.
     steps = bench_report.histogram_steps([0.0, 0.5, 1.0, 2.0, 2.0], [0.0, 1.0, 2.0])
     assert steps == [(0.0, 0), (0.0, 2), (1.0, 2), (1.0, 3), (2.0, 3), (2.0, 0)], steps
+    # Resident memory per keyframe: the slope over the second half of the keyframes, past what the
+    # first ones filled (here 20 MB over 100 keyframes, then 40 kB per keyframe).
+    points = [(k, 30e6 + (2e5 * k if k < 100 else 20e6 + 4e4 * (k - 100))) for k in range(0, 1001, 7)]
+    assert abs(bench_report.memory_per_keyframe(points) - 4e4) < 1.0, bench_report.memory_per_keyframe(points)
+    assert bench_report.memory_per_keyframe([]) is None
+    assert bench_report.memory_per_keyframe([(10, 1e6), (10, 2e6)]) is None
 print("bench_report rates: ok")

@@ -62,8 +62,9 @@ constexpr double kUpdatePeriod = 1.0;     // s, about a keyframe period of each 
 /// Measured on the campus (docs/BENCHMARKS.md, graph-check): keyframe-to-keyframe errors of
 /// 3.0 mm and 0.33 mrad RMS per axis. Roll and pitch do not drift (the odometry is gravity-aligned),
 /// the heading does; and a constant scale error per robot (the speed estimate is off) makes the
-/// position drift systematic. Together they give the 0.1-0.5 % drift over 100 m measured there
-/// and on tunnel3; each test prints its robots' drift.
+/// position drift systematic. Together they give 0.1-0.5 % drift over 100 m (each test prints its
+/// robots'), at or above what the odometry drifts on the campus and tunnel3 (0.05-0.2 %,
+/// docs/BENCHMARKS.md, LiDAR-inertial odometry).
 struct OdometryNoise {
   double translation_sigma_m = 0.003;  ///< per axis and keyframe
   double yaw_sigma_rad = 0.00033;      ///< per keyframe: a random walk of the heading

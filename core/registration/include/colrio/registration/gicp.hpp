@@ -40,9 +40,9 @@ struct GicpSettings {
   double voxel_size = 0.2;   ///< metres; <= 0 keeps every point
   double min_range = 0.0;    ///< metres; points nearer than this are dropped
   double max_range = std::numeric_limits<double>::infinity();
-  /// Neighbours per point covariance. 10, as small_gicp: on the real pair 20 cost 3.4 ms more
-  /// per frame and two more passes, for 5 mm closer to relative.txt and 0.27 deg farther
-  /// (docs/BENCHMARKS.md); the odometry measured no gain from 20 either.
+  /// Neighbours per point covariance. 10, as small_gicp: on the real pair 20 (with ordered
+  /// intensity candidates) took 1.4-1.5x the time and two more passes, for 5 mm closer to
+  /// relative.txt and 0.27 deg farther (docs/BENCHMARKS.md, GICP, "10 covariance neighbours").
   int covariance_neighbours = 10;
 
   // Correspondences.
