@@ -18,24 +18,33 @@ void LocalMap::add_keyframe(std::uint64_t id, const geometry::PointCloud& cloud,
   if (keyframes_.count(id) != 0) throw std::invalid_argument("local map: keyframe " + std::to_string(id) + " exists");
   Keyframe keyframe;
   grid_.filter(cloud, downsampled_);
-  keyframe.cloud.points = downsampled_.xyz;
-  if (downsampled_.has_intensity())
-    registration::normalise_intensity(downsampled_.intensity, keyframe.cloud.intensity, scratch_);
+  keyframe.points = downsampled_.xyz;
+  if (downsampled_.has_intensity()) registration::normalise_intensity(downsampled_.intensity, keyframe.intensity, scratch_);
   keyframe.world_T_lidar = world_T_lidar;
 
   // Planes from the map the points join (denser than one sweep, whose rings bias a lone scan's
-  // neighbourhoods), computed in the world and stored in the keyframe's frame.
+  // neighbourhoods), computed in the world and stored as normals in the keyframe's frame.
   const Eigen::Matrix3f R = world_T_lidar.linear().cast<float>();
   const Eigen::Vector3f t = world_T_lidar.translation().cast<float>();
-  std::vector<Eigen::Vector3f> world(keyframe.cloud.points.size());
-  for (std::size_t i = 0; i < world.size(); ++i) world[i] = R * keyframe.cloud.points[i] + t;
+  std::vector<Eigen::Vector3f> world(keyframe.points.size());
+  for (std::size_t i = 0; i < world.size(); ++i) world[i] = R * keyframe.points[i] + t;
   support_ = target_.cloud().points;
   support_.insert(support_.end(), world.begin(), world.end());
   support_tree_.build(support_);
   registration::estimate_covariances(world, support_, support_tree_, config_.covariance_neighbours,
-                                     gicp.thread_pool(), keyframe.cloud.covariances);
-  const Eigen::Matrix3d Rd = world_T_lidar.linear();
-  for (auto& c : keyframe.cloud.covariances) c = Rd.transpose() * c * Rd;
+                                     gicp.thread_pool(), covariances_);
+  keyframe.normals.resize(covariances_.size());
+  for (std::size_t i = 0; i < covariances_.size(); ++i) {
+    // I - C = (1 - eps) n n^T: its largest diagonal entry, at least (1 - eps) / 3, has the column
+    // n n_j. For the identity (no plane) I - C is zero.
+    const Eigen::Matrix3d M = Eigen::Matrix3d::Identity() - covariances_[i];
+    int j = 0;
+    const double largest = M.diagonal().maxCoeff(&j);
+    keyframe.normals[i] = largest > 0.1
+                              ? (R.transpose() * (M.col(j) / std::sqrt((1.0 - registration::kPlaneEpsilon) * largest))
+                                                     .cast<float>()).eval()
+                              : Eigen::Vector3f::Zero();  // the identity: no plane
+  }
   keyframes_.emplace(id, std::move(keyframe));
 }
 
@@ -76,7 +85,7 @@ void LocalMap::rebuild(std::uint64_t newest) {
   out.intensity.clear();
   target_keyframes_.clear();
   bool with_intensity = true;
-  for (const auto& [id, k] : selected) with_intensity = with_intensity && k->cloud.has_intensity();
+  for (const auto& [id, k] : selected) with_intensity = with_intensity && !k->intensity.empty();
   std::unordered_set<std::uint64_t> occupied;
   occupied.reserve(selected.size() * 4096);
   const double inv = 1.0 / config_.voxel_size;
@@ -84,16 +93,17 @@ void LocalMap::rebuild(std::uint64_t newest) {
     const Eigen::Matrix3d R = k->world_T_lidar.linear();
     const Eigen::Matrix3f Rf = R.cast<float>();
     const Eigen::Vector3f t = k->world_T_lidar.translation().cast<float>();
-    for (std::size_t i = 0; i < k->cloud.size(); ++i) {
-      const Eigen::Vector3f p = Rf * k->cloud.points[i] + t;
+    for (std::size_t i = 0; i < k->points.size(); ++i) {
+      const Eigen::Vector3f p = Rf * k->points[i] + t;
       // 21 bits per axis: +-1 million voxels around the origin, far beyond any mission.
       const auto cell = [&](float v) { return static_cast<std::uint64_t>(static_cast<std::int64_t>(std::floor(v * inv)) + (1 << 20)) & 0x1fffff; };
       const std::uint64_t key = cell(p.x()) | cell(p.y()) << 21 | cell(p.z()) << 42;
       if (!occupied.insert(key).second) continue;
       out.points.push_back(p);
       target_keyframes_.push_back(id);
-      out.covariances.push_back(R * k->cloud.covariances[i] * R.transpose());
-      if (with_intensity) out.intensity.push_back(k->cloud.intensity[i]);
+      const Eigen::Vector3d n = R * k->normals[i].cast<double>();  // zero: no plane, the identity
+      out.covariances.push_back(Eigen::Matrix3d::Identity() - (1.0 - registration::kPlaneEpsilon) * n * n.transpose());
+      if (with_intensity) out.intensity.push_back(k->intensity[i]);
     }
   }
   target_.rebuild_tree();

@@ -5,7 +5,10 @@
 // instead of freezing the first estimate of every point. Each keyframe's points get their GICP
 // covariances once, when it is added, from their neighbours in the map they join; a rebuild only
 // rotates them (R C R^T) and keeps the newest keyframe's point in each voxel, so it costs a
-// transform and a hash, not a nearest-neighbour search over the whole map.
+// transform and a hash, not a nearest-neighbour search over the whole map. Every keyframe of the
+// mission is kept (a revisit registers against it), so each point is kept small: its plane normal
+// is its whole covariance under the plane regularisation (registration/covariance.hpp), 12 bytes
+// instead of a 72-byte matrix.
 #include <cstddef>
 #include <cstdint>
 #include <map>
@@ -57,7 +60,10 @@ class LocalMap {
 
  private:
   struct Keyframe {
-    registration::GicpCloud cloud;  // LiDAR frame, map resolution, with covariances
+    // LiDAR frame, map resolution. A point's covariance is I - (1 - kPlaneEpsilon) n n^T for its
+    // unit normal n, or the identity (too few neighbours for a plane) where n is zero.
+    std::vector<Eigen::Vector3f> points, normals;
+    std::vector<float> intensity;  // normalised; empty if absent
     Eigen::Isometry3d world_T_lidar;
   };
   LocalMapConfig config_;
@@ -65,6 +71,7 @@ class LocalMap {
   std::map<std::uint64_t, Keyframe> keyframes_;
   geometry::PointCloud downsampled_;
   std::vector<Eigen::Vector3f> support_;  // map plus new points, for the new points' covariances
+  std::vector<Eigen::Matrix3d> covariances_;  // the new points', before they become normals
   registration::KdTree support_tree_;
   registration::KdTreeTarget target_;
   std::vector<std::uint64_t> target_keyframes_;

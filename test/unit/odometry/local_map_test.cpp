@@ -1,0 +1,103 @@
+// The local map keeps each point's plane normal in place of its covariance: what it hands to the
+// registration is the covariance the points got when their keyframe joined, turned with the
+// keyframe's pose.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+#include <vector>
+
+#include "colrio/lidar/voxel_grid.hpp"
+#include "colrio/odometry/local_map.hpp"
+#include "colrio/registration/covariance.hpp"
+#include "colrio/registration/kdtree.hpp"
+
+using namespace colrio;
+
+namespace {
+
+// Two walls and a floor, points every 0.25 to 0.41 m.
+geometry::PointCloud room() {
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<float> jitter(-0.02f, 0.02f);
+  geometry::PointCloud c;
+  for (float a = -5.0f; a <= 5.0f; a += 0.41f)
+    for (float b = 0.0f; b <= 3.0f; b += 0.41f) {
+      c.xyz.emplace_back(a, 4.0f + jitter(rng), b);        // a wall facing y
+      c.xyz.emplace_back(6.0f + jitter(rng), a, b);        // a wall facing x
+      c.xyz.emplace_back(a, 0.6f * b, -1.0f + jitter(rng));  // the floor
+    }
+  c.intensity.assign(c.xyz.size(), 50.0f);
+  return c;
+}
+
+Eigen::Isometry3d pose(double yaw, const Eigen::Vector3d& t) {
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() = (Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()) * Eigen::AngleAxisd(0.2, Eigen::Vector3d::UnitX()))
+                   .toRotationMatrix();
+  T.translation() = t;
+  return T;
+}
+
+}  // namespace
+
+TEST(LocalMap, HandsTheRegistrationTheCovariancesItsPointsJoinedWith) {
+  odometry::LocalMapConfig config;
+  odometry::LocalMap map(config);
+  registration::Gicp gicp;
+  const geometry::PointCloud cloud = room();
+  const Eigen::Isometry3d first = pose(0.3, {1.0, 2.0, 0.5});
+  map.add_keyframe(0, cloud, first, gicp);
+  map.rebuild(0);
+  const registration::GicpCloud target = map.target().cloud();  // a copy: the next rebuild replaces it
+
+  // The covariances the points got from their neighbours among the keyframe's own points (the map
+  // was empty), in the world: what the map held as matrices before it held normals.
+  geometry::PointCloud downsampled;
+  lidar::VoxelGrid(config.voxel_size).filter(cloud, downsampled);
+  std::vector<Eigen::Vector3f> world;
+  for (const auto& p : downsampled.xyz) world.push_back(first.cast<float>() * p);
+  registration::KdTree tree;
+  tree.build(world);
+  std::vector<Eigen::Matrix3d> expected;
+  registration::estimate_covariances(target.points, world, tree, config.covariance_neighbours, gicp.thread_pool(),
+                                     expected);
+  ASSERT_GT(target.points.size(), 200u);
+  for (std::size_t i = 0; i < target.points.size(); ++i)
+    EXPECT_LT((target.covariances[i] - expected[i]).cwiseAbs().maxCoeff(), 1e-5) << i;  // a float normal
+
+  // A new pose turns them: R C R^T, with R the change of orientation.
+  const Eigen::Isometry3d moved = pose(-0.9, {-3.0, 0.5, 1.0});
+  ASSERT_TRUE(map.update_pose(0, moved));
+  map.rebuild(0);
+  const Eigen::Matrix3d R = moved.linear() * first.linear().transpose();
+  const auto& turned = map.target().cloud();
+  // The voxels are the world's: in either placement a few points share one and only one stays.
+  ASSERT_GT(turned.points.size(), target.points.size() * 8 / 10);
+  const Eigen::Isometry3f back = (first * moved.inverse()).cast<float>();
+  double worst = 0.0;
+  std::size_t matched = 0;
+  for (std::size_t k = 0; k < turned.points.size(); ++k) {
+    const Eigen::Vector3f p = back * turned.points[k];  // where it was before the move
+    std::size_t i = 0;
+    float best = 1e30f;
+    for (std::size_t j = 0; j < target.points.size(); ++j)
+      if ((target.points[j] - p).squaredNorm() < best) best = (target.points[j] - p).squaredNorm(), i = j;
+    if (best > 1e-8f) continue;  // a point the first placement's voxels had left out
+    ++matched;
+    worst = std::max(worst, (turned.covariances[k] - R * expected[i] * R.transpose()).cwiseAbs().maxCoeff());
+  }
+  EXPECT_GT(matched, turned.points.size() * 8 / 10);
+  EXPECT_LT(worst, 1e-5);
+}
+
+TEST(LocalMap, TooFewPointsForAPlaneKeepTheIdentity) {
+  odometry::LocalMap map;
+  registration::Gicp gicp;
+  geometry::PointCloud three;
+  three.xyz = {{0.0f, 0.0f, 0.0f}, {2.0f, 0.0f, 0.0f}, {0.0f, 2.0f, 0.0f}};
+  map.add_keyframe(7, three, pose(0.4, {1.0, 1.0, 1.0}), gicp);
+  map.rebuild(7);
+  ASSERT_EQ(map.target().cloud().covariances.size(), 3u);
+  for (const auto& c : map.target().cloud().covariances) EXPECT_TRUE(c.isIdentity(1e-12)) << c;
+}
