@@ -62,11 +62,11 @@ void LocalMap::rebuild(std::uint64_t newest) {
   const Eigen::Vector3d centre = newest_it->second.world_T_lidar.translation();
 
   // The recent keyframes first (ids increase with time), then the nearest of the older ones.
-  std::vector<std::pair<std::uint64_t, const Keyframe*>> selected;
+  std::vector<std::pair<std::uint64_t, Keyframe*>> selected;
   auto it = std::make_reverse_iterator(std::next(newest_it));
   for (; it != keyframes_.rend() && selected.size() < config_.recent_keyframes; ++it)
     selected.emplace_back(it->first, &it->second);
-  std::vector<std::pair<double, std::pair<std::uint64_t, const Keyframe*>>> near;
+  std::vector<std::pair<double, std::pair<std::uint64_t, Keyframe*>>> near;
   for (; it != keyframes_.rend(); ++it) {
     const double d = (it->second.world_T_lidar.translation() - centre).norm();
     if (d <= config_.radius) near.push_back({d, {it->first, &it->second}});
@@ -77,6 +77,11 @@ void LocalMap::rebuild(std::uint64_t newest) {
     selected.push_back(k);
   }
   merged_ = selected.size();
+  ++rebuilds_;
+  for (auto& [id, k] : selected) {
+    if (!k->resident) bring_back(id, *k);
+    k->last_merged = rebuilds_;
+  }
 
   // Newest first, so each voxel keeps the point of the keyframe that best matches the next scan.
   registration::GicpCloud& out = target_.mutable_cloud();
@@ -107,6 +112,48 @@ void LocalMap::rebuild(std::uint64_t newest) {
     }
   }
   target_.rebuild_tree();
+
+  if (config_.resident_rebuilds == 0) return;
+  for (auto& [id, k] : keyframes_)
+    if (k.resident && k.last_merged + config_.resident_rebuilds < rebuilds_ && k.last_merged > 0) move_to_disk(k);
+}
+
+void LocalMap::move_to_disk(Keyframe& k) {
+  if (!k.written) {
+    if (!disk_ && !disk_failed_) {
+      disk_.reset(std::tmpfile());  // removed by the system when closed, or when the process ends
+      disk_failed_ = !disk_;
+    }
+    if (!disk_) return;
+    k.count = k.points.size();
+    k.with_intensity = !k.intensity.empty();
+    bool ok = std::fseek(disk_.get(), 0, SEEK_END) == 0 && (k.offset = std::ftell(disk_.get())) >= 0;
+    ok = ok && std::fwrite(k.points.data(), sizeof(Eigen::Vector3f), k.count, disk_.get()) == k.count;
+    ok = ok && std::fwrite(k.normals.data(), sizeof(Eigen::Vector3f), k.count, disk_.get()) == k.count;
+    if (k.with_intensity) ok = ok && std::fwrite(k.intensity.data(), sizeof(float), k.count, disk_.get()) == k.count;
+    ok = ok && std::fflush(disk_.get()) == 0;
+    if (!ok) return;  // a full disk: the keyframe stays in memory
+    k.written = true;
+  }
+  std::vector<Eigen::Vector3f>().swap(k.points);
+  std::vector<Eigen::Vector3f>().swap(k.normals);
+  std::vector<float>().swap(k.intensity);
+  k.resident = false;
+  ++on_disk_;
+}
+
+void LocalMap::bring_back(std::uint64_t id, Keyframe& k) {
+  k.points.resize(k.count);
+  k.normals.resize(k.count);
+  k.intensity.resize(k.with_intensity ? k.count : 0);
+  bool ok = std::fseek(disk_.get(), k.offset, SEEK_SET) == 0;
+  ok = ok && std::fread(k.points.data(), sizeof(Eigen::Vector3f), k.count, disk_.get()) == k.count;
+  ok = ok && std::fread(k.normals.data(), sizeof(Eigen::Vector3f), k.count, disk_.get()) == k.count;
+  if (k.with_intensity) ok = ok && std::fread(k.intensity.data(), sizeof(float), k.count, disk_.get()) == k.count;
+  if (!ok) throw std::runtime_error("local map: cannot read keyframe " + std::to_string(id) + " back from its file");
+  k.resident = true;
+  --on_disk_;
+  ++reloaded_;
 }
 
 }  // namespace colrio::odometry

@@ -101,3 +101,33 @@ TEST(LocalMap, TooFewPointsForAPlaneKeepTheIdentity) {
   ASSERT_EQ(map.target().cloud().covariances.size(), 3u);
   for (const auto& c : map.target().cloud().covariances) EXPECT_TRUE(c.isIdentity(1e-12)) << c;
 }
+
+// Keyframes no rebuild has merged for resident_rebuilds rebuilds go to disk, and a revisit brings
+// them back: the map then is the one all-in-memory gives, point for point.
+TEST(LocalMap, KeyframesLeftBehindGoToDiskAndARevisitBringsThemBack) {
+  odometry::LocalMapConfig kept, spilled;
+  kept.resident_rebuilds = 0;
+  spilled.resident_rebuilds = 5;
+  odometry::LocalMap all(kept), some(spilled);
+  registration::Gicp gicp;
+  const geometry::PointCloud cloud = room();
+  std::size_t most_on_disk = 0;
+  // 40 keyframes 2 m apart along x (the radius keeps 12 of the older ones near), then back at the start.
+  for (std::uint64_t id = 0; id <= 40; ++id) {
+    const Eigen::Isometry3d T = pose(0.0, {id < 40 ? 2.0 * id : 0.5, 0.0, 0.0});
+    for (odometry::LocalMap* map : {&all, &some}) {
+      map->add_keyframe(id, cloud, T, gicp);
+      map->rebuild(id);
+    }
+    ASSERT_EQ(all.target().cloud().points, some.target().cloud().points) << "keyframe " << id;
+    ASSERT_EQ(all.target().cloud().intensity, some.target().cloud().intensity);
+    ASSERT_EQ(all.target_keyframes(), some.target_keyframes());
+    for (std::size_t i = 0; i < all.target().cloud().covariances.size(); ++i)
+      ASSERT_EQ(all.target().cloud().covariances[i], some.target().cloud().covariances[i]) << i;
+    if (id < 40) most_on_disk = std::max(most_on_disk, some.on_disk());
+  }
+  EXPECT_EQ(all.on_disk(), 0u);
+  EXPECT_GE(most_on_disk, 15u) << "the keyframes 25 m and more behind";
+  EXPECT_GE(some.reloaded(), 10u) << "the revisit at keyframe 40 brings the first ones back";
+  EXPECT_LT(some.on_disk(), most_on_disk);
+}

@@ -6,12 +6,14 @@
 // covariances once, when it is added, from their neighbours in the map they join; a rebuild only
 // rotates them (R C R^T) and keeps the newest keyframe's point in each voxel, so it costs a
 // transform and a hash, not a nearest-neighbour search over the whole map. Every keyframe of the
-// mission is kept (a revisit registers against it), so each point is kept small: its plane normal
-// is its whole covariance under the plane regularisation (registration/covariance.hpp), 12 bytes
-// instead of a 72-byte matrix.
+// mission is kept (a revisit registers against it): in memory while rebuilds merge it, on disk
+// after (resident_rebuilds). Each point is kept small: its plane normal is its whole covariance
+// under the plane regularisation (registration/covariance.hpp), 12 bytes, not a 72-byte matrix.
 #include <cstddef>
 #include <cstdint>
+#include <cstdio>
 #include <map>
+#include <memory>
 #include <unordered_set>
 
 #include <Eigen/Geometry>
@@ -34,6 +36,11 @@ struct LocalMapConfig {
   std::size_t max_keyframes = 30;
   /// Neighbours for a new map point's covariance (the map is denser than a scan: 20 span ~1 m).
   int covariance_neighbours = 20;
+  /// Keyframes no rebuild has merged for this many rebuilds (one per keyframe: about as many
+  /// metres driven) move to an unlinked temporary file and come back when a rebuild selects them
+  /// again, on a revisit: memory holds the map around the robot, not the whole mission (a campus
+  /// keyframe holds about 175 kB of points and normals). 0: every keyframe stays in memory.
+  std::size_t resident_rebuilds = 100;
 };
 
 class LocalMap {
@@ -57,6 +64,9 @@ class LocalMap {
   std::size_t keyframes() const { return keyframes_.size(); }
   /// Keyframes merged by the last rebuild.
   std::size_t merged() const { return merged_; }
+  /// Keyframes whose points are on disk now, and how many times one was read back.
+  std::size_t on_disk() const { return on_disk_; }
+  std::size_t reloaded() const { return reloaded_; }
 
  private:
   struct Keyframe {
@@ -65,7 +75,16 @@ class LocalMap {
     std::vector<Eigen::Vector3f> points, normals;
     std::vector<float> intensity;  // normalised; empty if absent
     Eigen::Isometry3d world_T_lidar;
+    std::uint64_t last_merged = 0;  // the rebuild that last merged it
+    // On disk (the points never change, only the pose): where, and what, once written.
+    bool written = false, resident = true, with_intensity = false;
+    long offset = 0;
+    std::size_t count = 0;
   };
+  /// Frees a keyframe's points once they are on disk; a disk that refuses keeps them in memory.
+  void move_to_disk(Keyframe& keyframe);
+  /// Reads them back; throws std::runtime_error if the file fails.
+  void bring_back(std::uint64_t id, Keyframe& keyframe);
   LocalMapConfig config_;
   lidar::VoxelGrid grid_;
   std::map<std::uint64_t, Keyframe> keyframes_;
@@ -77,6 +96,10 @@ class LocalMap {
   std::vector<std::uint64_t> target_keyframes_;
   std::vector<float> scratch_;
   std::size_t merged_ = 0;
+  std::unique_ptr<std::FILE, int (*)(std::FILE*)> disk_{nullptr, &std::fclose};
+  bool disk_failed_ = false;
+  std::uint64_t rebuilds_ = 0;
+  std::size_t on_disk_ = 0, reloaded_ = 0;
 };
 
 }  // namespace colrio::odometry
