@@ -37,22 +37,6 @@ namespace {
 // Keyframes whose odometry pose a correction may name. The server names the newest keyframe it has
 // solved, seconds old; 1024 keyframes are minutes of driving at one keyframe per metre.
 constexpr std::size_t kRememberedKeyframes = 1024;
-
-// A trajectory file in time order: a LiDAR frame is processed once the IMU covers its end, so
-// from a driver that publishes a sweep after its end, poses the IMU carried past that end are
-// published before the frame's own.
-void write_in_time_order(const std::string& path, const io::Trajectory& trajectory) {
-  std::vector<std::size_t> order(trajectory.size());
-  for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
-  std::stable_sort(order.begin(), order.end(),
-                   [&](std::size_t a, std::size_t b) { return trajectory.stamps[a] < trajectory.stamps[b]; });
-  io::Trajectory sorted;
-  for (const std::size_t i : order) {
-    sorted.stamps.push_back(trajectory.stamps[i]);
-    sorted.poses.push_back(trajectory.poses[i]);
-  }
-  io::write_tum(path, sorted);
-}
 }  // namespace
 
 odometry::OdometryConfig RobotNode::odometry_config() const {
@@ -73,6 +57,9 @@ RobotNode::RobotNode(RobotConfig config)
     corrections_csv_ << "robot_id,session_id,version,aligned,keyframe_index,result\n";
     latency_csv_.open(config_.out_dir + "/correction_latency.csv");
     latency_csv_ << "keyframe_index,latency_ms\n";
+    // A LiDAR frame is published after the IMU carried the pose past its end by its delivery
+    // delay (tens of milliseconds): a second of reordering is plenty.
+    world_tum_ = std::make_unique<io::TumStreamWriter>(config_.out_dir + "/world.tum", 1.0);
   }
   if (config_.source == "dataset") {
     dataset_ = std::make_unique<io::DatasetReader>(config_.dataset.dir);
@@ -241,11 +228,23 @@ void RobotNode::publish_world_pose(double t, const Eigen::Isometry3d& odom_T_bod
   if (p.world_entries > world_entry_stamps_.size()) world_entry_stamps_.push_back(t);
   if (imu_propagated) ++world_poses_imu_propagated_;
   if (p.aligned) {
-    world_trajectory_.stamps.push_back(t);
-    world_trajectory_.poses.push_back(p.world_T_body);
+    ++world_poses_aligned_;
+    if (world_tum_) world_tum_->add(t, p.world_T_body);
   }
   world_jumps_ = p.jumps;
   world_max_jump_m_ = p.max_jump_m;
+}
+
+void RobotNode::close_world_tum() {
+  if (!world_tum_) return;
+  try {
+    world_tum_->close();
+  } catch (const std::exception& e) {
+    spdlog::error("robot {}: {}", config_.robot_id, e.what());
+  }
+  if (world_tum_->late())
+    spdlog::warn("robot {}: {} live poses came more than a second out of order and are not in world.tum",
+                 config_.robot_id, world_tum_->late());
 }
 
 void RobotNode::publish_status() {
@@ -332,7 +331,7 @@ void RobotNode::publish_generated(const std::atomic<bool>& stop) {
       std::this_thread::sleep_for(std::min<std::chrono::steady_clock::duration>(50ms, next - now));
   }
   spdlog::info("robot {}: published {} keyframes", config_.robot_id, keyframes_sent_.load());
-  if (!config_.out_dir.empty()) write_in_time_order(config_.out_dir + "/world.tum", world_trajectory_);
+  close_world_tum();
 }
 
 void RobotNode::publish_keyframe(const odometry::OdometryFrame& frame) {
@@ -552,14 +551,15 @@ void RobotNode::publish_recorded(EventStream& events, double t_first, double t_l
                  c.points_non_finite);
   if (!config_.out_dir.empty()) {
     io::write_tum(config_.out_dir + "/odometry.tum", trajectory);
-    write_in_time_order(config_.out_dir + "/world.tum", world_trajectory_);
+    close_world_tum();
     std::ostringstream entry_stamps;  // when the robot entered a world frame (the last one is the final world's)
     entry_stamps << std::setprecision(12);
     for (std::size_t i = 0; i < world_entry_stamps_.size(); ++i) entry_stamps << (i ? ", " : "") << world_entry_stamps_[i];
     std::ofstream done(config_.out_dir + "/done.json");
     done << "{\"frames\": " << odometry_frames_.load() << ", \"keyframes_sent\": " << keyframes_sent_.load()
-         << ", \"world_poses_aligned\": " << world_trajectory_.stamps.size()
-         << ", \"world_poses_imu_propagated\": " << world_poses_imu_propagated_ << ", \"world_entries\": ["
+         << ", \"world_poses_aligned\": " << world_poses_aligned_
+         << ", \"world_poses_imu_propagated\": " << world_poses_imu_propagated_
+         << ", \"world_poses_out_of_order\": " << (world_tum_ ? world_tum_->late() : 0) << ", \"world_entries\": ["
          << entry_stamps.str() << "]"
          << ", \"world_pose_jumps\": " << world_jumps_.load() << ", \"world_pose_max_jump_m\": " << world_max_jump_m_.load()
          << ", \"ranges_sent\": " << ranges_sent_.load() << ", \"registrations_failed\": " << c.registrations_failed

@@ -24,6 +24,7 @@
 #include <colrio/msgs/WorldPosePubSubTypes.h>
 #include <colrio/qos/endpoint.hpp>
 #include <colrio/io/trajectory.hpp>
+#include <colrio/io/tum_stream_writer.hpp>
 #include <colrio/qos/process_stats.hpp>
 
 #include "cloud_rate_control.hpp"
@@ -74,6 +75,8 @@ class RobotNode {
   /// A keyframe written: the tracker may be given a correction naming it.
   void keyframe_written(std::uint64_t index, const Eigen::Isometry3d& odom_T_body);
   void publish_status();
+  /// world.tum written to its end; a write error or poses too far out of order are logged.
+  void close_world_tum();
   double wire_overhead() const;
 
   RobotConfig config_;
@@ -112,7 +115,9 @@ class RobotNode {
   std::deque<std::pair<std::uint64_t, std::chrono::steady_clock::time_point>> keyframe_written_at_;
   std::ofstream corrections_csv_, latency_csv_;
   std::optional<std::uint64_t> latency_recorded_through_;  // the newest keyframe whose latency is written
-  io::Trajectory world_trajectory_;  // the aligned live poses, world.tum
+  // The aligned live poses, world.tum, written as they come (within a second of order).
+  std::unique_ptr<io::TumStreamWriter> world_tum_;
+  std::uint64_t world_poses_aligned_ = 0;
   std::vector<double> world_entry_stamps_;  // the first pose of each stay in a world frame
   std::uint64_t world_poses_imu_propagated_ = 0;
 };

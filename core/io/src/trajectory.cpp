@@ -156,16 +156,17 @@ void write_tum(std::ostream& out, const Trajectory& trajectory) {
                                 format_double(trajectory.stamps[i - 1]));
     }
   }
-  for (std::size_t i = 0; i < trajectory.poses.size(); ++i) {
-    const Eigen::Isometry3d& T = trajectory.poses[i];
-    Eigen::Quaterniond q(T.linear());
-    q.normalize();
-    if (q.w() < 0.0) q.coeffs() = -q.coeffs();  // one sign for the same rotation
-    const Eigen::Vector3d t = T.translation();
-    out << format_double(trajectory.stamps[i]) << ' ' << format_double(t.x()) << ' ' << format_double(t.y())
-        << ' ' << format_double(t.z()) << ' ' << format_double(q.x()) << ' ' << format_double(q.y()) << ' '
-        << format_double(q.z()) << ' ' << format_double(q.w()) << '\n';
-  }
+  for (std::size_t i = 0; i < trajectory.poses.size(); ++i) write_tum_pose(out, trajectory.stamps[i], trajectory.poses[i]);
+}
+
+void write_tum_pose(std::ostream& out, double stamp, const Eigen::Isometry3d& T) {
+  Eigen::Quaterniond q(T.linear());
+  q.normalize();
+  if (q.w() < 0.0) q.coeffs() = -q.coeffs();  // one sign for the same rotation
+  const Eigen::Vector3d t = T.translation();
+  out << format_double(stamp) << ' ' << format_double(t.x()) << ' ' << format_double(t.y()) << ' '
+      << format_double(t.z()) << ' ' << format_double(q.x()) << ' ' << format_double(q.y()) << ' '
+      << format_double(q.z()) << ' ' << format_double(q.w()) << '\n';
 }
 
 void write_tum(const std::string& path, const Trajectory& trajectory) {

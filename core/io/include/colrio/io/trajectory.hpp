@@ -52,6 +52,8 @@ Trajectory read_tum(const std::string& path);
 /// Writes a TUM trajectory; throws TrajectoryError when `trajectory` has no stamp per pose.
 void write_tum(std::ostream& out, const Trajectory& trajectory);
 void write_tum(const std::string& path, const Trajectory& trajectory);
+/// One TUM line: stamp x y z qx qy qz qw (the quaternion normalised, qw >= 0).
+void write_tum_pose(std::ostream& out, double stamp, const Eigen::Isometry3d& pose);
 
 /// Reads a KITTI trajectory (stamps stay empty); the rotation block is kept as written.
 Trajectory read_kitti(std::istream& in, const std::string& name);
