@@ -36,10 +36,9 @@ def evaluate(tool, gt, est, joint, plot=None):
 def status_samples(nodes_csv, robot):
     """A robot's status samples from the server's nodes.csv, in the order received: (server clock s,
     session id, node uptime s, bytes sent, bytes received, resident memory bytes, keyframes sent),
-    the bytes summed over its topics. One status
-    message is a run of consecutive rows (the server writes them together), one row per topic: a
-    message starts where the node's fields change or a topic repeats, so two messages sent within
-    the same millisecond stay two samples."""
+    the bytes summed over its topics. One status message is a run of consecutive rows (the server
+    writes them together), one row per topic: a message starts where the node's fields change or a
+    topic repeats, so two messages sent within the same millisecond stay two samples."""
     samples, key, topics = [], None, set()
     with open(nodes_csv) as f:
         for row in csv.DictReader(f):
@@ -373,8 +372,9 @@ def write_mission_report(args, tmp):
         payload_received = sum(t["bytes_received"] for t in traffic["traffic"])
         up, down = payload_sent / 1e3 / max(data_s, 1e-9), payload_received / 1e3 / max(data_s, 1e-9)
         up_wall = down_wall = None
-        newest = sorted((x for x in samples if samples and x[1] == samples[-1][1]), key=lambda x: x[2])
-        if samples:  # the newest session's totals over its uptime
+        # The newest session's samples: its totals over its uptime, its memory.
+        newest = sorted((x for x in samples if x[1] == samples[-1][1]), key=lambda x: x[2]) if samples else []
+        if newest:
             last = newest[-1]
             up_wall, down_wall = last[3] / 1e3 / max(last[2], 1e-9), last[4] / 1e3 / max(last[2], 1e-9)
         uplink.append(series(f"robot {r}", counter_rates(samples, 3)))

@@ -42,23 +42,18 @@ add_test(NAME ReplayMission.ExportedCampusBagMatchesTheNativeRun
           ${COLRIO_CAMPUS_MISSION})
 set_tests_properties(ReplayMission.ExportedCampusBagMatchesTheNativeRun PROPERTIES
   LABELS integration TIMEOUT 400 FIXTURES_REQUIRED campus_mission)
-# deploy/tools/ground_truth.py: the ground-truth layouts it reads, and the files it refuses.
-add_test(NAME GroundTruth.LayoutsBecomeTheSameTumFile
-  COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/ground_truth_test.py ${PROJECT_SOURCE_DIR})
-set_tests_properties(GroundTruth.LayoutsBecomeTheSameTumFile PROPERTIES LABELS unit TIMEOUT 60)
-# deploy/tools/bench_report.py with a ground truth of the ends only: the start-to-end error.
-add_test(NAME BenchReport.EndsOnlyTruthGivesTheStartToEndError
-  COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/bench_report_ends_test.py ${PROJECT_SOURCE_DIR})
-set_tests_properties(BenchReport.EndsOnlyTruthGivesTheStartToEndError PROPERTIES LABELS unit TIMEOUT 60)
-# deploy/tools/bench_report.py's ablation table, on reports the test writes.
-add_test(NAME BenchReport.AblationTableComparesLikeWithLike
-  COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/bench_report_test.py ${PROJECT_SOURCE_DIR})
-set_tests_properties(BenchReport.AblationTableComparesLikeWithLike PROPERTIES LABELS unit TIMEOUT 60)
-# deploy/tools/bench_report.py's live world-pose figures (online world ATE, correction latencies).
-add_test(NAME BenchReport.OnlineWorldErrorUsesTheSwarmAlignment
-  COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/bench_report_online_test.py ${PROJECT_SOURCE_DIR})
-set_tests_properties(BenchReport.OnlineWorldErrorUsesTheSwarmAlignment PROPERTIES LABELS unit TIMEOUT 60)
-# deploy/tools/bench_report.py's traffic rates: robots stopping at different times and restarting.
-add_test(NAME BenchReport.RatesNeitherSpikeNorGoNegative
-  COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/bench_report_rates_test.py ${PROJECT_SOURCE_DIR})
-set_tests_properties(BenchReport.RatesNeitherSpikeNorGoNegative PROPERTIES LABELS unit TIMEOUT 60)
+# Tests of the Python tools in deploy/tools, each a script run with the repository's root.
+function(colrio_python_test name script)
+  add_test(NAME ${name} COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/${script} ${PROJECT_SOURCE_DIR})
+  set_tests_properties(${name} PROPERTIES LABELS unit TIMEOUT 60)
+endfunction()
+# ground_truth.py: the ground-truth layouts it reads, and the files it refuses.
+colrio_python_test(GroundTruth.LayoutsBecomeTheSameTumFile ground_truth_test.py)
+# bench_report.py with a ground truth of the ends only: the start-to-end error.
+colrio_python_test(BenchReport.EndsOnlyTruthGivesTheStartToEndError bench_report_ends_test.py)
+# bench_report.py's ablation table, on reports the test writes.
+colrio_python_test(BenchReport.AblationTableComparesLikeWithLike bench_report_test.py)
+# bench_report.py's live world-pose figures (online world ATE, correction latencies).
+colrio_python_test(BenchReport.OnlineWorldErrorUsesTheSwarmAlignment bench_report_online_test.py)
+# bench_report.py's traffic rates (robots stopping at different times and restarting) and memory per keyframe.
+colrio_python_test(BenchReport.RatesNeitherSpikeNorGoNegative bench_report_rates_test.py)
