@@ -2,7 +2,8 @@
 # Headless mission run: builds if needed, simulates the scenario's dataset if missing, runs a
 # central_server and one robot_node per robot as separate processes over DDS, shows progress,
 # stops everything cleanly (also on Ctrl-C), evaluates, and writes report.json, report.md and SVG
-# plots into the output directory. Exits non-zero with a message when any process failed.
+# plots into the output directory, and the server's recording of the mission for Foxglove
+# (server/mission.mcap). Exits non-zero with a message when any process failed.
 #
 # Usage: deploy/bench.sh SCENARIO [--no-uwb] [--no-loops] [--robots N] [--duration S]
 #                        [--profile udp|shm_udp] [--link SPEC] [--rate-factor F] [--ablation]
@@ -20,7 +21,7 @@
 #   --data DIR    where datasets live (default: $COLRIO_DATA or <repo>/out/data)
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-usage() { sed -n '2,20p' "$0" | sed 's/^# \{0,1\}//'; }
+usage() { sed -n '2,21p' "$0" | sed 's/^# \{0,1\}//'; }
 
 [ $# -ge 1 ] || { usage >&2; exit 2; }
 case "$1" in -h|--help) usage; exit 0 ;; esac
@@ -93,7 +94,8 @@ run_mission() {
   [ "$SECURITY" = 1 ] && common+=(--security "$SECURITY_DIR")
   local in_server=() in_robot=()
   [ -n "$NETNS" ] && in_server=(ip netns exec "${NETNS}srv")
-  local server_args=("${common[@]}" --out "$dir/server" --dataset "$DATASET" --max-robots "$ALL_ROBOTS")
+  local server_args=("${common[@]}" --out "$dir/server" --dataset "$DATASET" --max-robots "$ALL_ROBOTS"
+                     --record "$dir/server/mission.mcap")
   [ "$loops" = 0 ] && server_args+=(--no-loops)
   [ "$uwb" = 0 ] && server_args+=(--no-uwb)
   echo "bench: $NAME, $ROBOTS robots, loops $loops, uwb $uwb, profile $PROFILE, domain $domain -> $dir" >&2

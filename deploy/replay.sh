@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # A recorded multi-robot bag as a mission: builds if needed, starts a central_server and one
 # robot_node per robot of the bag (the setup file's robots whose LiDAR and IMU topics the bag
-# holds) over DDS, shows progress, stops everything cleanly (also on Ctrl-C), and with --gt
-# evaluates and writes report.json, report.md and SVG plots as deploy/bench.sh does.
+# holds) over DDS, shows progress, stops everything cleanly (also on Ctrl-C), records the mission
+# for Foxglove (server/mission.mcap), and with --gt evaluates and writes report.json, report.md and
+# SVG plots as deploy/bench.sh does.
 #
 # Usage: deploy/replay.sh BAG --setup FILE [--gt DIR] [--out DIR] [--rate-factor F] [--duration S]
 #                         [--no-uwb] [--no-loops] [--link SPEC] [--profile udp|shm_udp] [--uplink KBPS]
@@ -17,7 +18,7 @@
 #   --link, --profile, --uplink   as for deploy/bench.sh
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-usage() { sed -n '2,17p' "$0" | sed 's/^# \{0,1\}//'; }
+usage() { sed -n '2,18p' "$0" | sed 's/^# \{0,1\}//'; }
 
 [ $# -ge 1 ] || { usage >&2; exit 2; }
 case "$1" in -h|--help) usage; exit 0 ;; esac
@@ -65,7 +66,7 @@ rm -rf "$OUT" && mkdir -p "$OUT"
 reserve_domain || { echo "replay: no free DDS domain (lock files /tmp/colrio-dds-domain-*.lock)" >&2; exit 1; }
 common=(--domain "$DOMAIN" --transport "$PROFILE")
 [ -n "$LINK" ] && common+=(--link "$LINK")
-server_args=("${common[@]}" --out "$OUT/server" --setup "$SETUP" --max-robots "$MAX_ID")
+server_args=("${common[@]}" --out "$OUT/server" --setup "$SETUP" --max-robots "$MAX_ID" --record "$OUT/server/mission.mcap")
 [ "$LOOPS" = 0 ] && server_args+=(--no-loops)
 [ "$UWB" = 0 ] && server_args+=(--no-uwb)
 echo "replay: $BAG, robots ${ROBOTS[*]}, loops $LOOPS, uwb $UWB, domain $DOMAIN -> $OUT" >&2

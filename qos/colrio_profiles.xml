@@ -326,6 +326,33 @@
         <durability><kind>VOLATILE</kind></durability>
       </qos>
     </data_writer>
+    <!-- What the server publishes for viewers (rt/colrio/map, graph, robot_<id>/path and pose):
+         only the newest matters; transient local hands it to a viewer started late (rviz2 must
+         ask for transient local to get the map before the next one); reliable keep-last-1 never
+         blocks on a slow reader; asynchronous, for a map of many fragments. -->
+    <data_writer profile_name="colrio.ros2.view.writer">
+      <topic>
+        <historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos>
+      </topic>
+      <qos>
+        <reliability><kind>RELIABLE</kind></reliability>
+        <durability><kind>TRANSIENT_LOCAL</kind></durability>
+        <publishMode><kind>ASYNCHRONOUS</kind></publishMode>
+      </qos>
+      <historyMemoryPolicy>DYNAMIC_REUSABLE</historyMemoryPolicy>
+    </data_writer>
+    <!-- A viewer of the swarm view (our tests; rviz2 set to reliable, transient local): the newest
+         map, graph and paths, also those published before it started. -->
+    <data_reader profile_name="colrio.ros2.view.reader">
+      <topic>
+        <historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos>
+      </topic>
+      <qos>
+        <reliability><kind>RELIABLE</kind></reliability>
+        <durability><kind>TRANSIENT_LOCAL</kind></durability>
+      </qos>
+      <historyMemoryPolicy>DYNAMIC_REUSABLE</historyMemoryPolicy>
+    </data_reader>
     <!-- colrio_bag play: like `ros2 bag play`'s default (reliable, volatile, keep last 10), which
          best-effort and reliable readers both match; asynchronous, for messages of many fragments. -->
     <data_writer profile_name="colrio.ros2.player.writer">

@@ -1,5 +1,8 @@
 #include "backend_feed.hpp"
 
+#include <algorithm>
+#include <cmath>
+
 #include <spdlog/spdlog.h>
 
 namespace colrio::server {
@@ -14,6 +17,7 @@ void BackendFeed::add_keyframe(backend::MapperKeyframe keyframe) {
   if (fed_.robots[keyframe.robot].keyframes++ == 0) ++keyframe_robots_;
   ++fed_.keyframes;
   ++since_update_;
+  if (std::isfinite(keyframe.stamp)) newest_stamp_ = std::max(newest_stamp_, keyframe.stamp);
   try {
     mapper_->add_keyframe(std::move(keyframe));
   } catch (const std::exception& e) {

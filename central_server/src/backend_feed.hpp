@@ -43,6 +43,8 @@ class BackendFeed {
 
   const backend::SwarmMapper& mapper() const { return *mapper_; }
   const FedInput& fed() const { return fed_; }
+  /// The newest keyframe stamp fed so far (source seconds; 0 before any): the time of the estimate.
+  double newest_stamp() const { return newest_stamp_; }
 
  private:
   void log(const backend::MapperUpdate& u);
@@ -53,6 +55,7 @@ class BackendFeed {
   std::size_t keyframe_robots_ = 0;  // robots that have sent a keyframe
   std::size_t since_update_ = 0;     // keyframes fed since the last update
   std::size_t logged_loops_ = 0;
+  double newest_stamp_ = 0.0;
 };
 
 }  // namespace colrio::server

@@ -79,6 +79,12 @@ CentralServer::CentralServer(ServerConfig config)
 
   status_ = std::make_unique<qos::Writer<msgs::NodeStatus, msgs::NodeStatusPubSubType>>(
       participant_, publisher_, qos::topic::kStatus, qos::profile::kStatusWriter, traffic_);
+  // The ROS 2 view is for any viewer on the network, which DDS-Security would have to admit with an
+  // identity of the swarm's CA: with security the recording alone carries it.
+  std::unique_ptr<Ros2View> ros2_view;
+  if (config_.dds.security_dir.empty()) ros2_view = std::make_unique<Ros2View>(participant_, traffic_);
+  else spdlog::info("central_server: with DDS-Security, no ROS 2 view topics (rt/colrio/...)");
+  view_ = std::make_unique<ViewOutputs>(settings_.view, std::move(ros2_view), config_.record_path);
   node_status_ = std::make_unique<qos::Reader<msgs::NodeStatus, msgs::NodeStatusPubSubType>>(
       participant_, subscriber_, qos::topic::kStatus, qos::profile::kStatusReader, traffic_, 256);
   ranges_ = std::make_unique<qos::Reader<msgs::RangeBatch, msgs::RangeBatchPubSubType>>(
@@ -120,6 +126,7 @@ CentralServer::~CentralServer() {
   node_status_.reset();
   status_.reset();
   corrections_.clear();
+  view_.reset();
   qos::destroy_participant(participant_);
 }
 
@@ -348,9 +355,12 @@ void CentralServer::feed(BackendInput& input) {
   feed_->update();
   record_world_root();
   auto estimates = feed_->mapper().estimates();
-  std::lock_guard<std::mutex> lock(backend_mutex_);
-  estimates_ = std::move(estimates);
-  ++estimates_version_;
+  {
+    std::lock_guard<std::mutex> lock(backend_mutex_);
+    estimates_ = std::move(estimates);
+    ++estimates_version_;
+  }
+  view_->after_update(feed_->mapper(), feed_->newest_stamp());  // after the corrections are handed on: they wait for nothing
 }
 
 void CentralServer::handle_liveliness_events() {
@@ -524,6 +534,7 @@ void CentralServer::run(const std::atomic<bool>& stop) {
   backend_thread_.join();
   backend_journal_->finish_marker();
   feed_->finish();
+  view_->after_update(feed_->mapper(), feed_->newest_stamp(), true);
   write_outputs();
 }
 
@@ -553,6 +564,7 @@ void CentralServer::write_outputs() {
                                                     parse_map_format(config_.map_format));
   summary["backend"] = mapper["backend"];
   summary["robots"] = mapper["robots"];
+  summary["view"] = view_->summary();
   for (auto& [id, robot] : summary["robots"].items()) {
     const auto r = robots_.find(static_cast<std::uint16_t>(std::stoul(id)));
     robot["alive"] = r != robots_.end() && r->second.alive;

@@ -31,6 +31,7 @@
 #include "keyframe_ledger.hpp"
 #include "mapper_settings.hpp"
 #include "server_config.hpp"
+#include "view_outputs.hpp"
 #include "writer_identities.hpp"
 
 namespace colrio::server {
@@ -142,6 +143,7 @@ class CentralServer {
   MapperSettings settings_;
   std::unique_ptr<BackendFeed> feed_;
   std::unique_ptr<JournalWriter> backend_journal_;
+  std::unique_ptr<ViewOutputs> view_;  // after every update (swarm_view.hpp); created with the participant
   // The world robot (robot, session) of the run before, from world_root.json, until it is fed;
   // and the one last written.
   std::optional<std::pair<std::uint16_t, std::uint32_t>> awaited_root_, recorded_root_;

@@ -24,7 +24,7 @@ struct Flags {
   int domain = -1;
   std::string out_dir, transport, discovery_server, profiles, link, log_level = "info";
   int max_robots = -1;
-  std::string dataset_dir, setup_file, replay_dir, map_format, security_dir;
+  std::string dataset_dir, setup_file, replay_dir, map_format, security_dir, record_path;
   std::vector<std::string> peers;
   bool no_loops = false, no_uwb = false;
 };
@@ -76,6 +76,7 @@ colrio::server::ServerConfig live_config(const Flags& f) {
   if (f.no_loops) config.loops = false;
   if (f.no_uwb) config.ranges = false;
   if (!f.map_format.empty()) config.map_format = f.map_format;
+  if (!f.record_path.empty()) config.record_path = f.record_path;
   return config;
 }
 
@@ -88,7 +89,9 @@ int main(int argc, char** argv) {
                "robot_<id>.tum trajectories (world frame), graph.g2o, ranges.csv, map.pcd (or map.ply) and\n"
                "summary.json; keyframes.csv, status.csv, memory.csv, nodes.csv (every robot's traffic) and\n"
                "backend_journal.bin (the back end's input, for --replay) and world_root.json (the robot whose\n"
-               "frame is the world) as it runs. The back end updates after every K keyframes it takes in\n"
+               "frame is the world) as it runs. Without --security it publishes the swarm for rviz2 and\n"
+               "Foxglove as ROS 2 topics: rt/colrio/map (PointCloud2, transient local), rt/colrio/graph\n"
+               "(MarkerArray), rt/colrio/robot_<id>/path (nav_msgs/Path) and .../pose (PoseStamped). The back end updates after every K keyframes it takes in\n"
                "(K = robots so far x backend.update_keyframes_per_robot). Restarted on an output directory\n"
                "with world_root.json, it waits up to backend.restart_root_wait_s for that robot's keyframes\n"
                "so the world frame stays the same.\n"
@@ -104,14 +107,18 @@ int main(int argc, char** argv) {
       "live server's were, the settings from the journal's header. Writes robot_<id>.tum, graph.g2o,\n"
       "ranges.csv, the map and summary.json (no traffic, link or uptime: live only) to --out, which\n"
       "must be given and differ from DIR. The tool a developer uses to bisect a mission: replay a\n"
-      "journal (or a copy cut short) with and without a change. Takes no other flag but --map-format\n"
-      "and --log-level.")
+      "journal (or a copy cut short) with and without a change. Takes no other flag but --map-format,\n"
+      "--record and --log-level.")
       ->check(CLI::ExistingDirectory);
   for (auto* option : live) replay->excludes(option);
   app.add_option("--map-format", f.map_format,
                  "the merged map written on shutdown: pcd (binary, map.pcd; default), pcd-compressed (map.pcd)\n"
                  "or ply (map.ply), the last two through pcl::io (overrides backend.map_format)")
       ->check(CLI::IsMember({"pcd", "pcd-compressed", "ply"}));
+  app.add_option("--record", f.record_path,
+                 "FILE.mcap: record the swarm view after every update (the merged map, every robot's path and\n"
+                 "pose, loop and range edges as visualization_msgs/MarkerArray) as ROS 2 CDR messages in MCAP,\n"
+                 "which Foxglove opens as is; a --replay records the same file as its live run (overrides record)");
   app.add_option("--log-level", f.log_level, "trace | debug | info | warn | error")
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error"}));
   CLI11_PARSE(app, argc, argv);
@@ -126,7 +133,8 @@ int main(int argc, char** argv) {
   try {
     if (!f.replay_dir.empty()) {
       colrio::server::replay_journal(f.replay_dir, f.out_dir,
-                                     colrio::server::parse_map_format(f.map_format.empty() ? "pcd" : f.map_format));
+                                     colrio::server::parse_map_format(f.map_format.empty() ? "pcd" : f.map_format),
+                                     f.record_path);
       return 0;
     }
     const colrio::server::ServerConfig config = live_config(f);

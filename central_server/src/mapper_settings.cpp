@@ -18,6 +18,7 @@ MapperSettings mapper_settings(const ServerConfig& config) {
   s.uwb_min_quality = config.uwb_min_quality;
   s.update_keyframes_per_robot = config.update_keyframes_per_robot;
   s.map_voxel_m = config.map_voxel_m;
+  s.view = config.view;
   s.limits = config.limits;
   s.antennas = config.antennas;
   // Calibration only: antenna lever arms and the LiDAR's origin, from a dataset or a bag's setup.
@@ -92,6 +93,7 @@ nlohmann::json to_json(const MapperSettings& s) {
           {"sensor_origin", s.sensor_origin ? vector_json(*s.sensor_origin) : nlohmann::json()},
           {"update_keyframes_per_robot", s.update_keyframes_per_robot},
           {"map_voxel_m", s.map_voxel_m},
+          {"view", {{"map_voxel_m", s.view.map_voxel_m}, {"map_period_s", s.view.map_period_s}}},
           {"limits",
            {{"max_robots", s.limits.max_robots},
             {"max_cloud_points", s.limits.max_cloud_points},
@@ -121,6 +123,11 @@ MapperSettings mapper_settings_from_json(const nlohmann::json& j) {
   if (!member(j, "sensor_origin", "").is_null()) s.sensor_origin = vector_from(j.at("sensor_origin"), "sensor_origin");
   s.update_keyframes_per_robot = get<std::uint32_t>(j, "update_keyframes_per_robot");
   s.map_voxel_m = get<double>(j, "map_voxel_m");
+  if (j.contains("view")) {  // absent from journals written before the view existed: its defaults
+    const nlohmann::json& view = member(j, "view", "");
+    s.view.map_voxel_m = get<double>(view, "map_voxel_m", "view.");
+    s.view.map_period_s = get<double>(view, "map_period_s", "view.");
+  }
   const nlohmann::json& limits = member(j, "limits", "");
   s.limits.max_robots = get<std::uint16_t>(limits, "max_robots", "limits.");
   s.limits.max_cloud_points = get<std::uint32_t>(limits, "max_cloud_points", "limits.");
@@ -129,6 +136,8 @@ MapperSettings mapper_settings_from_json(const nlohmann::json& j) {
   s.limits.max_ranges_per_batch = get<std::uint32_t>(limits, "max_ranges_per_batch", "limits.");
   if (s.update_keyframes_per_robot == 0) throw std::runtime_error("settings: key 'update_keyframes_per_robot': must be positive");
   if (!(s.map_voxel_m > 0.0)) throw std::runtime_error("settings: key 'map_voxel_m': must be positive");
+  if (!(s.view.map_voxel_m > 0.0)) throw std::runtime_error("settings: key 'view.map_voxel_m': must be positive");
+  if (!(s.view.map_period_s >= 0.0)) throw std::runtime_error("settings: key 'view.map_period_s': must not be negative");
   return s;
 }
 

@@ -12,6 +12,7 @@
 #include <colrio/backend/swarm_mapper.hpp>
 
 #include "server_config.hpp"
+#include "view_settings.hpp"
 #include "validation.hpp"
 
 namespace colrio::server {
@@ -24,6 +25,7 @@ struct MapperSettings {
   std::optional<Eigen::Vector3d> sensor_origin;            ///< LiDAR origin in the body frame, if calibrated
   std::uint32_t update_keyframes_per_robot = 1;
   double map_voxel_m = 0.2;
+  ViewSettings view;  ///< the viewers' map (swarm_view.hpp): journaled so a replay records what the live run did
   ValidationLimits limits;
 };
 

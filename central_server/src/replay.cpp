@@ -12,6 +12,7 @@
 #include "backend_outputs.hpp"
 #include "message_to_mapper.hpp"
 #include "validation.hpp"
+#include "view_outputs.hpp"
 
 namespace colrio::server {
 
@@ -52,13 +53,17 @@ void log_progress(const JournalReader& reader, const JournalRecord& r, const Fed
 
 }  // namespace
 
-void replay_journal(const std::string& dir, const std::string& out_dir, MapFormat map_format) {
+void replay_journal(const std::string& dir, const std::string& out_dir, MapFormat map_format,
+                    const std::string& record_path) {
   std::error_code ec;
   if (fs::exists(out_dir, ec) && fs::equivalent(dir, out_dir, ec))
     throw std::runtime_error("--out '" + out_dir + "' is the replayed directory: its live outputs would be overwritten");
   JournalReader reader((fs::path(dir) / kJournalFile).string());
   spdlog::info("replay: '{}', {} bytes, settings {}", reader.path(), reader.size(), to_json(reader.settings()).dump());
+  fs::create_directories(out_dir, ec);
+  if (ec) throw std::runtime_error("cannot create output directory '" + out_dir + "': " + ec.message());
   BackendFeed feed(reader.settings());
+  ViewOutputs view(reader.settings().view, nullptr, record_path);
   JournalRecord r;
   std::size_t records = 0, skipped = 0;
   int next_tenth = 1;
@@ -68,6 +73,7 @@ void replay_journal(const std::string& dir, const std::string& out_dir, MapForma
       if (!feed_sample(reader, r, feed)) ++skipped;
     } else if (r.type == RecordType::kUpdate) {
       feed.update();
+      view.after_update(feed.mapper(), feed.newest_stamp());
     }
     log_progress(reader, r, feed.fed(), next_tenth);
   }
@@ -78,9 +84,7 @@ void replay_journal(const std::string& dir, const std::string& out_dir, MapForma
     spdlog::warn("journal '{}' has no finish marker (its server did not stop normally): replayed all {} records",
                  reader.path(), records);
   feed.finish();
-
-  fs::create_directories(out_dir, ec);
-  if (ec) throw std::runtime_error("cannot create output directory '" + out_dir + "': " + ec.message());
+  view.after_update(feed.mapper(), feed.newest_stamp(), true);
   nlohmann::json summary = write_mapper_outputs(feed, out_dir, reader.settings().map_voxel_m, map_format);
   const FedInput& fed = feed.fed();
   summary["keyframes"] = fed.keyframes;
@@ -91,6 +95,7 @@ void replay_journal(const std::string& dir, const std::string& out_dir, MapForma
                        {"complete", reader.finished()},
                        {"truncation", reader.truncation().empty() ? nlohmann::json() : nlohmann::json(reader.truncation())},
                        {"skipped", skipped}};
+  summary["view"] = view.summary();
   std::ofstream out(out_dir + "/summary.json");
   out << summary.dump(2) << '\n';
   if (!out) throw std::runtime_error("cannot write '" + out_dir + "/summary.json'");

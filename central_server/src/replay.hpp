@@ -13,6 +13,9 @@ namespace colrio::server {
 /// "replay" part; nothing live-only: traffic, link, uptime, rejections, robots' liveliness).
 /// Progress goes to the log every 10 % of the file. Throws JournalError for a bad journal, and
 /// std::runtime_error when out_dir is the replayed directory or cannot be written.
-void replay_journal(const std::string& dir, const std::string& out_dir, MapFormat map_format = MapFormat::kPcd);
+/// With `record_path`, the swarm view after every update goes there as MCAP (mission_recording.hpp),
+/// as the live server's --record did.
+void replay_journal(const std::string& dir, const std::string& out_dir, MapFormat map_format = MapFormat::kPcd,
+                    const std::string& record_path = "");
 
 }  // namespace colrio::server

@@ -8,6 +8,7 @@
 #include <colrio/qos/participant.hpp>
 
 #include "validation.hpp"
+#include "view_settings.hpp"
 
 namespace colrio::server {
 
@@ -42,6 +43,9 @@ struct ServerConfig {
   std::map<std::uint16_t, Eigen::Vector3d> antennas;  ///< and those of dataset_dir or setup_file (mapper_settings.hpp)
   double map_voxel_m = 0.2;             ///< resolution of the merged map written on shutdown
   std::string map_format = "pcd";       ///< its file (backend_outputs.hpp, MapFormat): pcd, pcd-compressed or ply
+  ViewSettings view;                    ///< the viewers' map (YAML section `view`)
+  /// An MCAP recording of the swarm view (mission_recording.hpp); empty: none.
+  std::string record_path;
   /// Ranges reported below this signal quality are dropped as likely non-line-of-sight; unset:
   /// the mapper's default, set for the simulated LinkTrack (SwarmMapperConfig::min_quality).
   /// Another radio: midway between its mean quality in line of sight and when blocked.

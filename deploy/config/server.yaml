@@ -26,6 +26,11 @@ backend:
   # setup: deploy/datasets/s3e.yaml # or, for a recorded bag, its setup file does (not both)
   # uwb_min_quality: 0.6            # ranges below are dropped as likely NLOS; for another radio,
   #                                 # midway between its mean quality in and out of line of sight
+view:                               # what rviz2 / Foxglove get: rt/colrio/map, graph, robot_<id>/path
+  map_voxel_m: 0.5                  # the viewers' map, lighter than map.pcd (published to a matched
+                                    # reader, recorded with `record`)
+  map_period_s: 10                  # source seconds between two maps (each decodes every cloud)
+# record: server_out/mission.mcap   # the view after every update as MCAP (Foxglove opens it); --record
 limits:
   max_robots: 64                    # robot ids 0..max_robots-1 are accepted
   max_cloud_points: 1048576

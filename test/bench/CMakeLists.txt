@@ -15,6 +15,7 @@ file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 add_executable(colrio_bench ${sources})
 target_link_libraries(colrio_bench PRIVATE colrio_core colrio_bench_solvers CLI11::CLI11 nlohmann_json::nlohmann_json
                       pcl_kdtree nanoflann::nanoflann)  # `gicp --kdtree` (kdtree_compare.cpp) compares them with ours
+target_link_libraries(colrio_bench PRIVATE colrio_robot)  # `vlp16 --udp`: robot_node's Vlp16UdpSource
 if(benchmark_FOUND)
   target_link_libraries(colrio_bench PRIVATE benchmark::benchmark)
 endif()

@@ -53,5 +53,21 @@ for x in r["robots"]:
         assert x["online_world_ate_m"] < 0.15 and x["corrections_applied"] > 0, x
 assert sum(1 for x in r["robots"] if x["online_world_poses"] > 0) >= 2, [x["online_world_poses"] for x in r["robots"]]
 PY
+# The server's recording of the mission (bench.sh records one): the view after every update and
+# the final solve; the replay test holds its messages against the server's files.
+"$BUILD/deploy/tools/colrio_bag" info "$work/run/server/mission.mcap" --json > "$work/mcap.json" \
+  || fail "the mission recording does not read: $(ls -l "$work/run/server")"
+python3 - "$work/mcap.json" "$work/run/server/summary.json" <<'PY' || fail "mission recording: $(cat "$work/mcap.json")"
+import json, sys
+info, summary = (json.load(open(f)) for f in sys.argv[1:3])
+topics = {t["name"]: t for t in info["topics"]}
+updates = summary["backend"]["updates"]
+assert topics["/colrio/graph"]["type"] == "visualization_msgs/msg/MarkerArray", topics
+assert topics["/colrio/graph"]["count"] == updates + 1, (topics["/colrio/graph"], updates)
+assert topics["/colrio/map"]["count"] >= 12, topics["/colrio/map"]  # every 10 s of 120 s, and the last
+for r in range(3):
+    assert topics[f"/colrio/robot_{r}/path"]["count"] > 0, topics
+assert summary["view"]["recorded"] == sum(t["count"] for t in topics.values()) and summary["view"]["recording_error"] is None
+PY
 grep -q "swarm ATE (one SE(3) alignment for all robots): \*\*" "$work/run/report.md" || fail "report.md lacks the swarm ATE"
 echo "bench mission: $(grep -m1 'swarm ATE' "$work/run/report.md")"

@@ -2,19 +2,27 @@
 // a simulated ugv3_campus slice) journals the back end's input; two replays of that journal,
 // without DDS, write the same graph, ranges and trajectories as each other and as the live server,
 // which fed the same input in the same order; the map, written by core/io or through pcl::io, holds
-// the same points. Bad journals and flag combinations end clearly.
+// the same points; the live server's MCAP recording (--record) and the replay's are the same file.
+// Bad journals and flag combinations end clearly.
 #include <gtest/gtest.h>
 
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <map>
 #include <string>
 #include <vector>
 
 #include <nlohmann/json.hpp>
 
+#include <colrio/bag/bag_reader.hpp>
+#include <colrio/bag/mcap.hpp>
+#include <colrio/bag/messages.hpp>
+#include <colrio/bag/viz_messages.hpp>
 #include <colrio/io/pcd.hpp>
+#include <colrio/io/trajectory.hpp>
 
 #include "mission.hpp"
 #include "process.hpp"
@@ -45,6 +53,84 @@ std::vector<char> bytes_of(const std::string& path) {
 
 nlohmann::json summary_of(const std::string& dir) { return nlohmann::json::parse(read_file(dir + "/summary.json")); }
 
+// --record: the live server's MCAP recording of the swarm view and a replay's are the same bytes,
+// and it reads back as what a viewer needs: every robot's path after each update, ending on the
+// trajectory the server wrote, its newest pose, the loop and range edges, and the map.
+void check_recording(const std::string& live, const std::string& replayed, int robots) {
+  const std::string recording = live + "/mission.mcap";
+  EXPECT_EQ(bytes_of(recording), bytes_of(replayed + "/mission.mcap")) << "the replay recorded another file";
+
+  const auto reader = colrio::bag::open_mcap(recording);
+  std::map<std::string, std::string> types;
+  for (const auto& t : reader->topics()) types[t.name] = t.type;
+  EXPECT_EQ(types["/colrio/map"], "sensor_msgs/msg/PointCloud2");
+  EXPECT_EQ(types["/colrio/graph"], "visualization_msgs/msg/MarkerArray");
+  std::map<std::string, long> count;
+  std::map<std::string, std::vector<std::uint8_t>> last;
+  colrio::bag::BagMessage m;
+  std::int64_t previous_ns = 0;
+  while (reader->next(m)) {
+    const std::string& topic = reader->topics()[m.topic].name;
+    ++count[topic];
+    last[topic] = m.data;
+    EXPECT_GE(m.receive_time_ns, previous_ns) << "log times go back at " << topic;
+    previous_ns = m.receive_time_ns;
+  }
+  const auto summary = summary_of(live);
+  const long updates = summary["backend"]["updates"].get<long>();
+  long messages = 0;
+  for (const auto& [topic, n] : count) messages += n;
+  EXPECT_EQ(summary["view"]["recorded"].get<long>(), messages);
+  EXPECT_EQ(count["/colrio/graph"], updates + 1);  // every update and the final solve
+  EXPECT_GE(count["/colrio/map"], 2);              // every 10 s of the 45 s and the last
+  EXPECT_LE(count["/colrio/map"], updates + 1);
+  for (int r = 0; r < robots; ++r) {
+    const std::string prefix = "/colrio/robot_" + std::to_string(r);
+    EXPECT_EQ(types[prefix + "/path"], "nav_msgs/msg/Path");
+    EXPECT_GT(count[prefix + "/path"], 0) << prefix;
+    const colrio::bag::Path path = colrio::bag::decode_path(last[prefix + "/path"].data(), last[prefix + "/path"].size());
+    const colrio::io::Trajectory written = colrio::io::read_tum(live + "/robot_" + std::to_string(r) + ".tum");
+    ASSERT_EQ(path.poses.size(), written.size()) << prefix << ": the last path is not the final trajectory";
+    // robot_<id>.tum is in the world frame once aligned, else in its odometry frame: so is the path.
+    const bool aligned = summary["robots"][std::to_string(r)]["aligned"].get<bool>();
+    EXPECT_EQ(path.header.frame_id, aligned ? "colrio/world" : "robot_" + std::to_string(r) + "/odom");
+    for (std::size_t i = 0; i < path.poses.size(); ++i)
+      EXPECT_LT((path.poses[i].pose.position - written.poses[i].translation()).norm(), 1e-6) << prefix << " pose " << i;
+    const colrio::bag::PoseStamped pose =
+        colrio::bag::decode_pose_stamped(last[prefix + "/pose"].data(), last[prefix + "/pose"].size());
+    EXPECT_EQ(pose.header.stamp_ns, path.poses.back().header.stamp_ns);
+  }
+  const colrio::bag::MarkerArray graph =
+      colrio::bag::decode_marker_array(last["/colrio/graph"].data(), last["/colrio/graph"].size());
+  std::map<std::string, std::size_t> edges;
+  for (const auto& marker : graph.markers) edges[marker.ns] = marker.points.size() / 2;
+  EXPECT_EQ(graph.markers.size(), 3u);
+  // Every range factor of positive weight (ranges wait for both robots to be aligned), as
+  // ranges.csv lists them; loops drawn are the accepted ones between aligned robots.
+  std::size_t ranges = 0;
+  {
+    std::ifstream csv(live + "/ranges.csv");
+    std::string line;
+    std::getline(csv, line);
+    while (std::getline(csv, line)) {
+      const auto weight_end = line.rfind(','), weight_start = line.rfind(',', weight_end - 1);
+      if (std::stod(line.substr(weight_start + 1, weight_end - weight_start - 1)) > 0.0) ++ranges;
+    }
+  }
+  EXPECT_EQ(edges["uwb_ranges"], ranges);
+  const auto& loops = summary["backend"]["loops"];
+  EXPECT_LE(edges["inter_robot_loops"], loops["inter_accepted"].get<std::size_t>());
+  EXPECT_LE(edges["intra_robot_loops"], loops["intra_accepted"].get<std::size_t>());
+  const colrio::bag::PointCloud2 map =
+      colrio::bag::decode_point_cloud2(colrio::bag::Serialization::Cdr, last["/colrio/map"].data(), last["/colrio/map"].size());
+  EXPECT_EQ(map.header.frame_id, "colrio/world");
+  EXPECT_GT(map.width, 1000u);
+  EXPECT_LT(map.width, colrio::io::read_pcd(live + "/map.pcd").size()) << "the viewers' map is coarser than map.pcd";
+  std::printf("recording: %ld updates, %ld maps of %u points, %zu loops and %zu ranges drawn, %zu bytes\n", updates,
+              count["/colrio/map"], map.width, edges["inter_robot_loops"] + edges["intra_robot_loops"],
+              edges["uwb_ranges"], bytes_of(recording).size());
+}
+
 /// One mission for the suite: the dataset simulated, the server and the robots run to the robots'
 /// end, the server stopped by SIGTERM once it has taken every keyframe sent.
 class Replay : public ::testing::Test {
@@ -63,7 +149,7 @@ class Replay : public ::testing::Test {
     const std::string dataset = colrio::test::simulate_campus(dir_, kSeconds);
     if (dataset.empty()) return "colrio_sim failed: " + read_file(dir_ + "/sim.log");
     // The live server writes to dir_/server, live().
-    colrio::test::Swarm swarm(dir_, dataset, kRobots);
+    colrio::test::Swarm swarm(dir_, dataset, kRobots, {"--record", dir_ + "/server/mission.mcap"});
     sent_ = colrio::test::wait_for_robots(dir_, kRobots);
     if (sent_ < 0) return "the robots did not finish: " + read_file(dir_ + "/robot0.log");
     if (!wait_until([&] { return colrio::test::journal_lines(dir_) >= sent_; }, 30s))
@@ -80,11 +166,12 @@ class Replay : public ::testing::Test {
 
 }  // namespace
 
-TEST_F(Replay, TwoReplaysAndTheLiveRunWriteTheSameGraph) {
+TEST_F(Replay, TwoReplaysAndTheLiveRunWriteTheSameGraphAndRecording) {
   const std::string journal = live() + "/backend_journal.bin";
   ASSERT_GT(std::filesystem::file_size(journal), 0u);
   // Replay b writes its map through pcl::io (--map-format): the same points as a's.
-  ASSERT_EQ(run_server({"--replay", live(), "--out", out("a")}, out("a.log")), 0) << read_file(out("a.log"));
+  ASSERT_EQ(run_server({"--replay", live(), "--out", out("a"), "--record", out("a") + "/mission.mcap"}, out("a.log")), 0)
+      << read_file(out("a.log"));
   ASSERT_EQ(run_server({"--replay", live(), "--out", out("b"), "--map-format", "pcd-compressed"}, out("b.log")), 0)
       << read_file(out("b.log"));
   EXPECT_NE(read_file(out("a") + ".log").find("replay: 100 %"), std::string::npos) << read_file(out("a") + ".log");
@@ -127,6 +214,7 @@ TEST_F(Replay, TwoReplaysAndTheLiveRunWriteTheSameGraph) {
     expected.erase("clock_offset_ms");  // live only: from the robots' statuses
     EXPECT_EQ(replayed["robots"][id], expected) << "robot " << id;
   }
+  check_recording(live(), out("a"), kRobots);  // in this test: a Replay test costs a mission (36 s)
 }
 
 TEST_F(Replay, BadJournalsAndFlagCombinationsEndClearly) {

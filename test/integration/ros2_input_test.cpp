@@ -13,6 +13,7 @@
 #include <nlohmann/json.hpp>
 
 #include <colrio/bag/messages.hpp>
+#include <colrio/bag/viz_messages.hpp>
 #include <colrio/qos/endpoint.hpp>
 #include <colrio/qos/raw_cdr.hpp>
 
@@ -70,6 +71,28 @@ TEST(Ros2Input, BagPlayedAsRos2TopicsDrivesARobot) {
       listener, colrio::qos::create_subscriber(listener), "rt/ugv0/colrio/odometry",
       colrio::qos::profile::kRos2SensorReader, traffic, 100000, RawReader::LivelinessCallback{},
       eprosima::fastdds::dds::TypeSupport(new colrio::qos::RawCdrPubSubType("nav_msgs::msg::dds_::Odometry_")));
+  // A viewer of the swarm (rviz2, Foxglove): the server's map and the robot's path.
+  auto view_reader = [&](const char* topic, const char* type) {
+    return std::make_unique<RawReader>(listener, colrio::qos::create_subscriber(listener), topic,
+                                       colrio::qos::profile::kRos2ViewReader, traffic, 16, RawReader::LivelinessCallback{},
+                                       eprosima::fastdds::dds::TypeSupport(new colrio::qos::RawCdrPubSubType(type)));
+  };
+  auto map_reader = view_reader("rt/colrio/map", "sensor_msgs::msg::dds_::PointCloud2_");
+  auto path_reader = view_reader("rt/colrio/robot_0/path", "nav_msgs::msg::dds_::Path_");
+  colrio::bag::PointCloud2 map;
+  colrio::bag::Path path;
+  long maps = 0, paths = 0;
+  auto take_view = [&] {
+    colrio::qos::Received<colrio::qos::RawMessage> item;
+    while (map_reader->pop(item, 0ms)) {
+      map = colrio::bag::decode_point_cloud2(colrio::bag::Serialization::Cdr, item.msg.data.data(), item.msg.data.size());
+      ++maps;
+    }
+    while (path_reader->pop(item, 0ms)) {
+      path = colrio::bag::decode_path(item.msg.data.data(), item.msg.data.size());
+      ++paths;
+    }
+  };
   long odometry_messages = 0, in_world = 0;
   auto take_odometry = [&] {
     colrio::qos::Received<colrio::qos::RawMessage> item;
@@ -89,13 +112,17 @@ TEST(Ros2Input, BagPlayedAsRos2TopicsDrivesARobot) {
   int code = -1;
   for (const auto until = std::chrono::steady_clock::now() + 90s; play.running() && std::chrono::steady_clock::now() < until;) {
     take_odometry();
+    take_view();
     std::this_thread::sleep_for(50ms);
   }
   ASSERT_TRUE(play.wait(1s, &code)) << read_file(dir + "/play.log");
   ASSERT_EQ(code, 0) << read_file(dir + "/play.log");
   std::this_thread::sleep_for(2s);  // the last sweeps through the odometry
   take_odometry();
+  take_view();
   odometry.reset();
+  map_reader.reset();
+  path_reader.reset();
   colrio::qos::destroy_participant(listener);
   robot.signal(SIGTERM);
   ASSERT_TRUE(robot.wait(20s, &code));
@@ -118,6 +145,16 @@ TEST(Ros2Input, BagPlayedAsRos2TopicsDrivesARobot) {
   // server placed it there (robot 0, alone, is the world).
   EXPECT_GE(odometry_messages, done["frames"].get<long>());
   EXPECT_GT(in_world, 0);
+  // The swarm view: maps while a reader wants them, the path at every update, in the world frame.
+  EXPECT_GT(maps, 0);
+  EXPECT_EQ(map.header.frame_id, "colrio/world");
+  EXPECT_GT(map.width, 100u);
+  EXPECT_GT(paths, 1);
+  EXPECT_EQ(path.header.frame_id, "colrio/world");
+  EXPECT_GE(path.poses.size() + 2, static_cast<std::size_t>(done["keyframes_sent"].get<long>()))
+      << "the last path heard lacks keyframes (the server's last updates come every keyframe)";
+  std::printf("robot 0 on ROS 2 topics: a viewer heard %ld maps (the last of %u points) and %ld paths (the last of %zu "
+              "poses)\n", maps, map.width, paths, path.poses.size());
   std::printf("robot 0 on ROS 2 topics: %ld odometry messages for ROS 2 software, %ld in the world frame\n",
               odometry_messages, in_world);
   std::printf("robot 0 on ROS 2 topics: %ld of %ld sweeps, %ld keyframes, odometry ATE %.3f m\n",

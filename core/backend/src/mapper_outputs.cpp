@@ -2,6 +2,7 @@
 
 #include <fstream>
 #include <stdexcept>
+#include <unordered_set>
 
 #include "colrio/io/g2o.hpp"
 #include "colrio/lidar/voxel_grid.hpp"
@@ -49,6 +50,26 @@ geometry::PointCloud merged_map(const PoseGraph& graph, const TrajectoryBook& bo
   }
   if (all.intensity.size() != all.xyz.size()) all.intensity.clear();
   return lidar::voxel_downsample(all, voxel);
+}
+
+std::vector<GraphEdge> graph_edges(const PoseGraph& graph, const TrajectoryBook& book) {
+  std::unordered_set<FactorId> odometry;
+  for (const auto& t : book) odometry.insert(t->odometry_factors.begin(), t->odometry_factors.end());
+  std::vector<GraphEdge> edges;
+  for (const auto& [id, entry] : graph.factors()) {
+    if (entry.weight <= 0.0) continue;
+    if (const auto* b = std::get_if<BetweenFactor>(&entry.factor)) {
+      if (odometry.count(id) || !book.of(b->from).aligned || !book.of(b->to).aligned) continue;
+      const bool inter = trajectory_of_key(b->from) != trajectory_of_key(b->to);  // as MapperCounters counts them
+      edges.push_back({inter ? GraphEdge::Kind::kInterLoop : GraphEdge::Kind::kIntraLoop,
+                       graph.pose(b->from).translation(), graph.pose(b->to).translation(), entry.weight});
+    } else if (const auto* r = std::get_if<RangeFactor>(&entry.factor)) {
+      if (!book.of(r->from).aligned || !book.of(r->to).aligned) continue;
+      edges.push_back({GraphEdge::Kind::kRange, graph.pose(r->from) * r->arm_from, graph.pose(r->to) * r->arm_to,
+                       entry.weight});
+    }
+  }
+  return edges;
 }
 
 }  // namespace colrio::backend

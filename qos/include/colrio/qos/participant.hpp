@@ -39,6 +39,8 @@ inline constexpr const char* kWorldPoseReader = "colrio.world_pose.reader";
 inline constexpr const char* kRos2SensorReader = "colrio.ros2.sensor.reader";
 inline constexpr const char* kRos2PlayerWriter = "colrio.ros2.player.writer";
 inline constexpr const char* kRos2OutputWriter = "colrio.ros2.output.writer";
+inline constexpr const char* kRos2ViewWriter = "colrio.ros2.view.writer";
+inline constexpr const char* kRos2ViewReader = "colrio.ros2.view.reader";
 }  // namespace profile
 
 /// Topic names. Corrections use one topic per robot so that each robot receives only its own; each

@@ -1,7 +1,11 @@
 #pragma once
-// What the back end writes: the final graph as g2o, its range factors as CSV, and the merged map.
+// What the back end writes: the final graph as g2o, its range factors as CSV, the merged map, and
+// the graph's loop and range edges for a viewer.
+#include <cstdint>
 #include <string>
 #include <vector>
+
+#include <Eigen/Core>
 
 #include "colrio/backend/pose_graph.hpp"
 #include "colrio/backend/trajectory_book.hpp"
@@ -18,5 +22,17 @@ void write_range_factors_csv(const std::string& path, const PoseGraph& graph, co
                              const std::vector<FactorId>& range_factors);
 /// Aligned keyframes' clouds in the world frame, merged on a voxel grid of `voxel` metres.
 geometry::PointCloud merged_map(const PoseGraph& graph, const TrajectoryBook& book, double voxel);
+
+/// A loop or range factor drawn as a segment in the world frame: between the keyframe positions
+/// of a loop, between the two antennas (body poses times lever arms) of a range.
+struct GraphEdge {
+  enum class Kind : std::uint8_t { kIntraLoop, kInterLoop, kRange };
+  Kind kind = Kind::kIntraLoop;
+  Eigen::Vector3d from = Eigen::Vector3d::Zero(), to = Eigen::Vector3d::Zero();
+  double weight = 1.0;  ///< GNC weight, in (0, 1]
+};
+/// Every loop (a between factor that is not a trajectory's odometry) and range factor of positive
+/// weight whose ends are both in aligned trajectories; the rest have no place in the world frame.
+std::vector<GraphEdge> graph_edges(const PoseGraph& graph, const TrajectoryBook& book);
 
 }  // namespace colrio::backend

@@ -34,6 +34,7 @@
 #include "colrio/backend/loop_closing.hpp"
 #include "colrio/backend/mapper_counters.hpp"
 #include "colrio/backend/mapper_inputs.hpp"
+#include "colrio/backend/mapper_outputs.hpp"
 #include "colrio/backend/noise_calibration.hpp"
 #include "colrio/backend/pose_graph.hpp"
 #include "colrio/backend/range_intake.hpp"
@@ -90,6 +91,8 @@ class SwarmMapper {
   void write_ranges_csv(const std::string& path) const;
   /// Aligned keyframes' clouds in the world frame, merged on a voxel grid of `voxel` metres.
   geometry::PointCloud merged_map(double voxel) const;
+  /// The loops and ranges of the current estimate as world-frame segments (mapper_outputs.hpp).
+  std::vector<GraphEdge> edges() const { return graph_edges(graph_, book_); }
 
  private:
   void accept_loop(const LoopMeasurement& loop, MapperUpdate& update);
