@@ -138,18 +138,22 @@
       </rtps>
     </participant>
 
-    <!-- colrio/keyframe, robot to server. Transient-local history of a whole mission is how a
-         restarted server gets every keyframe back. Asynchronous so the flow controller paces it. -->
+    <!-- colrio/keyframe, robot to server. A restarted server resumes its own journal and gets
+         what it missed from this transient-local history: 512 keyframes (6.5 min at 1.3 per
+         second, 9 MB) hold the keyframes in flight and the server's backlog with room to spare,
+         and bound the robot's memory however long the mission. A server that starts late, or
+         restarts without its journal, gets the last 512 back. Asynchronous so the flow
+         controller paces it. -->
     <data_writer profile_name="colrio.keyframe.writer">
       <topic>
         <historyQos>
           <kind>KEEP_LAST</kind>
-          <depth>4000</depth>
+          <depth>512</depth>
         </historyQos>
         <resourceLimitsQos>
-          <max_samples>4000</max_samples>
+          <max_samples>512</max_samples>
           <max_instances>1</max_instances>
-          <max_samples_per_instance>4000</max_samples_per_instance>
+          <max_samples_per_instance>512</max_samples_per_instance>
         </resourceLimitsQos>
       </topic>
       <qos>
@@ -195,15 +199,15 @@
       <historyMemoryPolicy>DYNAMIC_REUSABLE</historyMemoryPolicy>
     </data_reader>
 
-    <!-- colrio/range: one batch per keyframe. Transient local like the keyframes, so ranges sent
-         before the server matched (or while it restarted) are not lost. -->
+    <!-- colrio/range: one batch per keyframe. Transient local like the keyframes, with the same
+         history, so ranges sent before the server matched (or while it restarted) are not lost. -->
     <data_writer profile_name="colrio.range.writer">
       <topic>
-        <historyQos><kind>KEEP_LAST</kind><depth>4000</depth></historyQos>
+        <historyQos><kind>KEEP_LAST</kind><depth>512</depth></historyQos>
         <resourceLimitsQos>
-          <max_samples>4000</max_samples>
+          <max_samples>512</max_samples>
           <max_instances>1</max_instances>
-          <max_samples_per_instance>4000</max_samples_per_instance>
+          <max_samples_per_instance>512</max_samples_per_instance>
         </resourceLimitsQos>
       </topic>
       <qos>

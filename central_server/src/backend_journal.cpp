@@ -107,6 +107,14 @@ JournalWriter::JournalWriter(const std::string& dir, const MapperSettings& setti
   if (!out_) throw JournalError("cannot write the back-end journal '" + path_ + "'");
 }
 
+JournalWriter::JournalWriter(const std::string& dir, std::uint64_t end) : path_((fs::path(dir) / kJournalFile).string()) {
+  std::error_code ec;
+  fs::resize_file(path_, end, ec);
+  if (ec) throw JournalError("cannot cut the back-end journal '" + path_ + "' to continue it: " + ec.message());
+  out_.open(path_, std::ios::binary | std::ios::app);
+  if (!out_) throw JournalError("cannot continue the back-end journal '" + path_ + "'");
+}
+
 void JournalWriter::keyframe(const msgs::Keyframe& keyframe) {
   serialize<msgs::KeyframePubSubType>(keyframe, record_);
   append(RecordType::kKeyframe, record_);

@@ -44,10 +44,15 @@ struct JournalError : std::runtime_error {
 
 class JournalWriter {
  public:
-  /// Starts dir/backend_journal.bin with its header. A journal already there (a restarted server)
-  /// is moved aside first, to backend_journal.<n>.bin with the lowest n free, and logged.
+  /// Starts dir/backend_journal.bin with its header. A journal already there (one a restarted
+  /// server cannot resume) is moved aside first, to backend_journal.<n>.bin with the lowest n
+  /// free, and logged.
   /// Throws JournalError when the file cannot be written.
   JournalWriter(const std::string& dir, const MapperSettings& settings);
+  /// Continues dir/backend_journal.bin after its first `end` bytes (its header and the records a
+  /// restarted server fed again; a finish marker or a record cut short after them is cut off), so
+  /// the journal stays one mission. Throws JournalError when the file cannot be cut or written.
+  JournalWriter(const std::string& dir, std::uint64_t end);
 
   void keyframe(const msgs::Keyframe& keyframe);
   void ranges(const msgs::RangeBatch& batch);

@@ -18,6 +18,7 @@
 #include <colrio/qos/traffic_report.hpp>
 
 #include "backend_outputs.hpp"
+#include "journal_feed.hpp"
 #include "memory_growth.hpp"
 #include "message_to_mapper.hpp"
 
@@ -55,23 +56,20 @@ CentralServer::CentralServer(ServerConfig config)
     : config_(std::move(config)), session_id_(qos::new_session_id()), settings_(mapper_settings(config_)) {
   feed_ = std::make_unique<BackendFeed>(settings_);
   std::filesystem::create_directories(config_.out_dir);
-  keyframe_log_.open(config_.out_dir + "/keyframes.csv");
+  std::unique_ptr<JournalReader> journal = journal_to_resume();
+  // Resumed, keyframes.csv goes on (its journaled keyframes are not taken again); the other logs
+  // are this process's own, by its uptime.
+  keyframe_log_.open(config_.out_dir + "/keyframes.csv", journal ? std::ios::app : std::ios::trunc);
   status_csv_.open(config_.out_dir + "/status.csv");
   nodes_csv_.open(config_.out_dir + "/nodes.csv");
   memory_csv_.open(config_.out_dir + "/memory.csv");
   if (!keyframe_log_ || !status_csv_ || !nodes_csv_ || !memory_csv_)
     throw std::runtime_error("cannot write to output directory '" + config_.out_dir + "'");
-  keyframe_log_ << "robot_id,session_id,index,stamp,cloud_bytes,points,transit_ms\n";
+  if (!journal) keyframe_log_ << "robot_id,session_id,index,stamp,cloud_bytes,points,transit_ms\n";
   status_csv_ << "uptime_s,topic,bytes_sent,samples_sent,bytes_received,samples_received\n";
   memory_csv_ << "uptime_s,keyframes,rss_bytes,heap_bytes\n";
   nodes_csv_ << "server_uptime_s,node_id,session_id,node_uptime_s,cpu_percent,rss_bytes,topic,bytes_sent,"
                 "samples_sent,bytes_received,samples_received\n";
-  backend_journal_ = std::make_unique<JournalWriter>(config_.out_dir, settings_);
-  awaited_root_ = read_world_root(config_.out_dir + "/world_root.json");
-  if (awaited_root_)
-    spdlog::info("restarted: the world robot was robot {} (session {}); waiting up to {} s for it", awaited_root_->first,
-                 awaited_root_->second, config_.restart_root_wait_s);
-
   config_.dds.security_identity = "server";
   participant_ = qos::create_participant(config_.dds, &identities_);
   publisher_ = qos::create_publisher(participant_);
@@ -85,6 +83,17 @@ CentralServer::CentralServer(ServerConfig config)
   if (config_.dds.security_dir.empty()) ros2_view = std::make_unique<Ros2View>(participant_, traffic_);
   else spdlog::info("central_server: with DDS-Security, no ROS 2 view topics (rt/colrio/...)");
   view_ = std::make_unique<ViewOutputs>(settings_.view, std::move(ros2_view), config_.record_path);
+  if (journal) {
+    backend_journal_ = std::make_unique<JournalWriter>(config_.out_dir, resume(*journal));
+  } else {
+    backend_journal_ = std::make_unique<JournalWriter>(config_.out_dir, settings_);
+    // No journal to resume (deleted, or settings changed): the robots' histories bring the
+    // keyframes again, and the last run's world robot is waited for.
+    awaited_root_ = read_world_root(config_.out_dir + "/world_root.json");
+    if (awaited_root_)
+      spdlog::info("restarted: the world robot was robot {} (session {}); waiting up to {} s for it",
+                   awaited_root_->first, awaited_root_->second, config_.restart_root_wait_s);
+  }
   node_status_ = std::make_unique<qos::Reader<msgs::NodeStatus, msgs::NodeStatusPubSubType>>(
       participant_, subscriber_, qos::topic::kStatus, qos::profile::kStatusReader, traffic_, 256);
   ranges_ = std::make_unique<qos::Reader<msgs::RangeBatch, msgs::RangeBatchPubSubType>>(
@@ -160,6 +169,10 @@ void CentralServer::take_keyframe(qos::Received<msgs::Keyframe> item) {
     return;
   }
   if (!problem) problem = ledger_.check(kf);
+  if (problem && journaled_keyframe(kf)) {
+    take_journaled_again(item);
+    return;
+  }
   if (problem) {
     reject("keyframe", kf.robot_id(), kf.index(), *problem);
     return;
@@ -253,6 +266,11 @@ void CentralServer::range_worker() {
     }
     if (problem) {
       reject("range batch", item.msg.robot_id(), item.msg.batch_index(), *problem);
+      continue;
+    }
+    const auto journaled = journaled_.find({item.msg.robot_id(), item.msg.session_id()});
+    if (journaled != journaled_.end() && journaled->second.batches && item.msg.batch_index() <= journaled->second.last_batch) {
+      ++journaled_again_;  // fed from the journal on restart; its robot's writer hands it again
       continue;
     }
     ++range_batches_;
@@ -361,6 +379,88 @@ void CentralServer::feed(BackendInput& input) {
     ++estimates_version_;
   }
   view_->after_update(feed_->mapper(), feed_->newest_stamp());  // after the corrections are handed on: they wait for nothing
+}
+
+std::unique_ptr<JournalReader> CentralServer::journal_to_resume() const {
+  const std::string path = config_.out_dir + "/" + kJournalFile;
+  std::error_code ec;
+  if (!std::filesystem::exists(path, ec)) return nullptr;
+  try {
+    auto reader = std::make_unique<JournalReader>(path);
+    if (to_json(reader->settings()) == to_json(settings_)) return reader;
+    spdlog::warn("restarted: the journal '{}' was written with other settings ({}); it is moved aside and the robots' "
+                 "histories bring their keyframes again", path, to_json(reader->settings()).dump());
+  } catch (const JournalError& e) {
+    spdlog::error("restarted: cannot resume the journal: {}; it is moved aside", e.what());
+  }
+  return nullptr;
+}
+
+std::uint64_t CentralServer::resume(JournalReader& reader) {
+  spdlog::info("restarted: resuming the back-end journal '{}' ({} bytes)", reader.path(), reader.size());
+  std::uint64_t end = reader.offset();  // after the header
+  JournalRecord r;
+  int next_tenth = 1;
+  std::size_t skipped = 0;
+  try {
+    while (reader.next(r) && r.type != RecordType::kFinish) {
+      if (!feed_journal_record(reader, r, *feed_)) ++skipped;
+      if (r.type == RecordType::kKeyframe) {
+        const msgs::Keyframe kf = reader.keyframe(r);
+        ledger_.insert(kf);
+        journaled_[{kf.robot_id(), kf.session_id()}].last_keyframe = kf.index();
+        robots_[kf.robot_id()].joined = true;
+        robots_[kf.robot_id()].session_id = kf.session_id();
+      } else if (r.type == RecordType::kRangeBatch) {
+        const msgs::RangeBatch batch = reader.range_batch(r);
+        JournaledSession& s = journaled_[{batch.robot_id(), batch.session_id()}];
+        s.last_batch = batch.batch_index();
+        s.batches = true;
+        ++range_batches_;
+        range_count_ += batch.ranges().size();
+      } else if (r.type == RecordType::kUpdate) {
+        view_->after_update(feed_->mapper(), feed_->newest_stamp());
+      }
+      end = reader.offset();
+      log_journal_progress("resume", reader, r, feed_->fed(), next_tenth);
+    }
+  } catch (const JournalError& e) {
+    // What follows a damaged record cannot be trusted: kept in a copy, cut from the journal.
+    const std::string copy = reader.path() + ".damaged";
+    std::error_code ec;
+    std::filesystem::copy_file(reader.path(), copy, std::filesystem::copy_options::overwrite_existing, ec);
+    spdlog::error("restarted: {}; resumed the records before it, the journal goes on from there ({})", e.what(),
+                  ec ? "could not keep a copy: " + ec.message() : "the whole file is kept as '" + copy + "'");
+  }
+  if (!reader.truncation().empty()) spdlog::warn("restarted: journal '{}': {}", reader.path(), reader.truncation());
+  record_world_root();
+  estimates_ = feed_->mapper().estimates();
+  ++estimates_version_;
+  const FedInput& fed = feed_->fed();
+  resumed_ = {{"keyframes", fed.keyframes}, {"range_batches", fed.range_batches}, {"updates", fed.updates},
+              {"skipped", skipped}};
+  spdlog::info("restarted: resumed {} keyframes and {} range batches of {} robots ({} updates) from the journal; the "
+               "robots' writers bring what came after", fed.keyframes, fed.range_batches, fed.robots.size(), fed.updates);
+  return end;
+}
+
+bool CentralServer::journaled_keyframe(const msgs::Keyframe& kf) const {
+  const auto it = journaled_.find({kf.robot_id(), kf.session_id()});
+  return it != journaled_.end() && kf.index() <= it->second.last_keyframe;
+}
+
+void CentralServer::take_journaled_again(const qos::Received<msgs::Keyframe>& item) {
+  ++journaled_again_;
+  const auto& kf = item.msg;
+  RobotState& robot = robots_[kf.robot_id()];
+  if (robot.writer == item.publication && robot.alive) return;
+  writer_robot_[item.publication] = kf.robot_id();
+  spdlog::info("robot {} is back (session {}); its keyframes up to {} were in the journal", kf.robot_id(),
+               kf.session_id(), journaled_.at({kf.robot_id(), kf.session_id()}).last_keyframe);
+  robot.alive = true;
+  robot.session_id = kf.session_id();
+  robot.writer = item.publication;
+  robot.correction_due = true;
 }
 
 void CentralServer::handle_liveliness_events() {
@@ -551,6 +651,8 @@ void CentralServer::write_outputs() {
   nlohmann::json refused = nlohmann::json::array();
   for (const auto& [robot, session] : refused_) refused.push_back({{"robot", robot}, {"session", session}});
   summary["refused_sessions"] = refused;
+  summary["resumed"] = resumed_.is_null() ? nlohmann::json(nullptr) : nlohmann::json(resumed_);
+  if (!resumed_.is_null()) summary["resumed"]["journaled_again"] = journaled_again_;
   summary["traffic"] = qos::traffic_json(traffic_);
   summary["link"] = qos::link_json(qos::participant_link(participant_).get());
   summary["uptime_s"] = process_.uptime_s();

@@ -93,6 +93,16 @@ class CentralServer {
   std::optional<Problem> check_writer(const eprosima::fastdds::dds::InstanceHandle_t& writer,
                                       std::uint16_t robot) const;
   void range_worker();
+  /// The output directory's journal when a restarted server can resume it: readable, and written
+  /// with the settings this server has. Null otherwise (logged): it is then moved aside.
+  std::unique_ptr<JournalReader> journal_to_resume() const;
+  /// Feeds the journal's records as the server before did (its updates, so the same state and the
+  /// same world robot), enters its keyframes in the ledger, and returns where the journal goes on.
+  std::uint64_t resume(JournalReader& reader);
+  /// A keyframe of a resumed journal, handed again by its robot's writer history.
+  bool journaled_keyframe(const msgs::Keyframe& keyframe) const;
+  /// Not fed again; it tells the server its robot is back (the writer, for liveliness and corrections).
+  void take_journaled_again(const qos::Received<msgs::Keyframe>& item);
   /// Called with state_mutex_ held, so the input's order is the order in which samples were accepted.
   void push_input(BackendInput input);
   /// Owns the feed: takes the input in its order until backend_stop_ and the input is empty.
@@ -154,6 +164,16 @@ class CentralServer {
   std::map<eprosima::fastdds::dds::InstanceHandle_t, std::uint16_t> writer_robot_;
   std::map<std::pair<std::uint16_t, std::uint32_t>, HeldSession> held_;  // by (robot, session)
   std::set<std::pair<std::uint16_t, std::uint32_t>> refused_;           // (robot, session)
+  // What a resumed journal held per (robot, session): what the robots' writers hand again is not
+  // taken twice.
+  struct JournaledSession {
+    std::uint32_t last_keyframe = 0;
+    std::uint32_t last_batch = 0;
+    bool batches = false;
+  };
+  std::map<std::pair<std::uint16_t, std::uint32_t>, JournaledSession> journaled_;
+  std::uint64_t journaled_again_ = 0;
+  nlohmann::json resumed_;  // summary.json's "resumed"; null when not resumed
   // How long a conflicting session is held: the keyframe writer's liveliness lease (the longest a
   // dead robot's writer still looks alive) and a second for the loss to be handled.
   std::chrono::steady_clock::duration session_hold_{};

@@ -10,48 +10,13 @@
 #include "backend_feed.hpp"
 #include "backend_journal.hpp"
 #include "backend_outputs.hpp"
-#include "message_to_mapper.hpp"
-#include "validation.hpp"
+#include "journal_feed.hpp"
 #include "view_outputs.hpp"
 
 namespace colrio::server {
 
 namespace fs = std::filesystem;
 
-namespace {
-
-/// Feeds one keyframe or range batch as the live server did: validated again (which decodes the
-/// cloud) and converted by the same functions. A sample this build rejects was accepted by the
-/// server that wrote the journal: the replay can no longer be faithful, and says so.
-bool feed_sample(const JournalReader& reader, const JournalRecord& r, BackendFeed& feed) {
-  const auto& limits = reader.settings().limits;
-  std::optional<Problem> problem;
-  if (r.type == RecordType::kKeyframe) {
-    const msgs::Keyframe kf = reader.keyframe(r);
-    geometry::PointCloud cloud;
-    problem = validate(kf, limits, &cloud);
-    if (!problem) feed.add_keyframe(to_mapper_keyframe(kf, std::move(cloud)));
-  } else {
-    const msgs::RangeBatch batch = reader.range_batch(r);
-    problem = validate(batch, limits);
-    if (!problem) feed.add_ranges(batch.robot_id(), to_mapper_ranges(batch));
-  }
-  if (problem)
-    spdlog::warn("journal '{}': record {} at offset {}: this build rejects the {} ({}: {}); skipped, so the replay "
-                 "differs from the live run", reader.path(), r.number, r.offset, to_string(r.type),
-                 to_string(problem->reason), problem->detail);
-  return !problem;
-}
-
-void log_progress(const JournalReader& reader, const JournalRecord& r, const FedInput& fed, int& next_tenth) {
-  const int tenth = reader.size() ? static_cast<int>(10 * reader.offset() / reader.size()) : 10;
-  if (tenth < next_tenth) return;
-  next_tenth = tenth + 1;
-  spdlog::info("replay: {} % ({} of {} bytes): {} records, {} keyframes, {} range batches, {} updates", 10 * tenth,
-               reader.offset(), reader.size(), r.number, fed.keyframes, fed.range_batches, fed.updates);
-}
-
-}  // namespace
 
 void replay_journal(const std::string& dir, const std::string& out_dir, MapFormat map_format,
                     const std::string& record_path) {
@@ -69,13 +34,9 @@ void replay_journal(const std::string& dir, const std::string& out_dir, MapForma
   int next_tenth = 1;
   while (reader.next(r)) {
     ++records;
-    if (r.type == RecordType::kKeyframe || r.type == RecordType::kRangeBatch) {
-      if (!feed_sample(reader, r, feed)) ++skipped;
-    } else if (r.type == RecordType::kUpdate) {
-      feed.update();
-      view.after_update(feed.mapper(), feed.newest_stamp());
-    }
-    log_progress(reader, r, feed.fed(), next_tenth);
+    if (!feed_journal_record(reader, r, feed)) ++skipped;
+    if (r.type == RecordType::kUpdate) view.after_update(feed.mapper(), feed.newest_stamp());
+    log_journal_progress("replay", reader, r, feed.fed(), next_tenth);
   }
   if (!reader.truncation().empty())
     spdlog::warn("journal '{}': {} (a server killed while writing it): replayed the {} complete records before it",

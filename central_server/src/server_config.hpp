@@ -30,10 +30,11 @@ struct ServerConfig {
   /// keyframe period of each robot (a keyframe per metre, a second or so), the cadence the
   /// mapper's solve budget is set for; more trades correction latency for less solving.
   std::uint32_t update_keyframes_per_robot = 1;
-  /// Seconds a restarted server (an out_dir with world_root.json from the run before) holds the
-  /// input back until a keyframe of that run's world robot arrives, so that robot is the world
-  /// again and the robots' live world poses stay in one frame. The robots' writers hand every
-  /// keyframe again on restart, within a second or two on a clean link; a world robot that has
+  /// Seconds a restarted server that cannot resume its journal (an out_dir with world_root.json
+  /// but no journal written with these settings) holds the input back until a keyframe of that
+  /// run's world robot arrives, so that robot is the world again and the robots' live world poses
+  /// stay in one frame. The robots' writers hand their histories again on restart, within a
+  /// second or two on a clean link; a world robot that has
   /// gone (or restarted, a new session) never comes, and after this the server takes what came.
   double restart_root_wait_s = 10.0;
   /// Dataset whose dataset.yaml, or a bag's setup file (deploy/datasets/*.yaml), gives the robots'

@@ -20,8 +20,9 @@ backend:
                                     # metre), the cadence the mapper's solve budget is set for
   map_voxel_m: 0.2                  # resolution of the merged map written on shutdown
   map_format: pcd                   # its file: pcd (binary), pcd-compressed or ply (through pcl::io)
-  restart_root_wait_s: 10           # restarted (world_root.json in out_dir): wait this long for the
-                                    # last run's world robot, so the world frame stays the same
+  restart_root_wait_s: 10           # restarted without a journal to resume (world_root.json in out_dir):
+                                    # wait this long for the last run's world robot, so the world
+                                    # frame stays the same (with one, the journal brings it back)
   # dataset: /path/to/dataset       # its dataset.yaml gives the antenna lever arms
   # setup: deploy/datasets/s3e.yaml # or, for a recorded bag, its setup file does (not both)
   # uwb_min_quality: 0.6            # ranges below are dropped as likely NLOS; for another radio,

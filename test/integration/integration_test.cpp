@@ -4,7 +4,9 @@
 
 #include <cmath>
 #include <csignal>
+#include <cstdio>
 #include <filesystem>
+#include <fstream>
 #include <thread>
 #include <algorithm>
 #include <map>
@@ -165,7 +167,9 @@ TEST_F(Mission, EveryKeyframeArrivesOnceInOrder) {
 
 // 2. The server is killed with SIGKILL midway and restarted: the new server ends with every
 // keyframe of every robot, handed over by the robots' transient-local history.
-TEST_F(Mission, ServerRestartRecoversEveryKeyframeAndKeepsTheWorldRobot) {
+// A restarted server whose journal is gone (or was written with other settings) takes every
+// keyframe again from the robots' writer histories, and waits for the last run's world robot.
+TEST_F(Mission, ServerRestartWithoutItsJournalRecoversEveryKeyframeAndKeepsTheWorldRobot) {
   auto first = start_server("server");
   std::vector<std::unique_ptr<Process>> robots;
   for (int r = 0; r < 3; ++r) robots.push_back(start_robot(r));
@@ -178,6 +182,8 @@ TEST_F(Mission, ServerRestartRecoversEveryKeyframeAndKeepsTheWorldRobot) {
   EXPECT_LT(before, 3u * kKeyframes) << "the kill came too late to test anything";
   const auto root = nlohmann::json::parse(read_file(world_root));
   std::filesystem::copy_file(dir_ + "/server.log", dir_ + "/killed.log");
+  std::filesystem::remove(dir_ + "/server/backend_journal.bin");
+  std::filesystem::remove(dir_ + "/server/keyframes.csv");
 
   // Restarted on the same output directory: the robots' writers hand every keyframe again, in
   // whatever order they come, and the world robot of the run before is the world again.
@@ -198,6 +204,59 @@ TEST_F(Mission, ServerRestartRecoversEveryKeyframeAndKeepsTheWorldRobot) {
   for (std::size_t i = 1; i < live.size(); ++i)
     EXPECT_LT(std::hypot(live[i].x - live[i - 1].x, live[i].y - live[i - 1].y, live[i].z - live[i - 1].z), 1.0 + 0.2)
         << "live world pose " << i;
+}
+
+// A server restarted after many times its robots' writer histories (the profile's 512 keyframes
+// made 40 here, so 250 keyframes per robot stand for an hour-long mission) resumes its journal:
+// the same state and world robot, every keyframe once, the journaled ones handed again by the
+// robots' histories not taken twice, and those it missed while it was away taken from them.
+TEST_F(Mission, ServerRestartedAfterManyHistoriesResumesItsJournalAndMissesNoKeyframe) {
+  std::string profiles = read_file(COLRIO_SOURCE_DIR "/qos/colrio_profiles.xml");
+  for (const std::string from : {"<depth>512</depth>", "<max_samples>512</max_samples>",
+                                   "<max_samples_per_instance>512</max_samples_per_instance>"}) {
+    const std::string to = std::regex_replace(from, std::regex("512"), "40");
+    std::size_t n = 0;
+    for (auto at = profiles.find(from); at != std::string::npos; at = profiles.find(from, at + to.size()), ++n)
+      profiles.replace(at, from.size(), to);
+    ASSERT_EQ(n, 2u) << from << ": the keyframe and range writers' histories are no longer both 512";
+  }
+  const std::string xml = dir_ + "/profiles.xml";
+  std::ofstream(xml) << profiles;
+  constexpr int kRobots = 2, kLong = 250;
+  auto first = start_server("server", {"--profiles", xml});
+  std::vector<std::unique_ptr<Process>> robots;
+  // 10 keyframes/s: a history of 40 holds 4 s, what the restart takes with room to spare, as 512
+  // hold 6.5 min of a robot's 1.3 keyframes/s.
+  for (int r = 0; r < kRobots; ++r) robots.push_back(start_robot(r, kLong, 10.0, "", {"--profiles", xml}));
+  ASSERT_TRUE(wait_until([&] { return read_journal(journal("server")).lines >= kLong; }, 60s)) << log("server");
+  first->signal(SIGKILL);
+  ASSERT_TRUE(first->wait(10s));
+  const std::size_t before = read_journal(journal("server")).lines;
+  const auto root = nlohmann::json::parse(read_file(dir_ + "/server/world_root.json"));
+  std::filesystem::copy_file(dir_ + "/server.log", dir_ + "/killed.log");
+  std::this_thread::sleep_for(500ms);  // the robots go on: what they send now only their histories hold
+
+  auto second = start_server("server", {"--profiles", xml});
+  ASSERT_TRUE(wait_until([&] { return read_journal(journal("server")).lines >= std::size_t{kRobots} * kLong; }, 60s))
+      << read_journal(journal("server")).lines << " keyframes\n" << log("server");
+  std::this_thread::sleep_for(1s);
+  const auto summary = stop_server(*second, "server");
+  const Journal j = read_journal(journal("server"));
+  EXPECT_EQ(j.lines, std::size_t{kRobots} * kLong);
+  expect_every_keyframe_once_in_order(j, kRobots, kLong);
+  EXPECT_EQ(summary["keyframes"], kRobots * kLong) << summary.dump();
+  EXPECT_TRUE(summary["rejected"].empty()) << summary.dump();
+  ASSERT_TRUE(summary["resumed"].is_object()) << log("server");
+  EXPECT_GE(summary["resumed"]["keyframes"].get<std::size_t>(), before - 2 * kRobots);  // a record or two per robot may be lost to the kill
+  EXPECT_GT(summary["resumed"]["journaled_again"].get<long>(), 0) << "the robots' histories handed nothing again";
+  EXPECT_EQ(nlohmann::json::parse(read_file(dir_ + "/server/world_root.json")), root);
+  EXPECT_NE(log("server").find("resuming the back-end journal"), std::string::npos) << log("server");
+  for (int r = 0; r < kRobots; ++r) {
+    const std::string tum = read_file(dir_ + "/server/robot_" + std::to_string(r) + ".tum");
+    EXPECT_EQ(std::count(tum.begin(), tum.end(), '\n'), kLong) << "robot " << r;
+  }
+  std::printf("restart: %zu keyframes journaled before the kill, %ld handed again from the histories and not taken\n",
+              before, summary["resumed"]["journaled_again"].get<long>());
 }
 
 // 3. A robot is killed: the server reports it gone within its liveliness lease; restarted, it is

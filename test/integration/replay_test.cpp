@@ -10,6 +10,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <iterator>
 #include <map>
 #include <string>
@@ -131,6 +132,39 @@ void check_recording(const std::string& live, const std::string& replayed, int r
               edges["uwb_ranges"], bytes_of(recording).size());
 }
 
+// Bad journals and flag combinations end clearly.
+void check_bad_journals(const std::string& live, const std::function<std::string(const std::string&)>& out, long sent) {
+  const auto bytes = bytes_of(live + "/backend_journal.bin");
+  const std::string copy = out("copy");
+  std::filesystem::create_directories(copy);
+  auto write_copy = [&](const std::vector<char>& b) {
+    std::ofstream(copy + "/backend_journal.bin", std::ios::binary | std::ios::trunc)
+        .write(b.data(), static_cast<std::streamsize>(b.size()));
+  };
+  // Killed mid-record: replayed up to the last complete record, with a warning.
+  write_copy(std::vector<char>(bytes.begin(), bytes.begin() + static_cast<long>(bytes.size() * 2 / 3)));
+  ASSERT_EQ(run_server({"--replay", copy, "--out", out("cut")}, out("cut.log")), 0) << read_file(out("cut.log"));
+  EXPECT_NE(read_file(out("cut.log")).find("is cut short"), std::string::npos) << read_file(out("cut.log"));
+  EXPECT_LT(summary_of(out("cut"))["keyframes"].get<long>(), sent);
+  EXPECT_FALSE(summary_of(out("cut"))["replay"]["complete"].get<bool>());
+  // A flipped byte: an error naming the file and the record.
+  auto flipped = bytes;
+  flipped[bytes.size() / 2] ^= 0x20;
+  write_copy(flipped);
+  EXPECT_EQ(run_server({"--replay", copy, "--out", out("flipped")}, out("flipped.log")), 1);
+  const std::string error = read_file(out("flipped.log"));
+  EXPECT_NE(error.find("journal '" + copy + "/backend_journal.bin': record "), std::string::npos) << error;
+  // --replay takes no DDS or mapper flag (the journal's header has the settings) and needs --out.
+  EXPECT_NE(run_server({"--replay", live, "--out", out("x"), "--domain", "3"}, out("x.log")), 0);
+  EXPECT_NE(read_file(out("x.log")).find("excludes"), std::string::npos) << read_file(out("x.log"));
+  EXPECT_NE(run_server({"--replay", live, "--out", out("y"), "--no-loops"}, out("y.log")), 0);
+  EXPECT_NE(run_server({"--replay", live, "--out", out("v"), "--map-format", "las"}, out("v.log")), 0);
+  EXPECT_NE(run_server({"--replay", live}, out("z.log")), 0);
+  EXPECT_NE(read_file(out("z.log")).find("--replay needs --out"), std::string::npos) << read_file(out("z.log"));
+  EXPECT_EQ(run_server({"--replay", live, "--out", live}, out("w.log")), 1);
+  EXPECT_NE(read_file(out("w.log")).find("replayed directory"), std::string::npos) << read_file(out("w.log"));
+}
+
 /// One mission for the suite: the dataset simulated, the server and the robots run to the robots'
 /// end, the server stopped by SIGTERM once it has taken every keyframe sent.
 class Replay : public ::testing::Test {
@@ -166,7 +200,7 @@ class Replay : public ::testing::Test {
 
 }  // namespace
 
-TEST_F(Replay, TwoReplaysAndTheLiveRunWriteTheSameGraphAndRecording) {
+TEST_F(Replay, TheLiveRunAndItsReplaysAgreeAndBadJournalsEndClearly) {
   const std::string journal = live() + "/backend_journal.bin";
   ASSERT_GT(std::filesystem::file_size(journal), 0u);
   // Replay b writes its map through pcl::io (--map-format): the same points as a's.
@@ -214,37 +248,7 @@ TEST_F(Replay, TwoReplaysAndTheLiveRunWriteTheSameGraphAndRecording) {
     expected.erase("clock_offset_ms");  // live only: from the robots' statuses
     EXPECT_EQ(replayed["robots"][id], expected) << "robot " << id;
   }
-  check_recording(live(), out("a"), kRobots);  // in this test: a Replay test costs a mission (36 s)
-}
-
-TEST_F(Replay, BadJournalsAndFlagCombinationsEndClearly) {
-  const auto bytes = bytes_of(live() + "/backend_journal.bin");
-  const std::string copy = out("copy");
-  std::filesystem::create_directories(copy);
-  auto write_copy = [&](const std::vector<char>& b) {
-    std::ofstream(copy + "/backend_journal.bin", std::ios::binary | std::ios::trunc)
-        .write(b.data(), static_cast<std::streamsize>(b.size()));
-  };
-  // Killed mid-record: replayed up to the last complete record, with a warning.
-  write_copy(std::vector<char>(bytes.begin(), bytes.begin() + static_cast<long>(bytes.size() * 2 / 3)));
-  ASSERT_EQ(run_server({"--replay", copy, "--out", out("cut")}, out("cut.log")), 0) << read_file(out("cut.log"));
-  EXPECT_NE(read_file(out("cut.log")).find("is cut short"), std::string::npos) << read_file(out("cut.log"));
-  EXPECT_LT(summary_of(out("cut"))["keyframes"].get<long>(), sent_);
-  EXPECT_FALSE(summary_of(out("cut"))["replay"]["complete"].get<bool>());
-  // A flipped byte: an error naming the file and the record.
-  auto flipped = bytes;
-  flipped[bytes.size() / 2] ^= 0x20;
-  write_copy(flipped);
-  EXPECT_EQ(run_server({"--replay", copy, "--out", out("flipped")}, out("flipped.log")), 1);
-  const std::string error = read_file(out("flipped.log"));
-  EXPECT_NE(error.find("journal '" + copy + "/backend_journal.bin': record "), std::string::npos) << error;
-  // --replay takes no DDS or mapper flag (the journal's header has the settings) and needs --out.
-  EXPECT_NE(run_server({"--replay", live(), "--out", out("x"), "--domain", "3"}, out("x.log")), 0);
-  EXPECT_NE(read_file(out("x.log")).find("excludes"), std::string::npos) << read_file(out("x.log"));
-  EXPECT_NE(run_server({"--replay", live(), "--out", out("y"), "--no-loops"}, out("y.log")), 0);
-  EXPECT_NE(run_server({"--replay", live(), "--out", out("v"), "--map-format", "las"}, out("v.log")), 0);
-  EXPECT_NE(run_server({"--replay", live()}, out("z.log")), 0);
-  EXPECT_NE(read_file(out("z.log")).find("--replay needs --out"), std::string::npos) << read_file(out("z.log"));
-  EXPECT_EQ(run_server({"--replay", live(), "--out", live()}, out("w.log")), 1);
-  EXPECT_NE(read_file(out("w.log")).find("replayed directory"), std::string::npos) << read_file(out("w.log"));
+  // In this test, since each test of the suite runs in its own process and costs a mission (36 s):
+  check_recording(live(), out("a"), kRobots);
+  check_bad_journals(live(), out, sent_);
 }

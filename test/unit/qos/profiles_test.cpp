@@ -28,13 +28,17 @@ TEST(QosProfiles, EveryEndpointProfileLoads) {
   EXPECT_EQ(keyframe_writer.reliability().kind, fdds::RELIABLE_RELIABILITY_QOS);
   EXPECT_EQ(keyframe_writer.durability().kind, fdds::TRANSIENT_LOCAL_DURABILITY_QOS);
   EXPECT_EQ(keyframe_writer.history().kind, fdds::KEEP_LAST_HISTORY_QOS);
-  EXPECT_GE(keyframe_writer.history().depth, 4000);
   EXPECT_EQ(keyframe_writer.publish_mode().kind, fdds::ASYNCHRONOUS_PUBLISH_MODE);
   EXPECT_EQ(keyframe_writer.liveliness().kind, fdds::MANUAL_BY_TOPIC_LIVELINESS_QOS);
 
   const auto keyframe_reader = reader_qos(subscriber, profile::kKeyframeReader);
   EXPECT_EQ(keyframe_reader.history().kind, fdds::KEEP_ALL_HISTORY_QOS);
   EXPECT_EQ(keyframe_reader.durability().kind, fdds::TRANSIENT_LOCAL_DURABILITY_QOS);
+  // What a server killed with a full reader had taken but not journaled is still in the robots'
+  // histories (docs/ARCHITECTURE.md, the recovery path), with room for what came while it was away.
+  EXPECT_GE(keyframe_writer.history().depth, 2 * keyframe_reader.resource_limits().max_samples_per_instance);
+  const auto range_writer = writer_qos(publisher, profile::kRangeWriter);
+  EXPECT_EQ(range_writer.history().depth, keyframe_writer.history().depth);
 
   const auto correction_writer = writer_qos(publisher, profile::kCorrectionWriter);
   EXPECT_EQ(correction_writer.history().depth, 1);

@@ -1,0 +1,20 @@
+#pragma once
+// One journal record into the back end, as the live server fed it: a replay (replay.hpp) and a
+// restarted server resuming its journal (central_server.hpp) feed records the same way.
+#include "backend_feed.hpp"
+#include "backend_journal.hpp"
+
+namespace colrio::server {
+
+/// A keyframe or range batch, validated again (which decodes the cloud) and converted by the
+/// live server's functions; an update marker runs the update. A sample this build rejects was
+/// accepted by the server that wrote the journal: it is skipped with a warning (the state then
+/// differs from that server's), and false is returned. Finish markers are left to the caller.
+bool feed_journal_record(const JournalReader& reader, const JournalRecord& record, BackendFeed& feed);
+
+/// "WHAT: 30 % (... of ... bytes): N records, ..." at every tenth of the file read; `next_tenth`
+/// starts at 1.
+void log_journal_progress(const char* what, const JournalReader& reader, const JournalRecord& record,
+                          const FedInput& fed, int& next_tenth);
+
+}  // namespace colrio::server
