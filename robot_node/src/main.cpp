@@ -53,8 +53,10 @@ int main(int argc, char** argv) {
   std::string lidar, imu, uwb;
   app.add_option("--lidar", lidar, "live LiDAR: vlp16-udp://ADDR[:PORT][?time=free_running|pps] (a VLP-16's data "
                  "packets, port 2368 by default), with --imu, --setup and --robot (sets source sensors)");
-  app.add_option("--imu", imu, "live IMU: xsens://DEVICE?baud=N (an Xsens MTi's MTData2 on a serial port, ENU axes)");
-  app.add_option("--uwb", uwb, "live UWB radio: linktrack://DEVICE?baud=N (a NoopLoop LinkTrack's NodeFrame2)");
+  app.add_option("--imu", imu, "live IMU: xsens://DEVICE?baud=N[&configure=RATE] (an Xsens MTi's MTData2 on a serial port, ENU\n"
+                 "axes, stamped by its SampleTimeFine; configure=RATE first sets it to send PacketCounter,\n"
+                 "SampleTimeFine, Acceleration and RateOfTurn at RATE Hz)");
+  app.add_option("--uwb", uwb, "live UWB radio: linktrack://DEVICE?baud=N (a NoopLoop LinkTrack's NodeFrame2, stamped by its system_time)");
   app.add_option("--namespace", ros_namespace, "ros2: the ROS 2 namespace /NAME of the robot's topics instead of the "
                  "setup's (e.g. /robot3: /robot3/velodyne_points, ...)");
   app.add_option("--rate-factor", rate_factor, "dataset and bag: 0 = as fast as the odometry runs and the server acknowledges keyframes, 1 = real time (default 0)")

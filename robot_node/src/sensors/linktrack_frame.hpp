@@ -3,7 +3,8 @@
 // ranges to the other radios. Layout as the vendor's own parser reads it (nooploop-dev/
 // nlink_unpack, nlink_linktrack_nodeframe2.c at 1b79045); all little-endian, offsets in bytes:
 //     0 header 0x55          1 function mark 0x04     2 frame length (uint16, whole frame)
-//     4 role (uint8)         5 id (uint8)             6 system_time (uint32, ms)
+//     4 role (uint8)         5 id (uint8)             6 system_time (uint32, ms: the clock
+//                                                      the live driver maps to host time)
 //    10 eop_3d (3 x uint8, /100)                     13 pos_3d (3 x int24, /1000 m)
 //    22 vel_3d (3 x int24, /10000 m/s)               31 reserved (9)
 //    40 imu_gyro_3d (3 x float32)                    52 imu_acc_3d (3 x float32)

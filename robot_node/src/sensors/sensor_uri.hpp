@@ -2,6 +2,7 @@
 // Where a sensor's bytes come from, as one command-line string: SCHEME://ADDRESS?KEY=VALUE&...
 //   linktrack:///dev/ttyUSB0?baud=921600   xsens:///dev/ttyUSB1?baud=115200
 //   linktrack://ttyUSB0?baud=921600 (short form: a bare name is a device under /dev)
+//   xsens:///dev/ttyUSB1?baud=921600&configure=400 (set the MTi's output first: xsens_commands.hpp)
 //   vlp16-udp://192.168.1.201:2368
 // The parser knows no scheme: the caller dispatches on `scheme` and says which keys it accepts.
 #include <map>

@@ -104,6 +104,30 @@ ReadResult SerialPort::gone(const std::string& why) const {
   return {0, ReadStatus::DeviceGone, "serial device " + device_ + ": " + why};
 }
 
+void SerialPort::write_all(const std::uint8_t* data, std::size_t size, std::chrono::milliseconds timeout) {
+  if (fd_ < 0) throw SerialError("serial device " + device_ + ": write: not open");
+  const auto deadline = std::chrono::steady_clock::now() + timeout;
+  for (std::size_t done = 0; done < size;) {
+    const ssize_t n = ::write(fd_, data + done, size - done);
+    if (n > 0) {
+      done += static_cast<std::size_t>(n);
+      continue;
+    }
+    if (n < 0 && errno == EINTR) continue;
+    if (n < 0 && errno != EAGAIN && errno != EWOULDBLOCK) fail("write", errno);
+    const auto left = std::chrono::ceil<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now());
+    pollfd waiting{fd_, POLLOUT, 0};
+    const int ready = left.count() > 0 ? ::poll(&waiting, 1, static_cast<int>(left.count())) : 0;
+    if (ready < 0 && errno == EINTR) continue;
+    if (ready < 0) fail("poll for writing", errno);
+    if (ready == 0) {
+      throw SerialError("serial device " + device_ + ": write: " + std::to_string(size - done) + " of " +
+                        std::to_string(size) + " bytes not taken within " + std::to_string(timeout.count()) + " ms");
+    }
+    if (waiting.revents & (POLLHUP | POLLERR)) throw SerialError("serial device " + device_ + ": write: hang-up");
+  }
+}
+
 ReadResult SerialPort::read_some(std::uint8_t* buffer, std::size_t capacity,
                                  std::chrono::milliseconds timeout) {
   if (fd_ < 0) return gone("not open");

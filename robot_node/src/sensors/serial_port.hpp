@@ -52,6 +52,11 @@ class SerialPort {
   ReadResult read_some(std::uint8_t* buffer, std::size_t capacity,
                        std::chrono::milliseconds timeout);
 
+  /// Writes all `size` bytes (a command to the device), waiting up to `timeout` in all for the
+  /// output queue to take them. Throws SerialError naming the device if it cannot: a hang-up, an
+  /// error, or output that stays blocked (flow control, a stuck adapter).
+  void write_all(const std::uint8_t* data, std::size_t size, std::chrono::milliseconds timeout);
+
   const std::string& device() const { return device_; }
   int baud() const { return baud_; }
   bool is_open() const { return fd_ >= 0; }

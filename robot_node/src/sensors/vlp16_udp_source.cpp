@@ -13,15 +13,6 @@ namespace {
 constexpr std::int64_t kHourUs = 3600LL * 1000000LL, kHourNs = kHourUs * 1000;
 constexpr double kSequenceUs = 55.296;  // one firing sequence of the 16 lasers
 
-// Device time placed on a continuous axis next to `near` (already on it): across the hour wrap a
-// packet 1 us after 3599999999 lands 1 us later, not an hour earlier.
-std::int64_t unwrap_device_time(std::uint32_t device_us, std::int64_t near) {
-  std::int64_t delta = (static_cast<std::int64_t>(device_us) - near) % kHourUs;
-  if (delta < 0) delta += kHourUs;
-  if (delta > kHourUs / 2) delta -= kHourUs;
-  return near + delta;
-}
-
 // From a packet's first firing to the end of its last sequence: the earliest it can be sent.
 std::int64_t packet_span_ns(bag::Vlp16ReturnMode mode) {
   const int sequences = mode == bag::Vlp16ReturnMode::Dual ? 12 : 24;
@@ -42,46 +33,30 @@ void check_options(const Vlp16ClockOptions& o) {
   }
 }
 
+// Device times in microseconds past the hour: a counter of 1 us ticks that wraps at the hour.
+DeviceClockOptions device_clock_options(const Vlp16ClockOptions& o) {
+  check_options(o);
+  DeviceClockOptions d;
+  d.tick_ns = 1000;
+  d.wrap_ticks = static_cast<std::uint64_t>(kHourUs);
+  d.window_s = o.window_s;
+  d.max_delay_s = o.max_delay_s;
+  d.jump_packets = o.jump_packets;
+  return d;
+}
+
 }  // namespace
 
-Vlp16Clock::Vlp16Clock(Vlp16ClockOptions options) : options_(options) { check_options(options_); }
+Vlp16Clock::Vlp16Clock(Vlp16ClockOptions options) : options_(options), clock_(device_clock_options(options_)) {}
 
-bool Vlp16Clock::settled() const {
-  if (options_.mode == Vlp16TimeMode::pps) return true;
-  return !window_.empty() && newest_ns_ - since_ns_ >= to_ns(options_.window_s);
-}
+bool Vlp16Clock::settled() const { return options_.mode == Vlp16TimeMode::pps || clock_.settled(); }
 
 std::int64_t Vlp16Clock::map(std::uint32_t device_time_us, bag::Vlp16ReturnMode mode,
                              std::int64_t receive_ns) {
   if (options_.mode == Vlp16TimeMode::pps) return map_pps(device_time_us, receive_ns);
-  const std::int64_t device_us =
-      window_.empty() ? device_time_us : unwrap_device_time(device_time_us, last_device_us_);
-  last_device_us_ = device_us;
-  const std::int64_t offset =
-      receive_ns - packet_span_ns(mode) - to_ns(options_.transport_latency_s) - device_us * 1000;
-  if (window_.empty()) {
-    restart(receive_ns);
-  } else if (offset > window_.front().second + to_ns(options_.max_delay_s)) {
-    if (++late_run_ >= options_.jump_packets) {  // not strays: the device clock stepped back
-      restart(receive_ns);
-      ++clock_steps_;
-    }
-  } else {
-    late_run_ = 0;
-  }
-  newest_ns_ = receive_ns;
-  while (!window_.empty() && window_.front().first < receive_ns - to_ns(options_.window_s)) {
-    window_.pop_front();
-  }
-  while (!window_.empty() && window_.back().second >= offset) window_.pop_back();
-  window_.emplace_back(receive_ns, offset);
-  return device_us * 1000 + window_.front().second;
-}
-
-void Vlp16Clock::restart(std::int64_t receive_ns) {
-  window_.clear();
-  since_ns_ = newest_ns_ = receive_ns;
-  late_run_ = 0;
+  // The packet left the sensor no earlier than its last sequence's end (plus the link's latency).
+  const std::int64_t sent_by_ns = receive_ns - packet_span_ns(mode) - to_ns(options_.transport_latency_s);
+  return clock_.map(device_time_us, sent_by_ns);
 }
 
 std::int64_t Vlp16Clock::map_pps(std::uint32_t device_time_us, std::int64_t receive_ns) const {

@@ -11,19 +11,15 @@
 // sensor's clock. The scan's stamp is the stamp given to add_packet for its first point's packet
 // (plus that point's time in the packet), so that stamp must be the first firing in host time.
 // - Free running (no PPS, the default): the sensor's clock counts from power-up; its "hour" is
-//   arbitrary, so the offset host - device must be measured. A packet's receive time is wrong on
-//   its own: the network, the NIC's interrupt moderation and the kernel delay each packet by a
-//   varying amount (0.1 to several ms), and a receive stamp taken when the program reads would
-//   add the time packets wait in the socket buffer while the reader is busy (whole batches read
-//   at once). The delay is never negative, though, so the smallest (receive - device) over a
-//   window is the offset plus the smallest delay seen: min over the last window_s seconds, which
-//   follows a slow drift between the two crystals (tens of ppm: 40 us over 2 s) and rejects the
-//   jitter. Device times are unwrapped over the hour (3599999999 -> 0 continues, not jumps), and
-//   a packet is complete only at the end of its last firing sequence (1.327 ms after its first
-//   in single-return mode, 0.664 ms in dual), which is subtracted from the receive time. The rest
-//   of the smallest delay (wire and stack, about 0.1 ms on a direct link) remains as a bias
-//   unless given as transport_latency_s. The kernel's arrival stamps (udp_socket.hpp) keep the
-//   reader's own delays out.
+//   arbitrary, so the offset host - device must be measured: by a DeviceClock (device_clock.hpp),
+//   the minimum of (receive - device) over a window, which rejects the network's, the NIC's and
+//   the kernel's varying delays (0.1 to several ms) and follows the crystals' drift. What is the
+//   VLP-16's own: device times are microseconds past the hour (3599999999 -> 0 continues, not
+//   jumps), and a packet is complete only at the end of its last firing sequence (1.327 ms after
+//   its first in single-return mode, 0.664 ms in dual), which is subtracted from the receive
+//   time. The rest of the smallest delay (wire and stack, about 0.1 ms on a direct link) remains
+//   as a bias unless given as transport_latency_s. The kernel's arrival stamps (udp_socket.hpp)
+//   keep the reader's own delays out.
 // - PPS (sensor synchronised to GPS by its PPS and NMEA input): device time is true UTC
 //   microseconds past the hour, so the stamp is the start of an hour plus device time: the hour
 //   nearest the receive time, so that a packet fired just before a full hour and received just
@@ -33,10 +29,10 @@
 #include <deque>
 #include <optional>
 #include <string>
-#include <utility>
 #include <vector>
 
 #include "colrio/bag/vlp16.hpp"
+#include "sensors/device_clock.hpp"
 #include "sensors/udp_socket.hpp"
 
 namespace colrio::robot::sensors {
@@ -49,9 +45,10 @@ struct Vlp16ClockOptions {
   /// Free running: the delay from a packet's completion to its arrival stamp on an idle link, if
   /// measured (seconds); left in the stamps as a constant bias otherwise.
   double transport_latency_s = 0.0;
-  /// Free running: jump_packets consecutive packets more than max_delay_s later than the
-  /// estimate say the device clock stepped back (a restart, a PPS lock): the estimate starts
-  /// again. Fewer are strays, mapped by the estimate, which they do not change.
+  /// Free running: jump_packets consecutive packets (at distinct arrival times) more than
+  /// max_delay_s later than the estimate say the device clock stepped back (a restart, a PPS
+  /// lock): the estimate starts again. Fewer are strays, mapped by the estimate, which they do
+  /// not change (DeviceClockOptions).
   double max_delay_s = 0.5;
   int jump_packets = 3;
 };
@@ -69,21 +66,15 @@ class Vlp16Clock {
   /// estimate has seen window_s of packets. Always true in PPS mode.
   bool settled() const;
   /// Free running: host - device, ns, as currently estimated (0 before the first packet).
-  std::int64_t offset_ns() const { return window_.empty() ? 0 : window_.front().second; }
-  std::uint64_t clock_steps() const { return clock_steps_; }  ///< restarts of the estimate
+  std::int64_t offset_ns() const { return clock_.offset_ns(); }
+  std::uint64_t clock_steps() const { return clock_.clock_steps(); }  ///< restarts of the estimate
+  DeviceClockStats stats() const { return clock_.stats(); }            ///< free running
 
  private:
   std::int64_t map_pps(std::uint32_t device_time_us, std::int64_t receive_ns) const;
-  void restart(std::int64_t receive_ns);
 
   Vlp16ClockOptions options_;
-  // (receive time, offset) with offsets increasing from front to back: the front is the minimum
-  // over the window (the sliding-window minimum's monotone queue).
-  std::deque<std::pair<std::int64_t, std::int64_t>> window_;
-  std::int64_t last_device_us_ = 0;  // unwrapped over the hour
-  std::int64_t since_ns_ = 0, newest_ns_ = 0;  // receive times: first since a restart, newest
-  int late_run_ = 0;  // consecutive packets later than max_delay_s
-  std::uint64_t clock_steps_ = 0;
+  DeviceClock clock_;  // microseconds wrapping at the hour
 };
 
 struct Vlp16UdpOptions {

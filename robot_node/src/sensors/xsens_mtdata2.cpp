@@ -162,12 +162,15 @@ XsensParser::Outcome XsensParser::examine(std::size_t at) {
 // preamble can pass the 8-bit checksum, and jumping over its "length" would swallow the start of
 // a real message, so the search resumes one byte past the preamble instead.
 bool XsensParser::take_message(const std::uint8_t* message, std::size_t length,
-                               std::vector<XsensImuSample>& out) {
+                               std::vector<XsensImuSample>& out, std::vector<XbusMessage>* messages) {
+  const std::size_t header = message[3] == kExtendedLength ? 6 : 4;
   if (message[2] != kMtData2) {
     ++stats_.other_messages;
+    if (messages) {
+      messages->push_back({message[2], std::vector<std::uint8_t>(message + header, message + length - 1), out.size()});
+    }
     return false;
   }
-  const std::size_t header = message[3] == kExtendedLength ? 6 : 4;
   XsensImuSample sample;
   const Walk walk = walk_packets(message + header, length - header - 1, sample);
   if (walk.malformed) {
@@ -193,6 +196,16 @@ bool XsensParser::take_message(const std::uint8_t* message, std::size_t length,
 void XsensParser::feed(const std::uint8_t* data, std::size_t size,
                        std::vector<XsensImuSample>& out) {
   buffer_.insert(buffer_.end(), data, data + size);
+  parse(out, nullptr);
+}
+
+void XsensParser::feed(const std::uint8_t* data, std::size_t size, std::vector<XsensImuSample>& out,
+                       std::vector<XbusMessage>& messages) {
+  buffer_.insert(buffer_.end(), data, data + size);
+  parse(out, &messages);
+}
+
+void XsensParser::parse(std::vector<XsensImuSample>& out, std::vector<XbusMessage>* messages) {
   std::size_t at = 0;
   for (;;) {
     const std::size_t preamble = find_preamble(at);
@@ -201,7 +214,7 @@ void XsensParser::feed(const std::uint8_t* data, std::size_t size,
     if (at == buffer_.size()) break;
     const Outcome outcome = examine(at);
     if (outcome.step == Step::NeedMore) break;
-    if (outcome.step == Step::Message && take_message(buffer_.data() + at, outcome.length, out)) {
+    if (outcome.step == Step::Message && take_message(buffer_.data() + at, outcome.length, out, messages)) {
       at += outcome.length;
     } else {  // the message's true extent is unknown: rescan from at + 1
       ++stats_.bytes_skipped;

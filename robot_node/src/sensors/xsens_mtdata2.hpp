@@ -31,6 +31,14 @@ struct XsensImuSample {
   XsensCoordinates coordinates = XsensCoordinates::Enu;  ///< of accel and gyro (they must agree)
 };
 
+/// An Xbus message that is not MTData2 (an acknowledgement, an Error), handed out on request for
+/// the configuration exchange (xsens_commands.hpp). Its checksum held; nothing else is known.
+struct XbusMessage {
+  std::uint8_t mid = 0;
+  std::vector<std::uint8_t> payload;
+  std::size_t samples_before = 0;  ///< the size of the sample output when it came: its place in the stream
+};
+
 /// What the parser did with the bytes it was fed. Every byte fed is in exactly one of
 /// bytes_accepted, bytes_skipped or pending().
 struct XsensStats {
@@ -55,6 +63,9 @@ class XsensParser {
  public:
   /// Appends the samples completed by these bytes to `out`, in stream order.
   void feed(const std::uint8_t* data, std::size_t size, std::vector<XsensImuSample>& out);
+  /// The same, and the other messages (checksum good, not MTData2) to `messages`.
+  void feed(const std::uint8_t* data, std::size_t size, std::vector<XsensImuSample>& out,
+            std::vector<XbusMessage>& messages);
 
   const XsensStats& stats() const { return stats_; }
   /// Bytes held for a message not yet complete.
@@ -69,7 +80,8 @@ class XsensParser {
   Outcome examine(std::size_t at);
   std::size_t find_preamble(std::size_t from) const;
   bool take_message(const std::uint8_t* message, std::size_t length,
-                    std::vector<XsensImuSample>& out);
+                    std::vector<XsensImuSample>& out, std::vector<XbusMessage>* messages);
+  void parse(std::vector<XsensImuSample>& out, std::vector<XbusMessage>* messages);
 
   std::vector<std::uint8_t> buffer_;
   XsensStats stats_;

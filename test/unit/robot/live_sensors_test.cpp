@@ -5,11 +5,16 @@
 #include <gtest/gtest.h>
 
 #include <fcntl.h>
+#include <poll.h>
 #include <stdlib.h>
 #include <unistd.h>
 
+#include <atomic>
 #include <chrono>
+#include <cmath>
+#include <map>
 #include <thread>
+#include <vector>
 
 #include <colrio/bag/dataset_setup.hpp>
 
@@ -43,7 +48,45 @@ struct Pty {
     if (master >= 0) ::close(master);
     master = -1;
   }
+  // What the driver wrote to the device within `timeout_ms` (empty if nothing).
+  test::Bytes read_some(int timeout_ms) const {
+    pollfd p{master, POLLIN, 0};
+    if (::poll(&p, 1, timeout_ms) <= 0 || !(p.revents & POLLIN)) return {};
+    std::uint8_t buffer[256];
+    const ssize_t n = ::read(master, buffer, sizeof buffer);
+    return n > 0 ? test::Bytes(buffer, buffer + n) : test::Bytes{};
+  }
 };
+
+const bag::DatasetSetup& s3e() {
+  static const bag::DatasetSetup setup = bag::read_setup(COLRIO_SOURCE_DIR "/deploy/datasets/s3e.yaml");
+  return setup;
+}
+
+std::int64_t stamp_ns(double t) { return std::llround(t * 1e9); }
+
+// Within one read the spacing of the device times, where the estimate did not move between two
+// samples: the stamps' spacing must be that of the device times exactly (to the microsecond a
+// double keeps of an epoch time), and can only fall short of it where a quicker sample lowered
+// the minimum.
+struct Spacings {
+  std::size_t exact = 0, short_of_it = 0, other = 0;
+};
+Spacings spacings_within_bursts(const std::vector<double>& stamps, std::size_t burst, std::int64_t device_ns) {
+  Spacings s;
+  for (std::size_t k = burst + 1; k < stamps.size(); ++k) {  // the first burst sets the estimate
+    if (k % burst == 0) continue;                              // across bursts: the writer's timing
+    const std::int64_t spacing = stamp_ns(stamps[k]) - stamp_ns(stamps[k - 1]);
+    if (std::abs(spacing - device_ns) <= 1000) {
+      ++s.exact;
+    } else if (spacing > 0 && spacing < device_ns) {
+      ++s.short_of_it;
+    } else {
+      ++s.other;
+    }
+  }
+  return s;
+}
 
 }  // namespace
 
@@ -131,4 +174,144 @@ TEST(LiveSensors, BadSourcesAreNamed) {
   EXPECT_NE(error({"vlp16-udp://127.0.0.1:0", "linktrack:///dev/ttyUSB0?baud=115200", ""}).find("expected xsens://"),
             std::string::npos);
   EXPECT_NE(error({"vlp16-udp://300.0.0.1:0", "xsens:///dev/null", ""}).find("300.0.0.1"), std::string::npos);
+}
+
+// Xsens messages (SampleTimeFine 10 ms apart) and LinkTrack frames (system_time 20 ms apart)
+// written in bursts, as a USB adapter delivers them after its latency timer: each burst is read
+// at once, so read-time stamps would be equal within a burst. Stamps from the device clocks keep
+// the devices' spacing instead.
+TEST(LiveSensors, SamplesReadInBurstsAreSpacedByTheirDeviceTimes) {
+  Pty imu, uwb;
+  robot::LiveSensorConfig config;
+  config.lidar = "vlp16-udp://127.0.0.1:0";
+  config.imu = "xsens://" + imu.slave + "?baud=115200";
+  config.uwb = "linktrack://" + uwb.slave + "?baud=921600";
+  robot::LiveSensorStream stream(config, s3e(), "Alpha", [] { return false; });
+  constexpr std::size_t kBurst = 10, kBursts = 15, kUwbBurst = 5;
+  std::thread devices([&] {
+    test::linktrack::FrameSpec frame;
+    frame.id = 0;
+    frame.nodes = {{1, 1, 3179, 177, 170, 0}};
+    for (std::size_t b = 0; b < kBursts; ++b) {
+      test::Bytes imu_burst, uwb_burst;
+      for (std::size_t i = b * kBurst; i < (b + 1) * kBurst; ++i)
+        imu_burst = test::concat({imu_burst, test::xsens::imu_message(static_cast<std::uint16_t>(i),
+                                                                      static_cast<std::uint32_t>(4'000'000'000u + 100 * i))});
+      for (std::size_t i = b * kUwbBurst; i < (b + 1) * kUwbBurst; ++i) {
+        frame.system_time = static_cast<std::uint32_t>(1'000'000 + 20 * i);
+        uwb_burst = test::concat({uwb_burst, test::linktrack::encode(frame)});
+      }
+      imu.write_all(imu_burst);
+      uwb.write_all(uwb_burst);
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));  // a burst's device time
+    }
+  });
+  std::vector<double> imu_stamps, uwb_stamps;
+  robot::LiveSensorStream::Event event;
+  const auto deadline = std::chrono::steady_clock::now() + 10s;
+  while ((imu_stamps.size() < kBurst * kBursts || uwb_stamps.size() < kUwbBurst * kBursts) &&
+         std::chrono::steady_clock::now() < deadline && stream.next(event)) {
+    if (event.kind == robot::LiveSensorStream::Kind::Imu) imu_stamps.push_back(stream.imu().t);
+    if (event.kind == robot::LiveSensorStream::Kind::Uwb) uwb_stamps.push_back(stream.uwb().t);
+  }
+  devices.join();
+  ASSERT_EQ(imu_stamps.size(), kBurst * kBursts);
+  ASSERT_EQ(uwb_stamps.size(), kUwbBurst * kBursts);
+  const Spacings imu_spacing = spacings_within_bursts(imu_stamps, kBurst, 10'000'000);
+  const Spacings uwb_spacing = spacings_within_bursts(uwb_stamps, kUwbBurst, 20'000'000);
+  std::printf("within bursts: IMU %zu exact, %zu short; UWB %zu exact, %zu short\n", imu_spacing.exact,
+              imu_spacing.short_of_it, uwb_spacing.exact, uwb_spacing.short_of_it);
+  EXPECT_EQ(imu_spacing.other, 0u);
+  EXPECT_EQ(uwb_spacing.other, 0u);
+  EXPECT_GE(imu_spacing.exact, imu_spacing.short_of_it * 4);  // a short one is the odd quicker read
+  EXPECT_GE(uwb_spacing.exact, uwb_spacing.short_of_it * 2);
+  const robot::LiveSensorStream::SerialClockStats imu_clock = stream.imu_clock(), uwb_clock = stream.uwb_clock();
+  EXPECT_EQ(imu_clock.clock.samples, kBurst * kBursts);
+  EXPECT_EQ(imu_clock.read_stamped, 0u);
+  EXPECT_EQ(imu_clock.clock.clock_steps, 0u);
+  EXPECT_EQ(uwb_clock.clock.samples, kUwbBurst * kBursts);
+  // Host - device: the host's epoch time less the device's 400000 s of SampleTimeFine.
+  const double now_s = 1e-9 * static_cast<double>(std::chrono::duration_cast<std::chrono::nanoseconds>(
+                                                      std::chrono::system_clock::now().time_since_epoch()).count());
+  EXPECT_NEAR(1e-9 * static_cast<double>(imu_clock.clock.offset_ns), now_s - 400'000.0, 5.0);
+  const std::string report = stream.driver_report();
+  EXPECT_NE(report.find("IMU: 150 samples"), std::string::npos) << report;
+  EXPECT_NE(report.find("clock: SampleTimeFine, host - device "), std::string::npos) << report;
+  EXPECT_NE(report.find("clock: system_time, host - device "), std::string::npos) << report;
+  EXPECT_NE(report.find("0 steps"), std::string::npos) << report;
+}
+
+// An MTi sending no SampleTimeFine: its samples are stamped at the read time, and the report says so.
+TEST(LiveSensors, AnMtiWithoutSampleTimeFineIsStampedAtTheReadTime) {
+  Pty imu;
+  robot::LiveSensorConfig config;
+  config.lidar = "vlp16-udp://127.0.0.1:0";
+  config.imu = "xsens://" + imu.slave;
+  robot::LiveSensorStream stream(config, s3e(), "Alpha", [] { return false; });
+  test::Bytes burst;
+  for (std::uint16_t i = 0; i < 20; ++i) burst = test::concat({burst, test::xsens::imu_message_without_time(i)});
+  imu.write_all(burst);
+  std::size_t samples = 0;
+  robot::LiveSensorStream::Event event;
+  const auto deadline = std::chrono::steady_clock::now() + 5s;
+  while (samples < 20 && std::chrono::steady_clock::now() < deadline && stream.next(event)) {
+    samples += event.kind == robot::LiveSensorStream::Kind::Imu ? 1 : 0;
+  }
+  EXPECT_EQ(samples, 20u);
+  EXPECT_EQ(stream.imu_clock().read_stamped, 20u);
+  EXPECT_EQ(stream.imu_clock().clock.samples, 0u);
+  EXPECT_NE(stream.driver_report().find("clock: the read time (no SampleTimeFine)"), std::string::npos)
+      << stream.driver_report();
+}
+
+// xsens://...&configure=RATE: the stream sets the MTi up before it reads (a fake MTi on the pty
+// acknowledges each command, then streams), or fails naming the device and the command.
+TEST(LiveSensors, ConfiguresTheMtiWhenAsked) {
+  Pty imu;
+  std::atomic<bool> done{false};
+  std::vector<std::uint8_t> mids;
+  std::thread mti([&] {
+    test::Bytes pending;
+    std::uint16_t counter = 0;
+    bool measuring = false;
+    while (!done) {
+      const test::Bytes got = imu.read_some(5);
+      pending.insert(pending.end(), got.begin(), got.end());
+      for (const test::xsens::Command& c : test::xsens::take_commands(pending)) {
+        mids.push_back(c.mid);
+        imu.write_all(test::xsens::acknowledge(c));
+        measuring = measuring || c.mid == 0x10;
+      }
+      if (measuring) {
+        imu.write_all(test::xsens::imu_message(counter, 1000u + 25u * counter));
+        ++counter;
+      }
+    }
+  });
+  robot::LiveSensorConfig config;
+  config.lidar = "vlp16-udp://127.0.0.1:0";
+  config.imu = "xsens://" + imu.slave + "?baud=921600&configure=400";
+  {
+    robot::LiveSensorStream stream(config, s3e(), "Alpha", [] { return false; });
+    std::size_t samples = 0;
+    robot::LiveSensorStream::Event event;
+    const auto deadline = std::chrono::steady_clock::now() + 5s;
+    while (samples < 20 && std::chrono::steady_clock::now() < deadline && stream.next(event)) {
+      samples += event.kind == robot::LiveSensorStream::Kind::Imu ? 1 : 0;
+    }
+    EXPECT_EQ(samples, 20u);
+    EXPECT_GT(stream.imu_clock().clock.samples, 0u);
+    done = true;  // before the driver closes the port: the fake stops writing to it
+    mti.join();
+  }
+  EXPECT_EQ(mids, (std::vector<std::uint8_t>{0x30, 0xC0, 0x10}));
+
+  Pty silent;  // never answers
+  config.imu = "xsens://" + silent.slave + "?baud=921600&configure=400";
+  try {
+    robot::LiveSensorStream stream(config, s3e(), "Alpha", [] { return false; });
+    ADD_FAILURE() << "a silent MTi was taken";
+  } catch (const std::exception& e) {
+    EXPECT_EQ(std::string(e.what()), "xsens://" + silent.slave + ": no ack to GoToConfig after 3 tries");
+  }
 }

@@ -1,7 +1,7 @@
 #pragma once
 // Encoders of the serial protocols the drivers parse (robot_node/src/sensors), written from the
 // documented layouts and independent of the parsers' code: frames for the parser, serial-port and
-// live-sensor tests.
+// live-sensor tests, and what a fake MTi needs to answer the driver's configuration commands.
 #include <cstdint>
 #include <cstring>
 #include <initializer_list>
@@ -80,6 +80,55 @@ inline Bytes imu_message(std::uint16_t counter, std::uint32_t time) {
                                packet(0x4020, f32s({0.25f, -0.5f, 9.8125f})),
                                packet(0x8020, f32s({0.001f, -0.002f, 0.5f}))}));
 }
+
+// The same without SampleTimeFine: an MTi set to send the counter only.
+inline Bytes imu_message_without_time(std::uint16_t counter) {
+  Bytes c;
+  put_be(c, counter, 2);
+  return message(0x36, concat({packet(0x1020, c), packet(0x4020, f32s({0.25f, -0.5f, 9.8125f})),
+                               packet(0x8020, f32s({0.001f, -0.002f, 0.5f}))}));
+}
+
+/// A message from the host to the device, as a fake MTi reads it.
+struct Command {
+  std::uint8_t mid = 0;
+  Bytes payload;
+};
+
+/// Takes the complete, well-formed host messages (FA FF MID LEN payload CS, LEN < 255) from the
+/// front of `pending`; bytes that cannot start one are dropped.
+inline std::vector<Command> take_commands(Bytes& pending) {
+  std::vector<Command> out;
+  std::size_t at = 0;
+  while (at < pending.size()) {
+    if (pending[at] != 0xFA) {
+      ++at;
+      continue;
+    }
+    if (pending.size() - at < 5) break;
+    const std::size_t length = 5u + pending[at + 3];
+    if (pending.size() - at < length) break;
+    std::uint8_t sum = 0;
+    for (std::size_t i = at + 1; i < at + length; ++i) sum = static_cast<std::uint8_t>(sum + pending[i]);
+    if (pending[at + 1] != 0xFF || sum != 0) {
+      ++at;
+      continue;
+    }
+    out.push_back({pending[at + 2], Bytes(pending.begin() + static_cast<std::ptrdiff_t>(at + 4),
+                                          pending.begin() + static_cast<std::ptrdiff_t>(at + length - 1))});
+    at += length;
+  }
+  pending.erase(pending.begin(), pending.begin() + static_cast<std::ptrdiff_t>(at));
+  return out;
+}
+
+/// A cooperative MTi's answer: the acknowledgement (MID + 1); SetOutputConfiguration's carries the
+/// configuration it was sent, as applied.
+inline Bytes acknowledge(const Command& c) {
+  return message(static_cast<std::uint8_t>(c.mid + 1), c.mid == 0xC0 ? c.payload : Bytes{});
+}
+
+inline Bytes error_message(std::uint8_t code) { return message(0x42, {code}); }
 }  // namespace xsens
 
 /// LinkTrack NodeFrame2 (linktrack_frame.hpp): little-endian, a 119-byte fixed part, 13 bytes a node.

@@ -45,6 +45,15 @@ TEST(SensorUri, ParamsAreOptionalAndFallBack) {
   EXPECT_EQ(integer_param(uri, "baud", 115200, 1, 4000000), 115200);
 }
 
+TEST(SensorUri, XsensSourceWithItsConfigureKey) {
+  const SensorUri uri = parse_sensor_uri("xsens:///dev/ttyUSB0?baud=921600&configure=400", {"baud", "configure"});
+  EXPECT_EQ(serial_device_path(uri), "/dev/ttyUSB0");
+  EXPECT_EQ(integer_param(uri, "baud", 115200, 9600, 4000000), 921600);
+  EXPECT_EQ(integer_param(uri, "configure", 0, 1, 2000), 400);
+  // Without the key the driver uses the MTi as it is set.
+  EXPECT_EQ(integer_param(parse_sensor_uri("xsens:///dev/ttyUSB0", {"baud", "configure"}), "configure", 0, 1, 2000), 0);
+}
+
 TEST(SensorUri, NetworkAddressWithSeveralKeys) {
   const SensorUri uri = parse_sensor_uri("vlp16-udp://192.168.1.201:2368?rpm=600&return=strongest",
                                          {"rpm", "return"});

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include <fcntl.h>
+#include <poll.h>
 #include <unistd.h>
 
 #include "sensor_frames.hpp"
@@ -40,6 +41,19 @@ class PseudoTerminal {
   PseudoTerminal& operator=(const PseudoTerminal&) = delete;
 
   const std::string& slave() const { return slave_; }
+  // What the port wrote, waiting at most 2 s for `want` bytes.
+  Bytes read(std::size_t want) const {
+    Bytes got;
+    const auto deadline = std::chrono::steady_clock::now() + 2s;
+    while (got.size() < want && std::chrono::steady_clock::now() < deadline) {
+      pollfd p{master_, POLLIN, 0};
+      if (::poll(&p, 1, 100) <= 0) continue;
+      std::uint8_t buffer[256];
+      const ssize_t n = ::read(master_, buffer, sizeof buffer);
+      if (n > 0) got.insert(got.end(), buffer, buffer + n);
+    }
+    return got;
+  }
   void write(const std::uint8_t* data, std::size_t size) const {
     ASSERT_EQ(::write(master_, data, size), static_cast<ssize_t>(size));
   }
@@ -199,6 +213,26 @@ TEST(SerialPort, XsensMessagesThroughAPty) {
   ASSERT_EQ(samples.size(), 10u);
   EXPECT_EQ(samples[9].accel, Eigen::Vector3d(1.0, 0.0, 9.81f));  // 0x411CF5C3 is 9.81f
   EXPECT_EQ(samples[9].gyro, Eigen::Vector3d(0.0, -1.0, 0.0));
+}
+
+// Commands to a device (xsens_commands.hpp): every byte value reaches it unchanged, and a device
+// that is gone is an error naming it, not a hang.
+TEST(SerialPort, WritesReachTheDeviceAndAGoneOneIsAnError) {
+  PseudoTerminal pty;
+  SerialPort port(pty.slave(), 115200);
+  Bytes all(600);
+  for (std::size_t i = 0; i < all.size(); ++i) all[i] = static_cast<std::uint8_t>(i * 7);
+  port.write_all(all.data(), all.size(), 1000ms);
+  EXPECT_EQ(pty.read(all.size()), all);
+  pty.close_master();
+  const auto start = std::chrono::steady_clock::now();
+  try {
+    port.write_all(all.data(), all.size(), 1000ms);
+    ADD_FAILURE() << "a write to a gone device succeeded";
+  } catch (const SerialError& e) {
+    EXPECT_NE(std::string(e.what()).find(pty.slave()), std::string::npos) << e.what();
+  }
+  EXPECT_LT(std::chrono::steady_clock::now() - start, 1500ms);
 }
 
 TEST(SerialPort, SilenceIsATimeoutNotAHang) {

@@ -144,6 +144,31 @@ TEST(XsensMtData2, GarbageAndOtherMessagesAreSkipped) {
   expect_accounted(parser, stream.size());
 }
 
+// The configuration exchange (xsens_commands.hpp) reads its answers through the parser: the other
+// messages come out with their MID, payload and place among the samples, split anywhere.
+TEST(XsensMtData2, OtherMessagesAreHandedOutInTheirPlace) {
+  const Bytes ack = {0xFA, 0xFF, 0x31, 0x00, 0xD0};        // GoToConfigAck
+  const Bytes error = {0xFA, 0xFF, 0x42, 0x01, 0x21, 0x9D};  // Error 0x21
+  const Bytes stream = concat({imu_message(1, 100), ack, imu_message(2, 200), imu_message(3, 300), error});
+  for (std::size_t split = 0; split <= stream.size(); ++split) {
+    XsensParser parser;
+    Samples samples;
+    std::vector<XbusMessage> messages;
+    parser.feed(stream.data(), split, samples, messages);
+    parser.feed(stream.data() + split, stream.size() - split, samples, messages);
+    ASSERT_EQ(samples.size(), 3u) << split;
+    ASSERT_EQ(messages.size(), 2u) << split;
+    EXPECT_EQ(messages[0].mid, 0x31);
+    EXPECT_TRUE(messages[0].payload.empty());
+    EXPECT_EQ(messages[0].samples_before, 1u);
+    EXPECT_EQ(messages[1].mid, 0x42);
+    EXPECT_EQ(messages[1].payload, Bytes{0x21});
+    EXPECT_EQ(messages[1].samples_before, 3u);
+    EXPECT_EQ(parser.stats().other_messages, 2u);
+    expect_accounted(parser, stream.size());
+  }
+}
+
 TEST(XsensMtData2, BadChecksumRejectsTheMessageAndKeepsTheNext) {
   Bytes bad = imu_message(1, 100);
   bad[20] ^= 0x10;
