@@ -173,8 +173,9 @@ void LiveSensorStream::lidar_loop() {
 void LiveSensorStream::imu_loop() {
   SerialStamps stamps(xsens_clock());
   bool warned_frame = false, warned_clock = false;
+  std::vector<io::ImuSample> ready;
   const auto take = [&](const std::vector<sensors::XsensImuSample>& samples, std::int64_t read_ns) {
-    std::uint64_t queued = 0;
+    ready.clear();
     for (const auto& s : samples) {
       // The body frame is the IMU's own (x, y, z): an MTi set to output NED or NWU axes would
       // turn it, so such samples are refused, loudly once.
@@ -195,13 +196,15 @@ void LiveSensorStream::imu_loop() {
       sample.t = 1e-9 * static_cast<double>(*t);
       sample.accel = s.accel;
       sample.gyro = s.gyro;
-      push(sample);
-      ++queued;
+      ready.push_back(sample);
     }
-    std::lock_guard<std::mutex> lock(mutex_);
-    counters_.imu += queued;
-    imu_stats_ = imu_parser_.stats();
-    imu_clock_ = stamps.stats();
+    {  // the counts first: whoever takes a sample then finds it counted
+      std::lock_guard<std::mutex> lock(mutex_);
+      counters_.imu += ready.size();
+      imu_stats_ = imu_parser_.stats();
+      imu_clock_ = stamps.stats();
+    }
+    for (const auto& sample : ready) push(sample);
   };
   take(imu_first_, imu_first_read_ns_);  // read while the MTi was being configured
   std::vector<std::uint8_t> buffer(kReadBytes);
@@ -240,10 +243,12 @@ void LiveSensorStream::uwb_loop() {
         ++counters_.ranges_invalid;
       }
     }
+    {  // the counts first: whoever takes a range then finds it counted
+      std::lock_guard<std::mutex> lock(mutex_);
+      uwb_stats_ = parser.stats();
+      uwb_clock_ = stamps.stats();
+    }
     for (auto& range : ranges) push(range);
-    std::lock_guard<std::mutex> lock(mutex_);
-    uwb_stats_ = parser.stats();
-    uwb_clock_ = stamps.stats();
   }
 }
 

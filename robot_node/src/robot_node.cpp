@@ -74,8 +74,13 @@ std::string RobotNode::ros_namespace() const {
 
 // nav_msgs/Odometry as ROS 2 software expects it: the pose in the swarm's world frame once aligned
 // (frame "colrio/world"), in this robot's odometry frame before ("<ns>/odom"); the velocity in the
-// body frame. No covariance is known on the robot yet: ROS's convention for unknown, -1 first.
-void RobotNode::publish_ros2_odometry(double t, const WorldPose& pose) {
+// body frame. Covariances in ROS's order (x, y, z, then rotation about the fixed x, y, z axes of
+// the header frame) from the odometry's (rotation on the body's right, then position): the
+// odometry frame's uncertainty, which grows with the drift. In the world frame the server's
+// uncertainty of the alignment is not in it (the correction carries none yet). Where the odometry
+// states none (before its first keyframe, a sweep the IMU alone carried), ROS's convention for
+// unknown: -1 first. The angular velocity is not estimated: 0, with a variance of 1e6.
+void RobotNode::publish_ros2_odometry(double t, const WorldPose& pose, const Eigen::Matrix3d& world_R_odom) {
   bag::Odometry o;
   o.header.stamp_ns = static_cast<std::int64_t>(std::llround(t * 1e9));
   const std::string ns = ros_namespace_.substr(1);
@@ -86,6 +91,22 @@ void RobotNode::publish_ros2_odometry(double t, const WorldPose& pose) {
   o.linear_velocity = pose.world_T_body.linear().transpose() * pose.velocity;
   o.pose_covariance[0] = -1.0;
   o.twist_covariance[0] = -1.0;
+  if (pose_covariance_ && velocity_covariance_) {
+    geometry::Matrix6d M = geometry::Matrix6d::Zero();  // (d_rot_body, d_pos_odom) -> (d_pos, d_rot) of the header frame
+    M.topRightCorner<3, 3>() = world_R_odom;
+    M.bottomLeftCorner<3, 3>() = pose.world_T_body.linear();
+    const geometry::Matrix6d pose_ros = M * *pose_covariance_ * M.transpose();
+    const Eigen::Matrix3d body_R_odom = pose.world_T_body.linear().transpose() * world_R_odom;
+    const Eigen::Matrix3d velocity_body = body_R_odom * *velocity_covariance_ * body_R_odom.transpose();
+    geometry::Matrix6d twist_ros = geometry::Matrix6d::Zero();
+    twist_ros.topLeftCorner<3, 3>() = velocity_body;
+    twist_ros.bottomRightCorner<3, 3>() = Eigen::Matrix3d::Identity() * 1e6;
+    for (int r = 0; r < 6; ++r)
+      for (int c = 0; c < 6; ++c) {
+        o.pose_covariance[static_cast<std::size_t>(6 * r + c)] = pose_ros(r, c);
+        o.twist_covariance[static_cast<std::size_t>(6 * r + c)] = twist_ros(r, c);
+      }
+  }
   try {
     bag::encode_odometry(bag::Serialization::Cdr, o, odometry_message_.data);
   } catch (const bag::MessageError&) {  // a stamp outside ROS 2 time
@@ -319,7 +340,7 @@ void RobotNode::publish_world_pose(double t, const Eigen::Isometry3d& odom_T_bod
   m.last_jump_m(static_cast<float>(p.last_jump_m));
   m.max_jump_m(static_cast<float>(p.max_jump_m));
   if (!world_poses_->write(m)) ++write_failures_;
-  if (ros2_odometry_) publish_ros2_odometry(t, p);
+  if (ros2_odometry_) publish_ros2_odometry(t, p, p.world_T_body.linear() * odom_T_body.linear().transpose());
   if (p.world_entries > world_entry_stamps_.size()) world_entry_stamps_.push_back(t);
   if (imu_propagated) ++world_poses_imu_propagated_;
   if (p.aligned) {
@@ -575,6 +596,8 @@ void RobotNode::publish_recorded(EventStream& events, double t_first, double t_l
         if (config_.dataset.rate_factor == 0.0 && !config_.live()) wait_for_keyframe_acks(stop);
         publish_keyframe(f);
       }
+      pose_covariance_ = f.pose_covariance;
+      velocity_covariance_ = f.velocity_covariance;
       publish_world_pose(f.t, f.world_T_body, f.velocity);
       last_world_pose_t = f.t;
       tagger.add_pose(f.t, f.world_T_body, f.keyframe ? &index : nullptr, tagged);

@@ -25,6 +25,7 @@
 #include <colrio/qos/discovered_types.hpp>
 #include <colrio/qos/endpoint.hpp>
 #include <colrio/qos/raw_cdr.hpp>
+#include <colrio/geometry/so3.hpp>
 #include <colrio/io/trajectory.hpp>
 #include <colrio/io/tum_stream_writer.hpp>
 #include <colrio/qos/process_stats.hpp>
@@ -63,7 +64,9 @@ class RobotNode {
   void open_ros2_input();
   /// The robot's ROS 2 namespace: --namespace, else its topics' in the setup, else /robot_<id>.
   std::string ros_namespace() const;
-  void publish_ros2_odometry(double t, const WorldPose& pose);
+  /// `world_R_odom`: the rotation the pose went through from the odometry frame (identity before
+  /// alignment), which turns the odometry's covariance into the published frame.
+  void publish_ros2_odometry(double t, const WorldPose& pose, const Eigen::Matrix3d& world_R_odom);
   void publish_generated(const std::atomic<bool>& stop);
   /// Runs the odometry over a dataset's or a bag's streams (io::RobotEventStream or
   /// bag::BagRobotStream: the same events) from t_first to t_last and publishes its keyframes and ranges.
@@ -107,6 +110,10 @@ class RobotNode {
   eprosima::fastdds::dds::Publisher* ros2_publisher_ = nullptr;
   std::unique_ptr<qos::Writer<qos::RawMessage, qos::RawCdrPubSubType>> ros2_odometry_;
   qos::RawMessage odometry_message_;  // reused: 724 bytes at up to 200 Hz
+  // The newest LiDAR frame's uncertainty (odometry::OdometryFrame), for it and the IMU-propagated
+  // poses after it until the next frame.
+  std::optional<geometry::Matrix6d> pose_covariance_;
+  std::optional<Eigen::Matrix3d> velocity_covariance_;
 
   std::atomic<bool> workers_stop_{false};
   std::thread correction_thread_, liveliness_thread_;

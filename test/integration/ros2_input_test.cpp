@@ -5,11 +5,14 @@
 // publishes its live pose as nav_msgs/Odometry for ROS 2 software.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <csignal>
 #include <cstdlib>
 #include <string>
 #include <thread>
 
+#include <Eigen/Cholesky>
 #include <nlohmann/json.hpp>
 
 #include <colrio/bag/messages.hpp>
@@ -93,7 +96,8 @@ TEST(Ros2Input, BagPlayedAsRos2TopicsDrivesARobot) {
       ++paths;
     }
   };
-  long odometry_messages = 0, in_world = 0;
+  long odometry_messages = 0, in_world = 0, with_covariance = 0;
+  double largest_sigma_m = 0.0;
   auto take_odometry = [&] {
     colrio::qos::Received<colrio::qos::RawMessage> item;
     while (odometry->pop(item, 0ms)) {
@@ -104,6 +108,13 @@ TEST(Ros2Input, BagPlayedAsRos2TopicsDrivesARobot) {
       EXPECT_TRUE(o.header.frame_id == "ugv0/odom" || o.header.frame_id == "colrio/world") << o.header.frame_id;
       in_world += o.header.frame_id == "colrio/world";
       EXPECT_TRUE(o.position.allFinite());
+      if (o.pose_covariance[0] < 0.0) continue;  // unknown (ROS's -1): before the first keyframe
+      ++with_covariance;
+      using Matrix6 = Eigen::Matrix<double, 6, 6>;
+      const Matrix6 pose = Eigen::Map<const Eigen::Matrix<double, 6, 6, Eigen::RowMajor>>(o.pose_covariance.data());
+      EXPECT_LT((pose - pose.transpose()).norm(), 1e-12 * pose.norm());
+      EXPECT_EQ(Eigen::LLT<Matrix6>(pose).info(), Eigen::Success);
+      largest_sigma_m = std::max(largest_sigma_m, std::sqrt(pose.topLeftCorner<3, 3>().diagonal().maxCoeff()));
     }
   };
   Process play({COLRIO_BAG, "play", bag, "--domain", domain, "--delay", "2", "--topics", "/ugv0/velodyne_points",
@@ -145,6 +156,10 @@ TEST(Ros2Input, BagPlayedAsRos2TopicsDrivesARobot) {
   // server placed it there (robot 0, alone, is the world).
   EXPECT_GE(odometry_messages, done["frames"].get<long>());
   EXPECT_GT(in_world, 0);
+  // The odometry's uncertainty from its first keyframe on: a few frames before it state none.
+  EXPECT_GE(with_covariance, odometry_messages * 9 / 10);
+  EXPECT_GT(largest_sigma_m, 0.0);
+  EXPECT_LT(largest_sigma_m, 0.5) << "20 s of driving";
   // The swarm view: maps while a reader wants them, the path at every update, in the world frame.
   EXPECT_GT(maps, 0);
   EXPECT_EQ(map.header.frame_id, "colrio/world");
@@ -155,8 +170,8 @@ TEST(Ros2Input, BagPlayedAsRos2TopicsDrivesARobot) {
       << "the last path heard lacks keyframes (the server's last updates come every keyframe)";
   std::printf("robot 0 on ROS 2 topics: a viewer heard %ld maps (the last of %u points) and %ld paths (the last of %zu "
               "poses)\n", maps, map.width, paths, path.poses.size());
-  std::printf("robot 0 on ROS 2 topics: %ld odometry messages for ROS 2 software, %ld in the world frame\n",
-              odometry_messages, in_world);
+  std::printf("robot 0 on ROS 2 topics: %ld odometry messages for ROS 2 software, %ld in the world frame, %ld with "
+              "covariance (largest position sigma %.4f m)\n", odometry_messages, in_world, with_covariance, largest_sigma_m);
   std::printf("robot 0 on ROS 2 topics: %ld of %ld sweeps, %ld keyframes, odometry ATE %.3f m\n",
               done["frames"].get<long>(), sweeps, done["keyframes_sent"].get<long>(), rmse);
 }

@@ -12,6 +12,7 @@
 #include "colrio/odometry/imu_pose_track.hpp"
 #include "colrio/odometry/information.hpp"
 #include "colrio/odometry/solver.hpp"
+#include "colrio/odometry/state_covariance.hpp"
 #include "colrio/odometry/turn_bias.hpp"
 
 namespace colrio::odometry {
@@ -281,7 +282,18 @@ void LidarInertialOdometry::process(const io::LidarFrame& frame, std::vector<Odo
     graph.add("pose", {1}, PoseFactor{*measurement});
     SolverOptions options;
     options.max_iterations = 10;
-    if (solve(graph, options).usable) fused = graph.state(1);
+    if (solve(graph, options).usable) {
+      fused = graph.state(1);
+      // The keyframe is held exact here, so this is the motion's own uncertainty since it.
+      const auto relative = state_covariance(graph, 1);
+      if (relative && last_keyframe_covariance_) {
+        const Eigen::Isometry3d X_k = pose_of(last_keyframe_state_);
+        result.pose_covariance = compose_pose_covariance(X_k, last_keyframe_covariance_->topLeftCorner<6, 6>(),
+                                                         X_k.inverse() * pose_of(fused), relative->topLeftCorner<6, 6>());
+        result.velocity_covariance =
+            last_keyframe_covariance_->block<3, 3>(6, 6) + relative->block<3, 3>(6, 6);
+      }
+    }
   } else if (measurement) {
     fused.R = measurement->pose.linear();
     fused.p = measurement->pose.translation();
@@ -340,6 +352,13 @@ void LidarInertialOdometry::add_keyframe(const imu::ImuState& state, const imu::
 
   last_keyframe_id_ = id;
   last_keyframe_state_ = smoothed;
+  last_keyframe_covariance_ = state_covariance(smoother_.graph(), id);
+  result.pose_covariance.reset();
+  result.velocity_covariance.reset();
+  if (last_keyframe_covariance_) {
+    result.pose_covariance = last_keyframe_covariance_->topLeftCorner<6, 6>();
+    result.velocity_covariance = last_keyframe_covariance_->block<3, 3>(6, 6);
+  }
   state_ = smoothed;
   restart_preintegration(smoothed.t);
   ++counters_.keyframes;

@@ -3,6 +3,9 @@
 // without a crash or a jump.
 #include <gtest/gtest.h>
 
+#include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
+
 #include <cmath>
 #include <filesystem>
 #include <limits>
@@ -116,6 +119,28 @@ TEST(LidarInertialOdometry, TracksTheTruthOnACampusSlice) {
   EXPECT_LT(ate, 0.10);
   EXPECT_EQ(run.counters.imu_non_finite, 0u);
   EXPECT_EQ(run.counters.sweeps_imu_gap, 0u);
+
+  // Every registered frame from the first keyframe on states its uncertainty (positive definite),
+  // and the odometry frame's grows as the robot drives away from its origin.
+  std::size_t after_first = 0, with_covariance = 0;
+  std::vector<double> keyframe_sigma;  // position, metres (the largest axis)
+  bool seen_keyframe = false;
+  for (const auto& f : run.frames) {
+    seen_keyframe = seen_keyframe || f.keyframe;
+    if (!seen_keyframe || !f.registered) continue;
+    ++after_first;
+    if (!f.pose_covariance) continue;
+    ++with_covariance;
+    ASSERT_TRUE(f.velocity_covariance);
+    EXPECT_EQ(Eigen::LLT<geometry::Matrix6d>(*f.pose_covariance).info(), Eigen::Success) << "frame at " << f.t;
+    EXPECT_EQ(Eigen::LLT<Eigen::Matrix3d>(*f.velocity_covariance).info(), Eigen::Success) << "frame at " << f.t;
+    if (f.keyframe) keyframe_sigma.push_back(std::sqrt(f.pose_covariance->bottomRightCorner<3, 3>().eigenvalues().real().maxCoeff()));
+  }
+  EXPECT_GE(with_covariance, after_first * 95 / 100);
+  ASSERT_GE(keyframe_sigma.size(), 5u);
+  EXPECT_GT(keyframe_sigma.back(), keyframe_sigma[1]);
+  std::printf("position sigma at keyframes 1 and %zu: %.4f, %.4f m\n", keyframe_sigma.size() - 1, keyframe_sigma[1],
+              keyframe_sigma.back());
 }
 
 TEST(LidarInertialOdometry, NonFiniteAndOutOfOrderInputIsSkippedAndCounted) {

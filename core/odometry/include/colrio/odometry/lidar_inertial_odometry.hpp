@@ -93,6 +93,15 @@ struct OdometryFrame {
   Eigen::Isometry3d world_T_body = Eigen::Isometry3d::Identity();  ///< odometry frame
   Eigen::Vector3d velocity = Eigen::Vector3d::Zero();             ///< odometry frame, m/s
   Eigen::Vector3d accel_bias = Eigen::Vector3d::Zero();           ///< estimate, m/s^2 (body)
+  /// Uncertainty of world_T_body in the odometry frame, in the state's tangent (rotation on the
+  /// right, then position; state_covariance.hpp): at a keyframe the smoother's marginal, between
+  /// keyframes the newest keyframe's carried through this sweep's fusion with the IMU
+  /// (compose_pose_covariance). nullopt where unknown: before the first keyframe, a sweep the
+  /// IMU alone carried, or an information the smoother cannot invert.
+  std::optional<geometry::Matrix6d> pose_covariance;
+  /// Of velocity (odometry frame), the same way; the keyframe's and the fusion's simply added
+  /// (their coupling through the rotation is left out: under 1 m and 0.2 rad from the keyframe).
+  std::optional<Eigen::Matrix3d> velocity_covariance;
   bool keyframe = false;
   std::uint64_t keyframe_id = 0;  ///< valid if keyframe; ids count from 0
   /// Keyframes only: the deskewed scan at scan_voxel in the body frame at t (what is sent).
@@ -183,6 +192,7 @@ class LidarInertialOdometry {
   std::uint64_t next_keyframe_id_ = 0;
   std::uint64_t last_keyframe_id_ = 0;
   imu::ImuState last_keyframe_state_;
+  std::optional<Matrix15d> last_keyframe_covariance_;  // the smoother's marginal at that keyframe
   std::optional<imu::ImuPreintegrator> since_keyframe_;
 
 
