@@ -1,6 +1,11 @@
 // colrio_bench odometry --dataset DIR --robot ID: the LiDAR-inertial odometry on one robot's
 // streams, as fast as it runs: time per sweep, and accuracy against the dataset's ground truth.
+#include <malloc.h>
+#include <unistd.h>
+
+#include <cstdint>
 #include <cstdio>
+#include <fstream>
 #include <string>
 #include <vector>
 
@@ -16,6 +21,39 @@ namespace {
 
 using colrio::bench::median;
 using colrio::bench::quantile;
+
+// The odometry's memory as it drives: heap in use (mallinfo2) and resident set (/proc/self/statm).
+struct MemorySample {
+  std::size_t keyframes;
+  std::uint64_t heap, rss;
+};
+std::uint64_t heap_bytes() {
+  const struct mallinfo2 m = mallinfo2();
+  return m.uordblks + m.hblkhd;
+}
+std::uint64_t rss_bytes() {
+  std::ifstream statm("/proc/self/statm");
+  std::uint64_t size = 0, resident = 0;
+  statm >> size >> resident;
+  return resident * static_cast<std::uint64_t>(sysconf(_SC_PAGESIZE));
+}
+// Every sample, and the growth per keyframe over the second half of them (least squares).
+nlohmann::json memory_json(const std::vector<MemorySample>& samples) {
+  nlohmann::json j{{"samples", nlohmann::json::array()}};
+  for (const auto& s : samples) j["samples"].push_back({s.keyframes, s.heap, s.rss});
+  const std::size_t first = samples.size() / 2;
+  if (samples.size() - first < 2) return j;
+  for (const char* what : {"heap", "rss"}) {
+    double sx = 0, sy = 0, sxx = 0, sxy = 0, n = 0;
+    for (std::size_t i = first; i < samples.size(); ++i) {
+      const double x = static_cast<double>(samples[i].keyframes);
+      const double y = static_cast<double>(std::string(what) == "heap" ? samples[i].heap : samples[i].rss);
+      sx += x, sy += y, sxx += x * x, sxy += x * y, n += 1;
+    }
+    j[std::string(what) + "_bytes_per_keyframe"] = (n * sxy - sx * sy) / (n * sxx - sx * sx);
+  }
+  return j;
+}
 
 int run_odometry(int argc, char** argv) {
   CLI::App app{"colrio_bench odometry: LiDAR-inertial odometry of one robot of a dataset; time per sweep, "
@@ -54,6 +92,8 @@ int run_odometry(int argc, char** argv) {
                  "accelerometer bias freedom across turns, in initial bias sigmas (0: off)")
       ->check(CLI::NonNegativeNumber);
   app.add_option("--window", config.smoother.window, "keyframes in the fixed-lag smoother")->check(CLI::Range(2, 200));
+  app.add_option("--resident-rebuilds", config.map.resident_rebuilds,
+                 "local map: keyframes no rebuild merged for this many rebuilds go to disk (0: all in memory)");
   app.add_option("--trajectory", trajectory_out, "write the per-sweep odometry as TUM to this file");
   app.add_option("--frames", frames_out,
                  "write one CSV line per sweep (registration, fitness, correction against the IMU prediction)");
@@ -75,6 +115,7 @@ int run_odometry(int argc, char** argv) {
                                "d_rx,d_ry,d_rz,d_x,d_y,d_z,vx,vy,vz,bax,bay,baz,ms,warning\n");
     }
     colrio::io::Trajectory estimate;
+    std::vector<MemorySample> memory;
     std::vector<double> frame_ms, deskew_ms, preprocess_ms, register_ms, smoother_ms, map_ms, iterations, scan_points, map_points;
     std::size_t keyframes = 0, registered = 0, degenerate = 0, warnings = 0;
     std::string first_warning;
@@ -101,6 +142,7 @@ int run_odometry(int argc, char** argv) {
         if (f.keyframe) {
           smoother_ms.push_back(f.smoother_ms);
           map_ms.push_back(f.map_ms);
+          if (keyframes % 100 == 0) memory.push_back({keyframes, heap_bytes(), rss_bytes()});
         }
         registered += f.registered;
         degenerate += f.degenerate_directions > 0;
@@ -152,6 +194,7 @@ int run_odometry(int argc, char** argv) {
                        {"drift_percent", r.drift.translation_percent},
                        {"drift_segments", r.drift.segments},
                        {"wall_s", wall_s},
+                       {"memory", memory_json(memory)},
                        {"warnings", warnings},
                        {"first_warning", first_warning},
                        {"counters",

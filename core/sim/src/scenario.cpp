@@ -520,7 +520,7 @@ RobotSpec parse_robot(const Field& f, std::size_t index, const LidarConfig& lida
                       const Eigen::Isometry3d& body_T_lidar, const Eigen::Vector3d& antenna, double gravity,
                       const Terrain& terrain) {
   f.allow({"id", "name", "kind", "speed", "start_time", "rest_before", "ramp", "rest_after", "ride_height", "waypoints",
-           "lidar", "imu", "body_T_lidar", "uwb_antenna"});
+           "laps", "lidar", "imu", "body_T_lidar", "uwb_antenna"});
   RobotSpec r;
   r.id = f.has("id") ? static_cast<std::uint32_t>(f["id"].integer(0, 65535)) : static_cast<std::uint32_t>(index);
   r.name = f.text("name", "robot_" + std::to_string(r.id));
@@ -552,6 +552,13 @@ RobotSpec parse_robot(const Field& f, std::size_t index, const LidarConfig& lida
     if (aerial && v[2] <= 0.0) w.fail("aerial waypoint height above ground must be positive");
     if (i > 0 && (t.waypoints[i] - t.waypoints[i - 1]).norm() < 1e-3) w.fail("waypoint repeats the previous one");
   }
+  // A patrol: the route driven `laps` times, each lap after the first from the last waypoint on
+  // to the second (the first is only where the robot starts).
+  const auto laps = f.has("laps") ? f["laps"].integer(1, 1000) : 1;
+  const std::vector<Eigen::Vector3d> route(t.waypoints.begin() + 1, t.waypoints.end());
+  if (laps > 1 && (route.front() - t.waypoints.back()).norm() < 1e-3)
+    f["laps"].fail("the last waypoint repeats the second: a lap would not move on");
+  for (long lap = 1; lap < laps; ++lap) t.waypoints.insert(t.waypoints.end(), route.begin(), route.end());
   r.lidar = lidar;
   if (f.has("lidar")) parse_lidar(f["lidar"], r.lidar);
   r.imu = imu;
@@ -659,12 +666,48 @@ Scenario parse_scenario(const std::string& yaml, const std::string& name) {
   return sc;
 }
 
-Scenario load_scenario(const std::filesystem::path& path) {
+namespace {
+
+std::string read_text(const std::filesystem::path& path) {
   std::ifstream in(path);
   if (!in) throw ScenarioError(path.string() + ": cannot open scenario file");
   std::stringstream text;
   text << in.rdbuf();
-  Scenario sc = parse_scenario(text.str(), path.string());
+  return text.str();
+}
+
+// `base: FILE` (relative to this file): every top-level key this file lacks comes from FILE, so
+// a scenario can drive other robots through another's world and sensors.
+std::string with_base(const std::filesystem::path& path, const std::string& text, int depth = 0) {
+  YAML::Node root;
+  try {
+    root = YAML::Load(text);
+  } catch (const YAML::Exception&) {
+    return text;  // parse_scenario names the syntax error with its line
+  }
+  if (!root.IsMap() || !root["base"]) return text;
+  if (!root["base"].IsScalar()) throw ScenarioError(path.string() + ": key 'base': expected a file name");
+  if (depth >= 8) throw ScenarioError(path.string() + ": key 'base': more than 8 bases deep (do they cycle?)");
+  const std::filesystem::path base_path = path.parent_path() / root["base"].as<std::string>();
+  YAML::Node base;
+  try {
+    base = YAML::Load(with_base(base_path, read_text(base_path), depth + 1));
+  } catch (const YAML::Exception& e) {
+    throw ScenarioError(base_path.string() + ":" + std::to_string(e.mark.line + 1) + ": not valid YAML: " + e.msg);
+  }
+  if (!base.IsMap()) throw ScenarioError(base_path.string() + ": not a scenario");
+  root.remove("base");
+  for (const auto& entry : base)
+    if (!root[entry.first.as<std::string>()]) root[entry.first.as<std::string>()] = entry.second;
+  YAML::Emitter out;
+  out << root;
+  return out.c_str();
+}
+
+}  // namespace
+
+Scenario load_scenario(const std::filesystem::path& path) {
+  Scenario sc = parse_scenario(with_base(path, read_text(path)), path.string());
   sc.file = path;
   return sc;
 }

@@ -1,6 +1,9 @@
 // Malformed scenario files are rejected with the file, the line, the key and the problem.
 #include <gtest/gtest.h>
 
+#include <unistd.h>
+
+#include <filesystem>
 #include <fstream>
 #include <string>
 
@@ -89,7 +92,7 @@ TEST(Scenario, MissingFileIsNamed) {
 }
 
 TEST(Scenario, ShippedScenariosLoad) {
-  for (const char* name : {"ugv3_campus", "uav10_rings", "tunnel3", "archway3"}) {
+  for (const char* name : {"ugv3_campus", "uav10_rings", "tunnel3", "archway3", "ugv1_campus_patrol"}) {
     const std::string path = std::string(COLRIO_SOURCE_DIR) + "/deploy/scenarios/" + name + ".yaml";
     if (!std::ifstream(path)) {
       ADD_FAILURE() << path << " missing";
@@ -98,3 +101,57 @@ TEST(Scenario, ShippedScenariosLoad) {
     EXPECT_NO_THROW(load_scenario(path)) << name;
   }
 }
+
+namespace colrio::sim {
+namespace {
+
+std::filesystem::path write_file(const std::filesystem::path& path, const std::string& text) {
+  std::ofstream(path) << text;
+  return path;
+}
+
+// `base` takes every top-level key a scenario lacks from another file; `laps` drives a route again.
+TEST(Scenario, ABaseGivesTheWorldAndLapsDriveTheRouteAgain) {
+  const std::filesystem::path dir = std::filesystem::temp_directory_path() /
+                                    ("colrio_scenario_base_" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  const std::string world = R"(name: base
+gravity: 9.7
+world:
+  ground: {extent: [-50, -50, 50, 50]}
+robots:
+  - {id: 0, waypoints: [[0, 0], [10, 0]]}
+)";
+  write_file(dir / "base.yaml", world);
+  const Scenario once = load_scenario(write_file(dir / "once.yaml", R"(base: base.yaml
+name: once
+robots:
+  - {id: 3, speed: 1.0, waypoints: [[0, 0], [10, 0], [10, 10], [0, 10], [0, 1]]}
+)"));
+  const Scenario four = load_scenario(write_file(dir / "four.yaml", R"(base: base.yaml
+name: four
+robots:
+  - {id: 3, speed: 1.0, laps: 4, waypoints: [[0, 0], [10, 0], [10, 10], [0, 10], [0, 1]]}
+)"));
+  EXPECT_EQ(once.name, "once");
+  EXPECT_DOUBLE_EQ(once.gravity, 9.7);  // from the base
+  ASSERT_EQ(once.robots.size(), 1u);   // its own robots, not the base's
+  EXPECT_EQ(once.robots[0].id, 3u);
+  EXPECT_EQ(once.robots[0].trajectory.waypoints.size(), 5u);
+  EXPECT_EQ(four.robots[0].trajectory.waypoints.size(), 5u + 3u * 4u);  // three more laps of the route after the start
+  EXPECT_TRUE(four.robots[0].trajectory.waypoints.back().isApprox(once.robots[0].trajectory.waypoints.back()));
+
+  write_file(dir / "self.yaml", "base: self.yaml\nname: self\n");
+  EXPECT_THROW(load_scenario(dir / "self.yaml"), ScenarioError);  // a cycle ends, named
+  write_file(dir / "missing.yaml", "base: nowhere.yaml\nname: m\n");
+  try {
+    load_scenario(dir / "missing.yaml");
+    ADD_FAILURE() << "a missing base loaded";
+  } catch (const ScenarioError& e) {
+    EXPECT_NE(std::string(e.what()).find("nowhere.yaml"), std::string::npos) << e.what();
+  }
+  std::filesystem::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace colrio::sim

@@ -39,8 +39,13 @@ struct LocalMapConfig {
   /// Keyframes no rebuild has merged for this many rebuilds (one per keyframe: about as many
   /// metres driven) move to an unlinked temporary file and come back when a rebuild selects them
   /// again, on a revisit: memory holds the map around the robot, not the whole mission (a campus
-  /// keyframe holds about 175 kB of points and normals). 0: every keyframe stays in memory.
-  std::size_t resident_rebuilds = 100;
+  /// keyframe holds about 175 kB of points and normals). A rebuild merges the recent keyframes and
+  /// old ones along the street, so on a path driven again and again each lap brings back a
+  /// corridor of old keyframes: with 100, one robot driving its campus loop 3.5 times (1539
+  /// keyframes) grew its heap by 39 kB per keyframe, with 15 by 3.6 kB, at the same ATE and frame
+  /// time (`colrio_bench odometry --resident-rebuilds N`, docs/BENCHMARKS.md). 0: every keyframe
+  /// stays in memory.
+  std::size_t resident_rebuilds = 15;
 };
 
 class LocalMap {
