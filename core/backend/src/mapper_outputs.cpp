@@ -38,18 +38,24 @@ void write_range_factors_csv(const std::string& path, const PoseGraph& graph, co
 }
 
 geometry::PointCloud merged_map(const PoseGraph& graph, const TrajectoryBook& book, double voxel) {
-  geometry::PointCloud all;
+  // One keyframe at a time into the grid: the mission's points are never held at once (every
+  // keyframe's would be tens of MB, which the allocator then keeps).
+  lidar::VoxelGrid grid(voxel);
+  geometry::PointCloud c;
   for (const auto& t : book) {
     if (!t->aligned) continue;
     for (std::size_t i = 0; i < t->indices.size(); ++i) {
       const Eigen::Isometry3f T = graph.pose(t->key_at(i)).cast<float>();
-      const geometry::PointCloud c = t->cloud(i);
-      for (const auto& p : c.xyz) all.xyz.push_back(T * p);
-      if (c.has_intensity()) all.intensity.insert(all.intensity.end(), c.intensity.begin(), c.intensity.end());
+      c = t->cloud(i);
+      c.time.clear();
+      c.ring.clear();
+      for (auto& p : c.xyz) p = T * p;
+      grid.add(c);
     }
   }
-  if (all.intensity.size() != all.xyz.size()) all.intensity.clear();
-  return lidar::voxel_downsample(all, voxel);
+  geometry::PointCloud map;
+  grid.result(map);
+  return map;
 }
 
 std::vector<GraphEdge> graph_edges(const PoseGraph& graph, const TrajectoryBook& book) {

@@ -61,6 +61,39 @@ TEST(VoxelGrid, OnePointPerVoxelInsideItsVoxelOnRealScan) {
   EXPECT_LT(out.size(), scan.size() / 3);
 }
 
+// A cloud given in parts (a map, one keyframe at a time) gives what filter gives on it whole, the
+// grid's table growing as the voxels come; a part without intensity drops the channel.
+TEST(VoxelGrid, PartsAddedOneByOneGiveTheWholeCloudsFilter) {
+  const PointCloud scan = colrio::io::read_pcd(std::string(COLRIO_SHARED_DATA) + "/scans/251370668.pcd");
+  const double leaf = 0.3;
+  PointCloud whole;
+  VoxelGrid(leaf).filter(scan, whole);
+  VoxelGrid grid(leaf);
+  grid.add(scan);  // a first use, then cleared: nothing of it stays
+  grid.clear();
+  const std::size_t parts = 7;
+  for (std::size_t k = 0; k < parts; ++k) {
+    PointCloud part;
+    for (std::size_t i = k * scan.size() / parts; i < (k + 1) * scan.size() / parts; ++i) {
+      part.xyz.push_back(scan.xyz[i]);
+      part.intensity.push_back(scan.intensity[i]);
+    }
+    grid.add(part);
+  }
+  PointCloud merged;
+  grid.result(merged);
+  ASSERT_EQ(merged.size(), whole.size());
+  EXPECT_EQ(merged.xyz, whole.xyz);
+  EXPECT_EQ(merged.intensity, whole.intensity);
+
+  PointCloud bare;
+  bare.xyz = {{100.f, 100.f, 100.f}};
+  grid.add(bare);
+  grid.result(merged);
+  EXPECT_EQ(merged.size(), whole.size() + 1);
+  EXPECT_FALSE(merged.has_intensity());
+}
+
 TEST(VoxelGrid, SkipsNonFiniteAndFarPoints) {
   PointCloud in;
   const float nan = std::numeric_limits<float>::quiet_NaN();

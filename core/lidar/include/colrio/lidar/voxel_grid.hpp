@@ -23,7 +23,16 @@ class VoxelGrid {
   /// VoxelGrid per thread and stream avoids per-scan allocation.
   void filter(const geometry::PointCloud& in, geometry::PointCloud& out);
 
+  /// The same over a cloud given in parts (a map of many keyframes, never held whole): clear(),
+  /// add() each part, result(). The output is filter()'s on the parts concatenated; intensity only
+  /// when every part has it.
+  void clear();
+  void add(const geometry::PointCloud& in);
+  void result(geometry::PointCloud& out) const;
+
  private:
+  void rehash(int bits);
+
   struct Voxel {
     Eigen::Vector3d sum;
     double intensity_sum;
@@ -34,6 +43,8 @@ class VoxelGrid {
   std::vector<std::int32_t> table_;  // open addressing: voxel index or -1
   std::vector<std::uint64_t> keys_;  // key of each voxel, by voxel index
   std::vector<Voxel> voxels_;
+  int bits_ = 0;                // table_ has 2^bits_ slots
+  bool with_intensity_ = true;  // every part added since clear() had intensity
 };
 
 /// One-shot convenience wrapper around VoxelGrid.
