@@ -119,8 +119,8 @@ int main(int argc, char** argv) {
                  "or ply (map.ply), the last two through pcl::io (overrides backend.map_format)")
       ->check(CLI::IsMember({"pcd", "pcd-compressed", "ply"}));
   app.add_option("--record", f.record_path,
-                 "FILE.mcap: record the swarm view after every update (the merged map, every robot's path and\n"
-                 "pose, loop and range edges as visualization_msgs/MarkerArray) as ROS 2 CDR messages in MCAP,\n"
+                 "FILE.mcap: record the swarm view (every robot's pose after every update; its path, the merged\n"
+                 "map, loop and range edges as visualization_msgs/MarkerArray every view.period_s) as ROS 2 CDR messages in MCAP,\n"
                  "which Foxglove opens as is; a --replay records the same file as its live run (overrides record)");
   app.add_option("--log-level", f.log_level, "trace | debug | info | warn | error")
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error"}));

@@ -93,7 +93,7 @@ nlohmann::json to_json(const MapperSettings& s) {
           {"sensor_origin", s.sensor_origin ? vector_json(*s.sensor_origin) : nlohmann::json()},
           {"update_keyframes_per_robot", s.update_keyframes_per_robot},
           {"map_voxel_m", s.map_voxel_m},
-          {"view", {{"map_voxel_m", s.view.map_voxel_m}, {"map_period_s", s.view.map_period_s}}},
+          {"view", {{"map_voxel_m", s.view.map_voxel_m}, {"period_s", s.view.period_s}}},
           {"limits",
            {{"max_robots", s.limits.max_robots},
             {"max_cloud_points", s.limits.max_cloud_points},
@@ -126,7 +126,7 @@ MapperSettings mapper_settings_from_json(const nlohmann::json& j) {
   if (j.contains("view")) {  // absent from journals written before the view existed: its defaults
     const nlohmann::json& view = member(j, "view", "");
     s.view.map_voxel_m = get<double>(view, "map_voxel_m", "view.");
-    s.view.map_period_s = get<double>(view, "map_period_s", "view.");
+    s.view.period_s = get<double>(view, "period_s", "view.");
   }
   const nlohmann::json& limits = member(j, "limits", "");
   s.limits.max_robots = get<std::uint16_t>(limits, "max_robots", "limits.");
@@ -137,7 +137,7 @@ MapperSettings mapper_settings_from_json(const nlohmann::json& j) {
   if (s.update_keyframes_per_robot == 0) throw std::runtime_error("settings: key 'update_keyframes_per_robot': must be positive");
   if (!(s.map_voxel_m > 0.0)) throw std::runtime_error("settings: key 'map_voxel_m': must be positive");
   if (!(s.view.map_voxel_m > 0.0)) throw std::runtime_error("settings: key 'view.map_voxel_m': must be positive");
-  if (!(s.view.map_period_s >= 0.0)) throw std::runtime_error("settings: key 'view.map_period_s': must not be negative");
+  if (!(s.view.period_s >= 0.0)) throw std::runtime_error("settings: key 'view.period_s': must not be negative");
   return s;
 }
 

@@ -46,12 +46,12 @@ ServerConfig load_server_config(const std::string& path) {
   }
   auto view = root.section("view");
   view.read("map_voxel_m", config.view.map_voxel_m);
-  view.read("map_period_s", config.view.map_period_s);
+  view.read("period_s", config.view.period_s);
   view.reject_unknown_keys();
   if (!(config.view.map_voxel_m > 0.0))
     throw qos::ConfigError("config '" + path + "': key 'view.map_voxel_m': must be positive");
-  if (!(config.view.map_period_s >= 0.0))
-    throw qos::ConfigError("config '" + path + "': key 'view.map_period_s': must not be negative");
+  if (!(config.view.period_s >= 0.0))
+    throw qos::ConfigError("config '" + path + "': key 'view.period_s': must not be negative");
   root.read("record", config.record_path);
   auto limits = root.section("limits");
   limits.read("max_robots", config.limits.max_robots);

@@ -101,20 +101,23 @@ bag::PointCloud2 map_cloud(const geometry::PointCloud& map, double stamp) {
 
 std::vector<ViewMessage> SwarmView::after_update(const backend::SwarmMapper& mapper, double stamp, bool map_wanted,
                                                  bool final) {
+  const bool full = final || !last_full_ || stamp - *last_full_ >= settings_.period_s;
+  if (full) last_full_ = stamp;
   std::vector<ViewMessage> out;
   for (const auto& [robot, path] : robot_paths(mapper.estimates(), stamp)) {
     const std::string prefix = "/colrio/robot_" + std::to_string(robot);
-    out.push_back({prefix + "/path", bag::ros_type::kPath, {}});
-    bag::encode_path(path, out.back().cdr);
+    if (full) {
+      out.push_back({prefix + "/path", bag::ros_type::kPath, {}});
+      bag::encode_path(path, out.back().cdr);
+    }
     if (path.poses.empty()) continue;
     out.push_back({prefix + "/pose", bag::ros_type::kPoseStamped, {}});
     bag::encode_pose_stamped(path.poses.back(), out.back().cdr);
   }
+  if (!full) return out;
   out.push_back({"/colrio/graph", bag::ros_type::kMarkerArray, {}});
   bag::encode_marker_array(graph_markers(mapper.edges(), stamp), out.back().cdr);
-  const bool map_due = final || !last_map_ || stamp - *last_map_ >= settings_.map_period_s;
-  if (map_wanted && map_due) {
-    last_map_ = stamp;
+  if (map_wanted) {
     out.push_back({"/colrio/map", bag::ros_type::kPointCloud2, {}});
     bag::encode_point_cloud2(bag::Serialization::Cdr, map_cloud(mapper.merged_map(settings_.map_voxel_m), stamp),
                              out.back().cdr);

@@ -3,13 +3,13 @@
 // estimate after each update. The live server publishes them as ROS 2 topics (ros2_view.hpp) and
 // both it and a replay of its journal record them (mission_recording.hpp), so the three agree.
 //
-//   /colrio/map                 sensor_msgs/PointCloud2: the aligned keyframes' clouds merged on
-//                               voxels of view_map_voxel_m, every view_map_period_s of source time
-//                               and after the final solve
+//   /colrio/robot_<id>/pose     geometry_msgs/PoseStamped: its newest keyframe, every update
+//   /colrio/robot_<id>/path     nav_msgs/Path: the robot's keyframes, all its aligned sessions
 //   /colrio/graph               visualization_msgs/MarkerArray: intra-robot loops, inter-robot
 //                               loops and UWB ranges as line lists, alpha by GNC weight
-//   /colrio/robot_<id>/path     nav_msgs/Path: the robot's keyframes, all its aligned sessions
-//   /colrio/robot_<id>/pose     geometry_msgs/PoseStamped: its newest keyframe
+//   /colrio/map                 sensor_msgs/PointCloud2: the aligned keyframes' clouds merged on
+//                               voxels of ViewSettings::map_voxel_m
+// Paths, graph and map every ViewSettings::period_s of source time and after the final solve.
 //
 // Frames: "colrio/world", the frame robots' odometry outputs use once aligned; a robot with no
 // aligned session yet is drawn in "robot_<id>/odom" (its newest session), which a viewer can show
@@ -36,15 +36,15 @@ class SwarmView {
  public:
   explicit SwarmView(ViewSettings settings) : settings_(settings) {}
 
-  /// The messages of the estimate after an update at source time `stamp` (seconds): paths, poses
-  /// and graph always; the map when `map_wanted` and its period has passed since the last one, or
-  /// `final` (the estimate after the last solve).
+  /// The messages of the estimate after an update at source time `stamp` (seconds): the poses
+  /// always; paths, graph and (when `map_wanted`) the map when the period has passed since they
+  /// were last made, or `final` (the estimate after the last solve).
   std::vector<ViewMessage> after_update(const backend::SwarmMapper& mapper, double stamp, bool map_wanted,
                                         bool final = false);
 
  private:
   ViewSettings settings_;
-  std::optional<double> last_map_;  // source time of the last map
+  std::optional<double> last_full_;  // source time of the last paths, graph and map
 };
 
 }  // namespace colrio::server

@@ -30,7 +30,9 @@ backend:
 view:                               # what rviz2 / Foxglove get: rt/colrio/map, graph, robot_<id>/path
   map_voxel_m: 0.5                  # the viewers' map, lighter than map.pcd (published to a matched
                                     # reader, recorded with `record`)
-  map_period_s: 10                  # source seconds between two maps (each decodes every cloud)
+  period_s: 10                      # source seconds between two maps, paths and graphs (the map
+                                    # decodes every cloud; paths grow with the mission); poses go
+                                    # after every update
 # record: server_out/mission.mcap   # the view after every update as MCAP (Foxglove opens it); --record
 limits:
   max_robots: 64                    # robot ids 0..max_robots-1 are accepted

@@ -63,8 +63,11 @@ info, summary = (json.load(open(f)) for f in sys.argv[1:3])
 topics = {t["name"]: t for t in info["topics"]}
 updates = summary["backend"]["updates"]
 assert topics["/colrio/graph"]["type"] == "visualization_msgs/msg/MarkerArray", topics
-assert topics["/colrio/graph"]["count"] == updates + 1, (topics["/colrio/graph"], updates)
-assert topics["/colrio/map"]["count"] >= 12, topics["/colrio/map"]  # every 10 s of 120 s, and the last
+# Poses after every update and the final solve (the first robot's from the first update on);
+# paths, graph and map every 10 s of the 120 s, and after the final solve.
+assert max(topics[f"/colrio/robot_{r}/pose"]["count"] for r in range(3)) == updates + 1, (topics, updates)
+assert 12 <= topics["/colrio/graph"]["count"] <= 13, topics["/colrio/graph"]
+assert topics["/colrio/map"]["count"] == topics["/colrio/graph"]["count"], topics
 for r in range(3):
     assert topics[f"/colrio/robot_{r}/path"]["count"] > 0, topics
 assert summary["view"]["recorded"] == sum(t["count"] for t in topics.values()) and summary["view"]["recording_error"] is None

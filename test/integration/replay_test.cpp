@@ -6,6 +6,7 @@
 // Bad journals and flag combinations end clearly.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -82,9 +83,14 @@ void check_recording(const std::string& live, const std::string& replayed, int r
   long messages = 0;
   for (const auto& [topic, n] : count) messages += n;
   EXPECT_EQ(summary["view"]["recorded"].get<long>(), messages);
-  EXPECT_EQ(count["/colrio/graph"], updates + 1);  // every update and the final solve
-  EXPECT_GE(count["/colrio/map"], 2);              // every 10 s of the 45 s and the last
-  EXPECT_LE(count["/colrio/map"], updates + 1);
+  // Poses after every update and the final solve (the first robot's from the first update on);
+  // paths, graph and map every 10 s of the 45 s and after the final solve.
+  long most_poses = 0;
+  for (int r = 0; r < robots; ++r) most_poses = std::max(most_poses, count["/colrio/robot_" + std::to_string(r) + "/pose"]);
+  EXPECT_EQ(most_poses, updates + 1);
+  EXPECT_GE(count["/colrio/graph"], 5);
+  EXPECT_LE(count["/colrio/graph"], 6);
+  EXPECT_EQ(count["/colrio/map"], count["/colrio/graph"]);
   for (int r = 0; r < robots; ++r) {
     const std::string prefix = "/colrio/robot_" + std::to_string(r);
     EXPECT_EQ(types[prefix + "/path"], "nav_msgs/msg/Path");

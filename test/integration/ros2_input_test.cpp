@@ -82,14 +82,20 @@ TEST(Ros2Input, BagPlayedAsRos2TopicsDrivesARobot) {
   };
   auto map_reader = view_reader("rt/colrio/map", "sensor_msgs::msg::dds_::PointCloud2_");
   auto path_reader = view_reader("rt/colrio/robot_0/path", "nav_msgs::msg::dds_::Path_");
+  auto pose_reader = view_reader("rt/colrio/robot_0/pose", "geometry_msgs::msg::dds_::PoseStamped_");
   colrio::bag::PointCloud2 map;
   colrio::bag::Path path;
-  long maps = 0, paths = 0;
+  colrio::bag::PoseStamped pose;
+  long maps = 0, paths = 0, poses = 0;
   auto take_view = [&] {
     colrio::qos::Received<colrio::qos::RawMessage> item;
     while (map_reader->pop(item, 0ms)) {
       map = colrio::bag::decode_point_cloud2(colrio::bag::Serialization::Cdr, item.msg.data.data(), item.msg.data.size());
       ++maps;
+    }
+    while (pose_reader->pop(item, 0ms)) {
+      pose = colrio::bag::decode_pose_stamped(item.msg.data.data(), item.msg.data.size());
+      ++poses;
     }
     while (path_reader->pop(item, 0ms)) {
       path = colrio::bag::decode_path(item.msg.data.data(), item.msg.data.size());
@@ -134,6 +140,7 @@ TEST(Ros2Input, BagPlayedAsRos2TopicsDrivesARobot) {
   odometry.reset();
   map_reader.reset();
   path_reader.reset();
+  pose_reader.reset();
   colrio::qos::destroy_participant(listener);
   robot.signal(SIGTERM);
   ASSERT_TRUE(robot.wait(20s, &code));
@@ -160,16 +167,19 @@ TEST(Ros2Input, BagPlayedAsRos2TopicsDrivesARobot) {
   EXPECT_GE(with_covariance, odometry_messages * 9 / 10);
   EXPECT_GT(largest_sigma_m, 0.0);
   EXPECT_LT(largest_sigma_m, 0.5) << "20 s of driving";
-  // The swarm view: maps while a reader wants them, the path at every update, in the world frame.
+  // The swarm view: maps and paths every 10 s while a reader wants them, in the world frame.
   EXPECT_GT(maps, 0);
   EXPECT_EQ(map.header.frame_id, "colrio/world");
   EXPECT_GT(map.width, 100u);
-  EXPECT_GT(paths, 1);
+  EXPECT_GT(paths, 1);  // every 10 s of the 20 s
+  EXPECT_GT(path.poses.size(), 0u);
   EXPECT_EQ(path.header.frame_id, "colrio/world");
-  EXPECT_GE(path.poses.size() + 2, static_cast<std::size_t>(done["keyframes_sent"].get<long>()))
-      << "the last path heard lacks keyframes (the server's last updates come every keyframe)";
-  std::printf("robot 0 on ROS 2 topics: a viewer heard %ld maps (the last of %u points) and %ld paths (the last of %zu "
-              "poses)\n", maps, map.width, paths, path.poses.size());
+  // The newest pose after every update: one per keyframe the server took (the last one or two
+  // may still be on their way when the viewer stops listening).
+  EXPECT_GE(poses, done["keyframes_sent"].get<long>() - 2);
+  EXPECT_EQ(pose.header.frame_id, "colrio/world");
+  std::printf("robot 0 on ROS 2 topics: a viewer heard %ld maps (the last of %u points), %ld paths (the last of %zu "
+              "poses) and %ld poses\n", maps, map.width, paths, path.poses.size(), poses);
   std::printf("robot 0 on ROS 2 topics: %ld odometry messages for ROS 2 software, %ld in the world frame, %ld with "
               "covariance (largest position sigma %.4f m)\n", odometry_messages, in_world, with_covariance, largest_sigma_m);
   std::printf("robot 0 on ROS 2 topics: %ld of %ld sweeps, %ld keyframes, odometry ATE %.3f m\n",
