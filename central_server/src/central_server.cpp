@@ -387,7 +387,12 @@ std::unique_ptr<JournalReader> CentralServer::journal_to_resume() const {
   if (!std::filesystem::exists(path, ec)) return nullptr;
   try {
     auto reader = std::make_unique<JournalReader>(path);
-    if (to_json(reader->settings()) == to_json(settings_)) return reader;
+    // The back end's settings must be the journal's; the viewers' may change (the journal goes on
+    // with its own header, so a later --replay records with the first run's view settings).
+    nlohmann::json journaled = to_json(reader->settings()), now = to_json(settings_);
+    journaled.erase("view");
+    now.erase("view");
+    if (journaled == now) return reader;
     spdlog::warn("restarted: the journal '{}' was written with other settings ({}); it is moved aside and the robots' "
                  "histories bring their keyframes again", path, to_json(reader->settings()).dump());
   } catch (const JournalError& e) {

@@ -94,7 +94,8 @@ class CentralServer {
                                       std::uint16_t robot) const;
   void range_worker();
   /// The output directory's journal when a restarted server can resume it: readable, and written
-  /// with the settings this server has. Null otherwise (logged): it is then moved aside.
+  /// with the back-end settings this server has (the view's may differ). Null otherwise (logged):
+  /// it is then moved aside.
   std::unique_ptr<JournalReader> journal_to_resume() const;
   /// Feeds the journal's records as the server before did (its updates, so the same state and the
   /// same world robot), enters its keyframes in the ledger, and returns where the journal goes on.

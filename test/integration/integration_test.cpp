@@ -236,7 +236,10 @@ TEST_F(Mission, ServerRestartedAfterManyHistoriesResumesItsJournalAndMissesNoKey
   std::filesystem::copy_file(dir_ + "/server.log", dir_ + "/killed.log");
   std::this_thread::sleep_for(500ms);  // the robots go on: what they send now only their histories hold
 
-  auto second = start_server("server", {"--profiles", xml});
+  // Restarted with other viewer settings: they do not shape the back end, so the journal is resumed.
+  const std::string config = dir_ + "/server.yaml";
+  std::ofstream(config) << "view:\n  period_s: 5\n";
+  auto second = start_server("server", {"--profiles", xml, "--config", config});
   ASSERT_TRUE(wait_until([&] { return read_journal(journal("server")).lines >= std::size_t{kRobots} * kLong; }, 60s))
       << read_journal(journal("server")).lines << " keyframes\n" << log("server");
   std::this_thread::sleep_for(1s);

@@ -56,8 +56,8 @@ std::vector<char> bytes_of(const std::string& path) {
 nlohmann::json summary_of(const std::string& dir) { return nlohmann::json::parse(read_file(dir + "/summary.json")); }
 
 // --record: the live server's MCAP recording of the swarm view and a replay's are the same bytes,
-// and it reads back as what a viewer needs: every robot's path after each update, ending on the
-// trajectory the server wrote, its newest pose, the loop and range edges, and the map.
+// and it reads back as what a viewer needs: every robot's pose after each update, its path every
+// 10 s ending on the trajectory the server wrote, the loop and range edges, and the map.
 void check_recording(const std::string& live, const std::string& replayed, int robots) {
   const std::string recording = live + "/mission.mcap";
   EXPECT_EQ(bytes_of(recording), bytes_of(replayed + "/mission.mcap")) << "the replay recorded another file";
