@@ -409,21 +409,23 @@ std::uint64_t CentralServer::resume(JournalReader& reader) {
   std::size_t skipped = 0;
   try {
     while (reader.next(r) && r.type != RecordType::kFinish) {
-      if (!feed_journal_record(reader, r, *feed_)) ++skipped;
       if (r.type == RecordType::kKeyframe) {
         const msgs::Keyframe kf = reader.keyframe(r);
+        if (!feed_keyframe(reader, r, kf, *feed_)) ++skipped;
         ledger_.insert(kf);
         journaled_[{kf.robot_id(), kf.session_id()}].last_keyframe = kf.index();
         robots_[kf.robot_id()].joined = true;
         robots_[kf.robot_id()].session_id = kf.session_id();
       } else if (r.type == RecordType::kRangeBatch) {
         const msgs::RangeBatch batch = reader.range_batch(r);
+        if (!feed_range_batch(reader, r, batch, *feed_)) ++skipped;
         JournaledSession& s = journaled_[{batch.robot_id(), batch.session_id()}];
         s.last_batch = batch.batch_index();
         s.batches = true;
         ++range_batches_;
         range_count_ += batch.ranges().size();
       } else if (r.type == RecordType::kUpdate) {
+        feed_->update();
         view_->after_update(feed_->mapper(), feed_->newest_stamp());
       }
       end = reader.offset();

@@ -1,7 +1,5 @@
 #include "journal_feed.hpp"
 
-#include <optional>
-
 #include <spdlog/spdlog.h>
 
 #include "message_to_mapper.hpp"
@@ -9,29 +7,44 @@
 
 namespace colrio::server {
 
+namespace {
+
+void warn_skipped(const JournalReader& reader, const JournalRecord& r, const Problem& problem) {
+  spdlog::warn("journal '{}': record {} at offset {}: this build rejects the {} ({}: {}); skipped, so the back end "
+               "differs from the server that wrote it", reader.path(), r.number, r.offset, to_string(r.type),
+               to_string(problem.reason), problem.detail);
+}
+
+}  // namespace
+
+bool feed_keyframe(const JournalReader& reader, const JournalRecord& r, const msgs::Keyframe& kf, BackendFeed& feed) {
+  geometry::PointCloud cloud;
+  if (const auto problem = validate(kf, reader.settings().limits, &cloud)) {
+    warn_skipped(reader, r, *problem);
+    return false;
+  }
+  feed.add_keyframe(to_mapper_keyframe(kf, std::move(cloud)));
+  return true;
+}
+
+bool feed_range_batch(const JournalReader& reader, const JournalRecord& r, const msgs::RangeBatch& batch,
+                      BackendFeed& feed) {
+  if (const auto problem = validate(batch, reader.settings().limits)) {
+    warn_skipped(reader, r, *problem);
+    return false;
+  }
+  feed.add_ranges(batch.robot_id(), to_mapper_ranges(batch));
+  return true;
+}
+
 bool feed_journal_record(const JournalReader& reader, const JournalRecord& r, BackendFeed& feed) {
-  if (r.type == RecordType::kUpdate) {
-    feed.update();
-    return true;
+  switch (r.type) {
+    case RecordType::kKeyframe: return feed_keyframe(reader, r, reader.keyframe(r), feed);
+    case RecordType::kRangeBatch: return feed_range_batch(reader, r, reader.range_batch(r), feed);
+    case RecordType::kUpdate: feed.update(); return true;
+    case RecordType::kFinish: return true;
   }
-  if (r.type != RecordType::kKeyframe && r.type != RecordType::kRangeBatch) return true;
-  const auto& limits = reader.settings().limits;
-  std::optional<Problem> problem;
-  if (r.type == RecordType::kKeyframe) {
-    const msgs::Keyframe kf = reader.keyframe(r);
-    geometry::PointCloud cloud;
-    problem = validate(kf, limits, &cloud);
-    if (!problem) feed.add_keyframe(to_mapper_keyframe(kf, std::move(cloud)));
-  } else {
-    const msgs::RangeBatch batch = reader.range_batch(r);
-    problem = validate(batch, limits);
-    if (!problem) feed.add_ranges(batch.robot_id(), to_mapper_ranges(batch));
-  }
-  if (problem)
-    spdlog::warn("journal '{}': record {} at offset {}: this build rejects the {} ({}: {}); skipped, so the back end "
-                 "differs from the server that wrote it", reader.path(), r.number, r.offset, to_string(r.type),
-                 to_string(problem->reason), problem->detail);
-  return !problem;
+  return true;
 }
 
 void log_journal_progress(const char* what, const JournalReader& reader, const JournalRecord& r, const FedInput& fed,

@@ -11,6 +11,11 @@ namespace colrio::server {
 /// accepted by the server that wrote the journal: it is skipped with a warning (the state then
 /// differs from that server's), and false is returned. Finish markers are left to the caller.
 bool feed_journal_record(const JournalReader& reader, const JournalRecord& record, BackendFeed& feed);
+/// The same for a keyframe or range batch already read from `record` (a caller that also needs it).
+bool feed_keyframe(const JournalReader& reader, const JournalRecord& record, const msgs::Keyframe& keyframe,
+                   BackendFeed& feed);
+bool feed_range_batch(const JournalReader& reader, const JournalRecord& record, const msgs::RangeBatch& batch,
+                      BackendFeed& feed);
 
 /// "WHAT: 30 % (... of ... bytes): N records, ..." at every tenth of the file read; `next_tenth`
 /// starts at 1.

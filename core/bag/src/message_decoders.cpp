@@ -12,6 +12,8 @@
 #include "colrio/bag/messages.hpp"
 #include "colrio/bag/ros1_wire.hpp"
 
+#include "ros_time.hpp"
+
 namespace colrio::bag {
 namespace {
 
@@ -47,12 +49,8 @@ Header read_header(Reader& in) {
     sec = get<std::int32_t>(in);
   }
   const std::uint32_t nanosec = get<std::uint32_t>(in);
-  if (nanosec >= 1000000000u) {
-    throw MessageError("header stamp has " + std::to_string(nanosec) +
-                       " nanoseconds (must be below 1e9)");
-  }
   Header header;
-  header.stamp_ns = sec * 1000000000 + nanosec;  // |sec| < 2^32: cannot overflow int64
+  header.stamp_ns = from_wire_time(sec, nanosec, "header stamp");
   header.frame_id = in.read_string();
   return header;
 }

@@ -8,6 +8,8 @@
 #include "colrio/bag/cdr_writer.hpp"
 #include "colrio/bag/ros1_writer.hpp"
 
+#include "ros_time.hpp"
+
 namespace colrio::bag {
 namespace {
 
@@ -17,14 +19,7 @@ constexpr bool kRos1 = std::is_same_v<Writer, Ros1Writer>;
 /// std_msgs/Header: ROS 1 writes seq and an unsigned seconds word, ROS 2 a signed one.
 template <class Writer>
 void write_header(Writer& w, const Header& header, std::uint32_t seq) {
-  constexpr std::int64_t kNs = 1'000'000'000;
-  // Floor division, so that a stamp before the epoch keeps nanoseconds in [0, 1e9).
-  std::int64_t sec = header.stamp_ns / kNs;
-  std::int64_t nsec = header.stamp_ns % kNs;
-  if (nsec < 0) {
-    sec -= 1;
-    nsec += kNs;
-  }
+  const auto [sec, nsec] = to_wire_time(header.stamp_ns);
   if constexpr (kRos1<Writer>) {
     if (sec < 0 || sec > std::numeric_limits<std::uint32_t>::max()) {
       throw MessageError("stamp " + std::to_string(header.stamp_ns) + " ns is outside ROS 1 time (uint32 seconds)");
@@ -37,7 +32,7 @@ void write_header(Writer& w, const Header& header, std::uint32_t seq) {
     }
     w.template write<std::int32_t>(static_cast<std::int32_t>(sec));
   }
-  w.template write<std::uint32_t>(static_cast<std::uint32_t>(nsec));
+  w.template write<std::uint32_t>(nsec);
   w.write_string(header.frame_id);
 }
 

@@ -9,11 +9,10 @@
 #include "colrio/bag/bag_error.hpp"
 #include "colrio/bag/cdr.hpp"
 #include "colrio/bag/cdr_writer.hpp"
+#include "ros_time.hpp"
 
 namespace colrio::bag {
 namespace {
-
-constexpr std::int64_t kNsPerSecond = 1'000'000'000;
 
 // Smallest wire size of a sequence element, so that a corrupt count is refused before allocating.
 constexpr std::size_t kMinHeaderBytes = 4 + 4 + 4;  // sec, nanosec, empty frame_id
@@ -27,20 +26,14 @@ constexpr std::size_t kMinMarkerBytes = kMinHeaderBytes + 4 + 3 * 4 + kPoseBytes
 
 // ---------------------------------------------------------------- writing
 
-/// builtin_interfaces Time and Duration: int32 sec, uint32 nanosec in [0, 1e9). Floor division,
-/// so that a negative value keeps nanosec in range (-0.5 s = -1 s + 5e8 ns).
+/// builtin_interfaces Time and Duration: int32 sec, uint32 nanosec in [0, 1e9).
 void write_time(CdrWriter& w, std::int64_t ns, const char* what) {
-  std::int64_t sec = ns / kNsPerSecond;
-  std::int64_t nanosec = ns % kNsPerSecond;
-  if (nanosec < 0) {
-    sec -= 1;
-    nanosec += kNsPerSecond;
-  }
+  const auto [sec, nanosec] = to_wire_time(ns);
   if (sec < std::numeric_limits<std::int32_t>::min() || sec > std::numeric_limits<std::int32_t>::max()) {
     throw MessageError(std::string(what) + " " + std::to_string(ns) + " ns is outside ROS 2 time (int32 seconds)");
   }
   w.write<std::int32_t>(static_cast<std::int32_t>(sec));
-  w.write<std::uint32_t>(static_cast<std::uint32_t>(nanosec));
+  w.write<std::uint32_t>(nanosec);
 }
 
 void write_header(CdrWriter& w, const Header& header) {
@@ -107,11 +100,7 @@ void write_marker(CdrWriter& w, const Marker& m) {
 
 std::int64_t read_time(CdrReader& in, const char* what) {
   const std::int64_t sec = in.read<std::int32_t>();
-  const std::uint32_t nanosec = in.read<std::uint32_t>();
-  if (nanosec >= kNsPerSecond) {
-    throw MessageError(std::string(what) + " has " + std::to_string(nanosec) + " nanoseconds (must be below 1e9)");
-  }
-  return sec * kNsPerSecond + nanosec;  // |sec| <= 2^31: cannot overflow int64
+  return from_wire_time(sec, in.read<std::uint32_t>(), what);
 }
 
 Header read_header(CdrReader& in) {

@@ -88,6 +88,17 @@ Spacings spacings_within_bursts(const std::vector<double>& stamps, std::size_t b
   return s;
 }
 
+
+// IMU samples taken from the stream until `wanted` came or 5 s passed.
+std::size_t take_imu_samples(robot::LiveSensorStream& stream, std::size_t wanted) {
+  std::size_t samples = 0;
+  robot::LiveSensorStream::Event event;
+  const auto deadline = std::chrono::steady_clock::now() + 5s;
+  while (samples < wanted && std::chrono::steady_clock::now() < deadline && stream.next(event))
+    samples += event.kind == robot::LiveSensorStream::Kind::Imu ? 1 : 0;
+  return samples;
+}
+
 }  // namespace
 
 TEST(LiveSensors, DriversFeedTheOdometrysStreamAndAGoneImuEndsIt) {
@@ -251,13 +262,7 @@ TEST(LiveSensors, AnMtiWithoutSampleTimeFineIsStampedAtTheReadTime) {
   test::Bytes burst;
   for (std::uint16_t i = 0; i < 20; ++i) burst = test::concat({burst, test::xsens::imu_message_without_time(i)});
   imu.write_all(burst);
-  std::size_t samples = 0;
-  robot::LiveSensorStream::Event event;
-  const auto deadline = std::chrono::steady_clock::now() + 5s;
-  while (samples < 20 && std::chrono::steady_clock::now() < deadline && stream.next(event)) {
-    samples += event.kind == robot::LiveSensorStream::Kind::Imu ? 1 : 0;
-  }
-  EXPECT_EQ(samples, 20u);
+  EXPECT_EQ(take_imu_samples(stream, 20), 20u);
   EXPECT_EQ(stream.imu_clock().read_stamped, 20u);
   EXPECT_EQ(stream.imu_clock().clock.samples, 0u);
   EXPECT_NE(stream.driver_report().find("clock: the read time (no SampleTimeFine)"), std::string::npos)
@@ -293,13 +298,7 @@ TEST(LiveSensors, ConfiguresTheMtiWhenAsked) {
   config.imu = "xsens://" + imu.slave + "?baud=921600&configure=400";
   {
     robot::LiveSensorStream stream(config, s3e(), "Alpha", [] { return false; });
-    std::size_t samples = 0;
-    robot::LiveSensorStream::Event event;
-    const auto deadline = std::chrono::steady_clock::now() + 5s;
-    while (samples < 20 && std::chrono::steady_clock::now() < deadline && stream.next(event)) {
-      samples += event.kind == robot::LiveSensorStream::Kind::Imu ? 1 : 0;
-    }
-    EXPECT_EQ(samples, 20u);
+    EXPECT_EQ(take_imu_samples(stream, 20), 20u);
     EXPECT_GT(stream.imu_clock().clock.samples, 0u);
     done = true;  // before the driver closes the port: the fake stops writing to it
     mti.join();
