@@ -514,15 +514,19 @@ void CentralServer::publish_corrections() {
       c.session_id(robot.session_id);
       c.server_session(session_id_);
       c.version(++robot.correction_version);
-      // Until the back end has placed this session in the world frame, and has a keyframe of it.
+      // Until the back end has a keyframe of this session, and has placed it in the world frame.
+      c.solved(false);
       c.aligned(false);
       c.keyframe_index(0);
+      c.odom_T_body(msgs::to_msg(Eigen::Isometry3d::Identity()));
       c.world_T_body(msgs::to_msg(Eigen::Isometry3d::Identity()));
       c.refused_session(robot.refused_session);
       for (const auto& e : estimates_) {
         if (e.robot != id || e.session != robot.session_id || e.indices.empty()) continue;
+        c.solved(true);
         c.aligned(e.aligned);
         c.keyframe_index(e.indices.back());
+        c.odom_T_body(msgs::to_msg(e.world_T_odom.inverse() * e.world_T_body.back()));
         c.world_T_body(msgs::to_msg(e.world_T_body.back()));
       }
       due.push_back(std::move(c));

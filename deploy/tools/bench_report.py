@@ -436,6 +436,11 @@ def write_mission_report(args, tmp):
             "keyframes_received": server_robot.get("keyframes", 0),
             "ranges_sent": done["ranges_sent"],
             "registrations_failed": done["registrations_failed"],
+            # The server's estimates given back to the odometry (robot_node --no-feedback: none).
+            "feedback": done.get("feedback"),
+            "feedback_applied": done.get("feedback_applied"),
+            "feedback_refused": done.get("feedback_refused"),
+            "feedback_max_shift_m": done.get("feedback_max_shift_m"),
             "data_s": data_s,
             "keyframe_transit_ms_median": percentile(ts, 0.5),
             "keyframe_transit_ms_p95": percentile(ts, 0.95),
@@ -524,11 +529,15 @@ def write_mission_report(args, tmp):
           f"the front end alone (each robot's odometry so aligned): {report['odometry_pooled_ate_rmse_m']:.3f} m", "",
           f"loops accepted {report['loops_accepted']}, rejected {report['loops_rejected']}; "
           f"ranges accepted {report['ranges_accepted']}, rejected {report['ranges_rejected']}", "",
-          "| robot | ATE (joint) m | ATE (own alignment) m | odometry ATE m | frame ms (median, wall) | frame CPU ms (median) | uplink kB/s of data | downlink kB/s of data | keyframes sent / received |",
-          "|---|---|---|---|---|---|---|---|---|"]
+          "odometry ATE: the robot's odometry.tum, with the server's estimates fed back into it unless "
+          "robot_node --no-feedback (feedback column: corrections taken / refused, largest shift)", "",
+          "| robot | ATE (joint) m | ATE (own alignment) m | odometry ATE m | feedback | frame ms (median, wall) | frame CPU ms (median) | uplink kB/s of data | downlink kB/s of data | keyframes sent / received |",
+          "|---|---|---|---|---|---|---|---|---|---|"]
     for x in robots:
+        feedback = (f"{x['feedback_applied']} / {x['feedback_refused']} ({fmt(x['feedback_max_shift_m'], 3)} m)"
+                    if x["feedback"] else "off")
         md.append(f"| {x['robot']} | {fmt(x['ate_rmse_m'])} | {fmt(x['own_alignment_ate_rmse_m'])} | "
-                  f"{x['odometry_ate_rmse_m']:.3f} | {x['frame_ms_median']:.1f} | {fmt(x['frame_cpu_ms_median'], 1)} | "
+                  f"{x['odometry_ate_rmse_m']:.3f} | {feedback} | {x['frame_ms_median']:.1f} | {fmt(x['frame_cpu_ms_median'], 1)} | "
                   f"{x['uplink_kBps']:.1f} | {x['downlink_kBps']:.2f} | {x['keyframes_sent']} / {x['keyframes_received']} |")
     md += ["", "The robots' live world poses, as each published them at every LiDAR frame once in the final world "
                "frame, after the swarm's one alignment to the truth (the swarm ATE's); entries > 1: the server's world "

@@ -39,6 +39,7 @@ RobotConfig load_robot_config(const std::string& path) {
   root.read("status_period_s", config.status_period_s);
   root.read("jump_threshold_m", config.jump_threshold_m);
   root.read("world_pose_imu_rate_hz", config.world_pose_imu_rate_hz);
+  root.read("feedback", config.feedback);
   root.reject_unknown_keys();
   try {
     check_robot_config(config);

@@ -66,6 +66,10 @@ struct RobotConfig {
   /// this many times a second (at every IMU sample when the IMU is slower): a controller's rate,
   /// not the LiDAR's 10 Hz. 0: at LiDAR frames only.
   double world_pose_imu_rate_hz = 200.0;
+  /// The server's estimates go back into the odometry (LidarInertialOdometry::apply_correction),
+  /// so that its loops and ranges take out the robot's own drift as it drives. false: the
+  /// odometry runs on its own, and corrections only place the world pose.
+  bool feedback = true;
 };
 
 /// Reads a robot YAML file (see deploy/config/robot.yaml); throws qos::ConfigError.

@@ -257,11 +257,14 @@ void RobotNode::correction_worker() {
       }
     } else if (c.session_id() != session_id_) {
       result = "other_session";  // for an earlier run of this robot
-    } else if (c.aligned() && !msgs::is_valid(c.world_T_body())) {
+    } else if ((c.aligned() && !msgs::is_valid(c.world_T_body())) || (c.solved() && !msgs::is_valid(c.odom_T_body()))) {
       ++corrections_refused_;
       result = "invalid_pose";
-      spdlog::warn("robot {}: correction {} has an invalid world_T_body; ignored", config_.robot_id, c.version());
+      spdlog::warn("robot {}: correction {} has an invalid pose; ignored", config_.robot_id, c.version());
     } else {
+      // The odometry takes the newest (the run loop applies it between two sensor samples).
+      if (c.solved() && config_.feedback && odometry_)
+        pending_feedback_ = PendingFeedback{c.version(), c.keyframe_index(), msgs::to_eigen(c.odom_T_body())};
       WorldCorrection w;
       w.server_session = c.server_session();
       w.version = c.version();
@@ -451,16 +454,16 @@ void RobotNode::publish_generated(const std::atomic<bool>& stop) {
   close_world_tum();
 }
 
-void RobotNode::publish_keyframe(const odometry::OdometryFrame& frame) {
+void RobotNode::publish_keyframe(const odometry::OdometryFrame& frame, const Eigen::Isometry3d& odom_T_body) {
   msgs::Keyframe kf;
   kf.schema_version(msgs::KEYFRAME_SCHEMA_VERSION);
   kf.robot_id(config_.robot_id);
   kf.session_id(session_id_);
   kf.index(static_cast<std::uint32_t>(frame.keyframe_id));
   kf.stamp(frame.t);
-  kf.odom_T_body(msgs::to_msg(frame.world_T_body));
+  kf.odom_T_body(msgs::to_msg(odom_T_body));
   const Eigen::Isometry3d prev_T_body =
-      has_previous_keyframe_ ? previous_keyframe_pose_.inverse() * frame.world_T_body : Eigen::Isometry3d::Identity();
+      has_previous_keyframe_ ? previous_keyframe_pose_.inverse() * odom_T_body : Eigen::Isometry3d::Identity();
   kf.prev_T_body(msgs::to_msg(prev_T_body));
   // Odometry noise model of the relative pose, per axis: a floor plus a share of the motion.
   // Measured on the whole ugv3_campus mission (colrio_bench graph-check): keyframe-to-keyframe
@@ -475,7 +478,7 @@ void RobotNode::publish_keyframe(const odometry::OdometryFrame& frame) {
   cov.diagonal().head<3>().setConstant(std::pow(2e-4 + 2e-3 * angle + 2e-4 * distance, 2));
   cov.diagonal().tail<3>().setConstant(std::pow(2e-3 + 3e-3 * distance, 2));
   kf.relative_covariance(msgs::to_msg(cov));
-  const Eigen::Vector3d down = frame.world_T_body.linear().transpose() * Eigen::Vector3d(0.0, 0.0, -1.0);
+  const Eigen::Vector3d down = odom_T_body.linear().transpose() * Eigen::Vector3d(0.0, 0.0, -1.0);
   kf.gravity_body({down.x(), down.y(), down.z()});
 
   codec::EncodeOptions options;
@@ -505,7 +508,7 @@ void RobotNode::publish_keyframe(const odometry::OdometryFrame& frame) {
   }
   if (keyframes_->write(kf)) {
     ++keyframes_sent_;
-    keyframe_written(frame.keyframe_id, frame.world_T_body);
+    keyframe_written(frame.keyframe_id, odom_T_body);
     const std::size_t bytes = qos::serialized_size<msgs::KeyframePubSubType>(kf);
     cloud_rate_.sent(frame.t, kf.cloud().size(), bytes - std::min(bytes, kf.cloud().size()), wire_overhead());
   } else {
@@ -513,7 +516,7 @@ void RobotNode::publish_keyframe(const odometry::OdometryFrame& frame) {
     spdlog::error("robot {}: keyframe {} could not be written", config_.robot_id, frame.keyframe_id);
   }
   has_previous_keyframe_ = true;
-  previous_keyframe_pose_ = frame.world_T_body;
+  previous_keyframe_pose_ = odom_T_body;
 }
 
 void RobotNode::wait_for_keyframe_acks(const std::atomic<bool>& stop) {
@@ -544,6 +547,36 @@ double RobotNode::wire_overhead() const {
   return static_cast<double>(link->counters().bytes_sent) / static_cast<double>(payload);
 }
 
+void RobotNode::apply_feedback(double t) {
+  std::optional<PendingFeedback> pending;
+  {
+    std::lock_guard<std::mutex> lock(correction_mutex_);
+    pending.swap(pending_feedback_);
+  }
+  if (!pending) return;
+  // The server's pose is in the robot's odometry frame with the drift it sees taken out: where the
+  // odometry's own estimate of that keyframe should be, whatever shifts it took before.
+  const odometry::CorrectionResult r = odometry_->apply_correction({pending->keyframe_index, pending->odom_T_body});
+  const double shift_m = r.shift.translation().norm();
+  if (r.applied) {
+    // The sent frame stays where it was: its poses are the odometry's before the shift.
+    sent_T_odom_ = sent_T_odom_ * r.shift.inverse();
+    ++feedback_applied_;
+    feedback_max_shift_m_ = std::max(feedback_max_shift_m_, shift_m);
+  } else {
+    ++feedback_refused_;
+    spdlog::debug("robot {}: correction {} not taken by the odometry: {}", config_.robot_id, pending->version, r.refused);
+  }
+  if (feedback_csv_.is_open()) {
+    std::string refused = r.refused;
+    std::replace(refused.begin(), refused.end(), ',', ';');
+    feedback_csv_ << std::setprecision(12) << t << ',' << pending->version << ',' << pending->keyframe_index
+                  << ',' << r.applied << ',' << std::setprecision(6) << shift_m << ','
+                  << Eigen::AngleAxisd(r.shift.linear()).angle() << ',' << r.map_keyframes_moved << ',' << refused
+                  << '\n';
+  }
+}
+
 template <class EventStream>
 void RobotNode::publish_recorded(EventStream& events, double t_first, double t_last, const std::atomic<bool>& stop) {
   if (config_.dataset.duration > 0.0) t_last = std::min(t_last, t_first + config_.dataset.duration);
@@ -555,6 +588,8 @@ void RobotNode::publish_recorded(EventStream& events, double t_first, double t_l
   io::Trajectory trajectory;
   if (!config_.out_dir.empty()) {
     odometry_csv.open(config_.out_dir + "/odometry.csv");
+    feedback_csv_.open(config_.out_dir + "/feedback.csv");
+    feedback_csv_ << "t,version,keyframe_index,applied,shift_m,shift_rad,map_keyframes_moved,refused\n";
     odometry_csv << "t,process_ms,cpu_ms,keyframe,keyframe_id,registered,degenerate_directions,scan_points,"
                     "map_points,inlier_ratio,warning\n";
   }
@@ -573,6 +608,7 @@ void RobotNode::publish_recorded(EventStream& events, double t_first, double t_l
         std::this_thread::sleep_for(std::min<std::chrono::steady_clock::duration>(50ms, due - now));
     }
     frames.clear();
+    apply_feedback(last_world_pose_t);
     // CPU time of the whole process (the GICP pool included) per frame: on a machine shared with
     // other robots, process_ms is wall time and counts the waits for a core.
     const double cpu_before_s = qos::process_cpu_seconds();
@@ -591,16 +627,22 @@ void RobotNode::publish_recorded(EventStream& events, double t_first, double t_l
       if (!f.registered) ++registrations_failed_;
       if (!f.warning.empty()) spdlog::warn("robot {}: t {:.2f}: {}", config_.robot_id, f.t, f.warning);
       const auto index = static_cast<std::uint32_t>(f.keyframe_id);
+      // What leaves the robot is in the sent frame, which the feedback does not move.
+      const Eigen::Isometry3d sent = sent_T_odom_ * f.world_T_body;
       if (f.keyframe) {
         // A recording replayed as fast as possible waits for the server; live sensors do not wait.
         if (config_.dataset.rate_factor == 0.0 && !config_.live()) wait_for_keyframe_acks(stop);
-        publish_keyframe(f);
+        publish_keyframe(f, sent);
       }
+      const Eigen::Matrix3d R = sent_T_odom_.linear();
       pose_covariance_ = f.pose_covariance;
+      if (pose_covariance_) pose_covariance_->bottomRows<3>() = R * pose_covariance_->bottomRows<3>();
+      if (pose_covariance_) pose_covariance_->rightCols<3>() = pose_covariance_->rightCols<3>() * R.transpose();
       velocity_covariance_ = f.velocity_covariance;
-      publish_world_pose(f.t, f.world_T_body, f.velocity);
+      if (velocity_covariance_) velocity_covariance_ = R * *velocity_covariance_ * R.transpose();
+      publish_world_pose(f.t, sent, R * f.velocity);
       last_world_pose_t = f.t;
-      tagger.add_pose(f.t, f.world_T_body, f.keyframe ? &index : nullptr, tagged);
+      tagger.add_pose(f.t, sent, f.keyframe ? &index : nullptr, tagged);
       trajectory.stamps.push_back(f.t);
       trajectory.poses.push_back(f.world_T_body);
       if (odometry_csv.is_open()) {
@@ -618,7 +660,7 @@ void RobotNode::publish_recorded(EventStream& events, double t_first, double t_l
         Eigen::Isometry3d odom_T_body = Eigen::Isometry3d::Identity();
         odom_T_body.linear() = s->R;
         odom_T_body.translation() = s->p;
-        publish_world_pose(imu_time, odom_T_body, s->v, /*imu_propagated=*/true);
+        publish_world_pose(imu_time, sent_T_odom_ * odom_T_body, sent_T_odom_.linear() * s->v, /*imu_propagated=*/true);
         last_world_pose_t = imu_time;
       }
     }
@@ -677,6 +719,7 @@ void RobotNode::publish_recorded(EventStream& events, double t_first, double t_l
   if (!config_.out_dir.empty()) {
     io::write_tum(config_.out_dir + "/odometry.tum", trajectory);
     close_world_tum();
+    feedback_csv_.close();  // complete before done.json says the run is over
     std::ostringstream entry_stamps;  // when the robot entered a world frame (the last one is the final world's)
     entry_stamps << std::setprecision(12);
     for (std::size_t i = 0; i < world_entry_stamps_.size(); ++i) entry_stamps << (i ? ", " : "") << world_entry_stamps_[i];
@@ -687,6 +730,8 @@ void RobotNode::publish_recorded(EventStream& events, double t_first, double t_l
          << ", \"world_poses_out_of_order\": " << (world_tum_ ? world_tum_->late() : 0) << ", \"world_entries\": ["
          << entry_stamps.str() << "]"
          << ", \"world_pose_jumps\": " << world_jumps_.load() << ", \"world_pose_max_jump_m\": " << world_max_jump_m_.load()
+         << ", \"feedback\": " << (config_.feedback ? "true" : "false") << ", \"feedback_applied\": " << feedback_applied_
+         << ", \"feedback_refused\": " << feedback_refused_ << ", \"feedback_max_shift_m\": " << feedback_max_shift_m_
          << ", \"ranges_sent\": " << ranges_sent_.load() << ", \"registrations_failed\": " << c.registrations_failed
          << ", \"wall_s\": " << std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count()
          << ", \"session_refused\": " << (refused_ ? "true" : "false")

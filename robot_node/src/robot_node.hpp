@@ -72,7 +72,10 @@ class RobotNode {
   /// bag::BagRobotStream: the same events) from t_first to t_last and publishes its keyframes and ranges.
   template <class EventStream>
   void publish_recorded(EventStream& events, double t_first, double t_last, const std::atomic<bool>& stop);
-  void publish_keyframe(const odometry::OdometryFrame& frame);
+  /// `odom_T_body`: the frame's pose in the sent frame (sent_T_odom_).
+  void publish_keyframe(const odometry::OdometryFrame& frame, const Eigen::Isometry3d& odom_T_body);
+  /// Hands the newest correction to the odometry (config feedback); `t` is the newest frame's time.
+  void apply_feedback(double t);
   /// Until the server has acknowledged every keyframe written, or stop.
   void wait_for_keyframe_acks(const std::atomic<bool>& stop);
   void correction_worker();
@@ -135,9 +138,21 @@ class RobotNode {
   CloudRateControl cloud_rate_;
   double logged_voxel_ = 0.0;  // the keyframe cloud voxel last reported in the log
   Eigen::Isometry3d previous_keyframe_pose_ = Eigen::Isometry3d::Identity();
+  // The frame of everything sent (keyframes, ranges, the world pose): the odometry's frame before
+  // any feedback moved it. A keyframe's odometry to the server stays the robot's own, and the
+  // world pose continues smoothly through a shift; odometry.tum is the odometry's own frame.
+  Eigen::Isometry3d sent_T_odom_ = Eigen::Isometry3d::Identity();
+  std::uint64_t feedback_applied_ = 0, feedback_refused_ = 0;
+  double feedback_max_shift_m_ = 0.0;
+  std::ofstream feedback_csv_;  // every correction the odometry was given, and what it did
 
   std::mutex correction_mutex_;  // guards the tracker, the send times, corrections.csv and correction_latency.csv
   WorldPoseTracker world_pose_;
+  struct PendingFeedback {
+    std::uint64_t version = 0, keyframe_index = 0;
+    Eigen::Isometry3d odom_T_body = Eigen::Isometry3d::Identity();
+  };
+  std::optional<PendingFeedback> pending_feedback_;  // the newest correction not yet given to the odometry
   // When each remembered keyframe was written (steady clock), for the correction latency.
   std::deque<std::pair<std::uint64_t, std::chrono::steady_clock::time_point>> keyframe_written_at_;
   std::ofstream corrections_csv_, latency_csv_;

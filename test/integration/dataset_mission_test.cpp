@@ -63,6 +63,13 @@ TEST(DatasetMission, RobotsPublishKeyframesThatTrackTheTruth) {
     EXPECT_GE(done["keyframes_sent"].get<long>(), 15) << "robot " << r;  // about 1 per metre
     EXPECT_GT(done["ranges_sent"].get<long>(), 0) << "robot " << r;
     EXPECT_FALSE(done["interrupted"].get<bool>());
+    // The server's estimates went back into the odometry, each taken or refused with a reason in
+    // feedback.csv (the odometry's own ATE is checked below, with them in it).
+    EXPECT_TRUE(done["feedback"].get<bool>());
+    EXPECT_GT(done["feedback_applied"].get<long>(), 0) << "robot " << r;
+    const std::string feedback = read_file(dir + "/robot" + std::to_string(r) + "/feedback.csv");
+    EXPECT_EQ(static_cast<long>(std::count(feedback.begin(), feedback.end(), '\n')),
+              1 + done["feedback_applied"].get<long>() + done["feedback_refused"].get<long>()) << "robot " << r;
   }
   // Every keyframe reaches the server.
   ASSERT_TRUE(wait_until([&] { return journal_lines(dir) >= sent; }, 30s)) << read_file(dir + "/server.log");

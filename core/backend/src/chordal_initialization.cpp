@@ -5,8 +5,9 @@
 #include <string>
 #include <unordered_map>
 
-#include <Eigen/SVD>
 #include <Eigen/CholmodSupport>
+
+#include "colrio/geometry/so3.hpp"
 
 namespace colrio::backend {
 namespace {
@@ -57,13 +58,6 @@ class BlockNormalEquations {
   std::vector<Eigen::Triplet<double>> triplets_;
   Eigen::MatrixXd b_;
 };
-
-Eigen::Matrix3d project_to_so3(const Eigen::Matrix3d& M) {
-  const Eigen::JacobiSVD<Eigen::Matrix3d> svd(M, Eigen::ComputeFullU | Eigen::ComputeFullV);
-  Eigen::Matrix3d D = Eigen::Matrix3d::Identity();
-  D(2, 2) = (svd.matrixU() * svd.matrixV().transpose()).determinant() < 0.0 ? -1.0 : 1.0;
-  return svd.matrixU() * D * svd.matrixV().transpose();
-}
 
 }  // namespace
 
@@ -116,7 +110,7 @@ std::vector<Eigen::Matrix3d> solve_rotations(const PoseGraph& graph, const Index
   const Eigen::MatrixXd rows = rot.solve("rotation", reuse, analysed);
   std::vector<Eigen::Matrix3d> R(g.keys.size());
   for (std::size_t p = 0; p < g.keys.size(); ++p)
-    R[p] = rot.is_gauge(p) ? R_gauge : project_to_so3(rows.middleRows(rot.row(p), 3).transpose());
+    R[p] = rot.is_gauge(p) ? R_gauge : geometry::nearest_rotation(rows.middleRows(rot.row(p), 3).transpose());
   return R;
 }
 

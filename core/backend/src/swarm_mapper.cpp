@@ -12,6 +12,7 @@
 #include "colrio/backend/mapper_outputs.hpp"
 #include "colrio/backend/world_joining.hpp"
 #include "colrio/codec/cloud_codec.hpp"
+#include "colrio/geometry/so3.hpp"
 
 namespace colrio::backend {
 
@@ -248,6 +249,19 @@ std::optional<std::pair<std::uint16_t, std::uint32_t>> SwarmMapper::world_root()
   return std::make_pair(book_[world_root_].robot, book_[world_root_].session);
 }
 
+Eigen::Isometry3d fit_frame(const std::vector<Eigen::Isometry3d>& a, const std::vector<Eigen::Isometry3d>& b) {
+  if (a.empty() || a.size() != b.size())
+    throw std::invalid_argument("fit_frame: needs as many poses on each side, at least one");
+  Eigen::Matrix3d M = Eigen::Matrix3d::Zero();
+  for (std::size_t i = 0; i < a.size(); ++i) M += b[i].linear() * a[i].linear().transpose();
+  Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
+  X.linear() = geometry::nearest_rotation(M);
+  Eigen::Vector3d t = Eigen::Vector3d::Zero();
+  for (std::size_t i = 0; i < a.size(); ++i) t += b[i].translation() - X.linear() * a[i].translation();
+  X.translation() = t / static_cast<double>(a.size());
+  return X;
+}
+
 std::vector<TrajectoryEstimate> SwarmMapper::estimates() const {
   std::vector<TrajectoryEstimate> out;
   for (const auto& t : book_) {
@@ -258,6 +272,7 @@ std::vector<TrajectoryEstimate> SwarmMapper::estimates() const {
     e.indices = t->indices;
     e.stamps = t->stamps;
     for (std::size_t i = 0; i < t->indices.size(); ++i) e.world_T_body.push_back(graph_.pose(t->key_at(i)));
+    if (!e.world_T_body.empty()) e.world_T_odom = fit_frame(t->odom, e.world_T_body);
     out.push_back(std::move(e));
   }
   return out;

@@ -2,7 +2,16 @@
 
 #include <cmath>
 
+#include <Eigen/SVD>
+
 namespace colrio::geometry {
+
+Eigen::Matrix3d nearest_rotation(const Eigen::Matrix3d& M) {
+  const Eigen::JacobiSVD<Eigen::Matrix3d> svd(M, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  Eigen::Matrix3d D = Eigen::Matrix3d::Identity();
+  D(2, 2) = (svd.matrixU() * svd.matrixV().transpose()).determinant() < 0.0 ? -1.0 : 1.0;
+  return svd.matrixU() * D * svd.matrixV().transpose();
+}
 
 Eigen::Quaterniond so3_exp(const Eigen::Vector3d& phi) {
   const double theta2 = phi.squaredNorm();

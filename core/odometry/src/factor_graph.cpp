@@ -4,6 +4,8 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "colrio/odometry/keyframe_state.hpp"
+
 namespace colrio::odometry {
 
 namespace {
@@ -55,6 +57,15 @@ StateRefs FactorGraph::refs(const GraphFactor& factor) const {
   x.reserve(factor.keys.size());
   for (Key k : factor.keys) x.push_back(&state(k));
   return x;
+}
+
+void FactorGraph::move_frame(const Eigen::Isometry3d& shift) {
+  const Eigen::Matrix3d& R = shift.linear();
+  if (!shift.matrix().allFinite() || std::abs(R(2, 2) - 1.0) > 1e-9 ||
+      (R * R.transpose() - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff() > 1e-9)
+    throw std::invalid_argument("factor graph: a frame may move only by a rotation about gravity (z) and a translation");
+  for (auto& [key, s] : states_) s = moved(s, shift);
+  for (GraphFactor& f : factors_) f = f.moved(shift);
 }
 
 double FactorGraph::cost() const {

@@ -193,4 +193,18 @@ Eigen::VectorXd MarginalPrior::evaluate(const StateRefs& x, Jacobians* jacobians
   return J * offset + r0;
 }
 
+StatePrior StatePrior::moved(const Eigen::Isometry3d& shift) const {
+  return {odometry::moved(mean, shift), sqrt_information * moved_tangent(shift.linear().transpose())};
+}
+
+MarginalPrior MarginalPrior::moved(const Eigen::Isometry3d& shift) const {
+  MarginalPrior m = *this;
+  const Matrix15d back = moved_tangent(shift.linear().transpose());
+  for (std::size_t k = 0; k < linearisation.size(); ++k) {
+    m.linearisation[k] = odometry::moved(linearisation[k], shift);
+    m.J.middleCols<15>(static_cast<Eigen::Index>(15 * k)) = J.middleCols<15>(static_cast<Eigen::Index>(15 * k)) * back;
+  }
+  return m;
+}
+
 }  // namespace colrio::odometry

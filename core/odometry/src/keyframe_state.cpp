@@ -24,4 +24,19 @@ Vector15d local(const imu::ImuState& x, const imu::ImuState& y) {
   return d;
 }
 
+imu::ImuState moved(const imu::ImuState& x, const Eigen::Isometry3d& shift) {
+  imu::ImuState y = x;
+  y.R = shift.linear() * x.R;
+  y.p = shift * x.p;
+  y.v = shift.linear() * x.v;
+  return y;
+}
+
+Matrix15d moved_tangent(const Eigen::Matrix3d& R) {
+  Matrix15d T = Matrix15d::Identity();
+  T.block<3, 3>(kPos, kPos) = R;
+  T.block<3, 3>(kVel, kVel) = R;
+  return T;
+}
+
 }  // namespace colrio::odometry

@@ -136,6 +136,46 @@ std::optional<imu::ImuState> LidarInertialOdometry::propagate(double t) const {
   }
 }
 
+CorrectionResult LidarInertialOdometry::apply_correction(const KeyframeCorrection& c) {
+  CorrectionResult result;
+  const Key k = c.keyframe_id;
+  if (!c.odom_T_body.matrix().allFinite()) {
+    result.refused = "the corrected pose is not finite";
+    return result;
+  }
+  if (smoother_.size() == 0 || k >= next_keyframe_id_) {
+    result.refused = "keyframe " + std::to_string(k) + " has not been made";
+    return result;
+  }
+  const std::optional<Eigen::Isometry3d> named = map_.pose(k);
+  if (!named) {
+    result.refused = "keyframe " + std::to_string(k) + " is not kept";
+    return result;
+  }
+  const Eigen::Isometry3d lidar_T_body = robot_.body_T_lidar.inverse();
+  const Eigen::Isometry3d odom_T_named = smoother_.contains(k) ? pose_of(smoother_.state(k)) : *named * lidar_T_body;
+  const Eigen::Isometry3d& corrected = c.odom_T_body;
+  // The rotation about z nearest to corrected * estimate^-1 (in the Frobenius sense), and the
+  // translation that then puts the keyframe's position exactly where the server has it.
+  const Eigen::Matrix3d M = corrected.linear() * odom_T_named.linear().transpose();
+  const double yaw = std::atan2(M(1, 0) - M(0, 1), M(0, 0) + M(1, 1));
+  result.shift.linear() = Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  result.shift.translation() = corrected.translation() - result.shift.linear() * odom_T_named.translation();
+
+  smoother_.move_frame(result.shift);
+  const Key from = std::min({k, smoother_.oldest(), Key{map_.trail_start()}});
+  result.map_keyframes_moved = map_.move_keyframes(from, result.shift);
+  state_ = moved(state_, result.shift);
+  last_keyframe_state_ = moved(last_keyframe_state_, result.shift);
+  if (last_keyframe_covariance_) {
+    const Matrix15d T = moved_tangent(result.shift.linear());
+    last_keyframe_covariance_ = T * *last_keyframe_covariance_ * T.transpose();
+  }
+  map_.rebuild(last_keyframe_id_);
+  result.applied = true;
+  return result;
+}
+
 std::vector<io::ImuSample> LidarInertialOdometry::imu_since(double t) const {
   std::size_t k = 0;
   while (k + 1 < imu_.size() && imu_[k + 1].t <= t) ++k;

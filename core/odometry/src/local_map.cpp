@@ -55,6 +55,19 @@ bool LocalMap::update_pose(std::uint64_t id, const Eigen::Isometry3d& world_T_li
   return true;
 }
 
+std::optional<Eigen::Isometry3d> LocalMap::pose(std::uint64_t id) const {
+  const auto it = keyframes_.find(id);
+  if (it == keyframes_.end()) return std::nullopt;
+  return it->second.world_T_lidar;
+}
+
+std::size_t LocalMap::move_keyframes(std::uint64_t first, const Eigen::Isometry3d& shift) {
+  std::size_t n = 0;
+  for (auto it = keyframes_.lower_bound(first); it != keyframes_.end(); ++it, ++n)
+    it->second.world_T_lidar = shift * it->second.world_T_lidar;
+  return n;
+}
+
 void LocalMap::rebuild(std::uint64_t newest) {
   const auto newest_it = keyframes_.find(newest);
   if (newest_it == keyframes_.end())
@@ -78,6 +91,13 @@ void LocalMap::rebuild(std::uint64_t newest) {
   }
   merged_ = selected.size();
   ++rebuilds_;
+  {
+    std::vector<std::uint64_t> ids;
+    for (const auto& [id, k] : selected) ids.push_back(id);
+    std::sort(ids.rbegin(), ids.rend());
+    trail_start_ = newest;
+    for (std::size_t i = 1; i < ids.size() && ids[i] + 1 == trail_start_; ++i) trail_start_ = ids[i];
+  }
   for (auto& [id, k] : selected) {
     if (!k->resident) bring_back(id, *k);
     k->last_merged = rebuilds_;

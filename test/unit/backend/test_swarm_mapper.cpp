@@ -52,6 +52,33 @@ TEST(SwarmMapper, OdometryChainIsKeptAndTheFirstRobotDefinesTheWorld) {
   EXPECT_EQ(mapper.counters().keyframes_without_descriptor, 5u);
 }
 
+// The frame a correction goes back to the robot in: fitted over every keyframe, so that the
+// estimates' own errors average out and a drift correction shows as what it is.
+TEST(FitFrame, RecoversTheTransformBetweenPairedPosesAndAveragesTheirErrors) {
+  std::mt19937 rng(3);
+  std::normal_distribution<double> n(0.0, 1.0);
+  Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
+  X.linear() = Eigen::AngleAxisd(0.8, Eigen::Vector3d(0.1, -0.2, 1.0).normalized()).toRotationMatrix();
+  X.translation() = Eigen::Vector3d(5.0, -3.0, 1.0);
+  std::vector<Eigen::Isometry3d> a, b;
+  for (int i = 0; i < 200; ++i) {
+    Eigen::Isometry3d p = Eigen::Isometry3d::Identity();
+    p.linear() = Eigen::AngleAxisd(0.05 * i, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+    p.translation() = Eigen::Vector3d(0.5 * i, 0.1 * i, 0.0);  // nearly a line: the rotations hold the fit
+    Eigen::Isometry3d noise = Eigen::Isometry3d::Identity();
+    noise.linear() = Eigen::AngleAxisd(0.01 * n(rng), Eigen::Vector3d(n(rng), n(rng), n(rng)).normalized()).toRotationMatrix();
+    noise.translation() = 0.05 * Eigen::Vector3d(n(rng), n(rng), n(rng));
+    a.push_back(p);
+    b.push_back(noise * X * p);
+  }
+  const Eigen::Isometry3d fit = backend::fit_frame(a, b);
+  // 200 poses with 5 cm and 10 mrad of noise each: the fit is within a few sigma / sqrt(200).
+  EXPECT_LT((fit.translation() - X.translation()).norm(), 0.05);
+  EXPECT_LT(Eigen::AngleAxisd(fit.linear() * X.linear().transpose()).angle(), 0.004);
+  EXPECT_THROW(backend::fit_frame(a, {}), std::invalid_argument);
+  EXPECT_THROW(backend::fit_frame({}, {}), std::invalid_argument);
+}
+
 TEST(SwarmMapper, ASecondRobotStaysInItsOwnFrameUntilSomethingAlignsIt) {
   backend::SwarmMapper mapper;
   for (std::uint32_t i = 0; i < 3; ++i) mapper.add_keyframe(keyframe(0, i, i));
@@ -62,6 +89,7 @@ TEST(SwarmMapper, ASecondRobotStaysInItsOwnFrameUntilSomethingAlignsIt) {
   EXPECT_TRUE(e[0].aligned);
   EXPECT_FALSE(e[1].aligned);
   EXPECT_NEAR(e[1].world_T_body[2].translation().x(), 12.0, 1e-9);  // its odometry, untouched
+  EXPECT_LT((e[1].world_T_odom.matrix() - Eigen::Matrix4d::Identity()).norm(), 1e-9);  // and its own frame
 }
 
 TEST(SwarmMapper, RangesToUnknownRobotsWaitAndBadRangesAreCounted) {

@@ -182,3 +182,46 @@ TEST(Loss, WeightIsTheDerivativeOfRho) {
   EXPECT_THROW(g.add("pose", {0, 0}, odometry::RelativePoseFactor{}), std::invalid_argument);
   EXPECT_THROW(g.add("pose", {3}, odometry::PoseFactor{}), std::invalid_argument);
 }
+
+// A correction from the server moves the smoother's frame by a rotation about gravity and a
+// translation: every factor, moved with the states, has the residual it had before.
+TEST(Factors, AFrameMovedAboutGravityKeepsEveryResidual) {
+  const test::SyntheticWindow w = test::make_synthetic_window();
+  odometry::FactorGraph graph;
+  const auto x = perturbed({w.truth[1], w.truth[2], w.truth[3]}, 6);
+  for (std::uint64_t k = 0; k < 3; ++k) graph.add_state(k, x[k]);
+  graph.add("state_prior", {0}, w.prior);
+  graph.add("imu", {1, 2}, odometry::ImuFactor(w.imu[1]));
+  graph.add("pose", {1}, odometry::PoseFactor{w.absolute[1]});
+  graph.add("relative_pose", {1, 2}, odometry::RelativePoseFactor{w.relative[1]});
+  odometry::MarginalPrior prior;
+  prior.linearisation = {w.truth[2], w.truth[3]};
+  sim::Rng rng(11);
+  prior.J.resize(12, 30);
+  prior.r0.resize(12);
+  for (int i = 0; i < 12; ++i) {
+    prior.r0[i] = rng.normal();
+    for (int j = 0; j < 30; ++j) prior.J(i, j) = rng.normal();
+  }
+  graph.add("marginal_prior", {1, 2}, prior);
+  std::vector<Eigen::VectorXd> before;
+  for (const auto& f : graph.factors()) before.push_back(f.evaluate(graph.refs(f), nullptr));
+
+  Eigen::Isometry3d shift = Eigen::Isometry3d::Identity();
+  shift.linear() = Eigen::AngleAxisd(0.7, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  shift.translation() = Eigen::Vector3d(3.0, -2.0, 0.5);
+  graph.move_frame(shift);
+  for (std::uint64_t k = 0; k < 3; ++k) {
+    EXPECT_LT((graph.state(k).p - shift * x[k].p).norm(), 1e-12);
+    EXPECT_LT((graph.state(k).v - shift.linear() * x[k].v).norm(), 1e-12);
+  }
+  for (std::size_t i = 0; i < graph.factors().size(); ++i) {
+    const auto& f = graph.factors()[i];
+    const Eigen::VectorXd r = f.evaluate(graph.refs(f), nullptr);
+    EXPECT_LT((r - before[i]).norm(), 1e-9 * std::max(1.0, before[i].norm())) << f.type;
+  }
+  // A tilt would break the IMU factors' gravity: refused.
+  Eigen::Isometry3d tilt = Eigen::Isometry3d::Identity();
+  tilt.linear() = Eigen::AngleAxisd(0.01, Eigen::Vector3d::UnitX()).toRotationMatrix();
+  EXPECT_THROW(graph.move_frame(tilt), std::invalid_argument);
+}

@@ -51,9 +51,10 @@ struct OdometryRun {
   io::Trajectory estimate;
 };
 
-// Feeds robot 0's streams through `mutate` (which may alter or drop events) into the odometry.
-template <class Mutate>
-OdometryRun run_robot0(Mutate mutate, const odometry::OdometryConfig& config = {}) {
+// Feeds robot 0's streams through `mutate` (which may alter or drop events) into the odometry,
+// and calls `after(odometry, frame)` after every frame it returns.
+template <class Mutate, class After>
+OdometryRun drive_robot0(Mutate mutate, After after, const odometry::OdometryConfig& config) {
   const io::DatasetReader reader(slice_dir());
   odometry::LidarInertialOdometry lio(config, reader.metadata().robot(0), reader.metadata().gravity);
   io::RobotEventStream events = reader.events(0);
@@ -70,6 +71,7 @@ OdometryRun run_robot0(Mutate mutate, const odometry::OdometryConfig& config = {
       if (mutate(f)) lio.add_lidar(f, out);
     }
     for (auto& f : out) {
+      after(lio, f);
       run.estimate.stamps.push_back(f.t);
       run.estimate.poses.push_back(f.world_T_body);
       run.frames.push_back(std::move(f));
@@ -77,6 +79,11 @@ OdometryRun run_robot0(Mutate mutate, const odometry::OdometryConfig& config = {
   }
   run.counters = lio.counters();
   return run;
+}
+
+template <class Mutate>
+OdometryRun run_robot0(Mutate mutate, const odometry::OdometryConfig& config = {}) {
+  return drive_robot0(mutate, [](auto&, const auto&) {}, config);
 }
 
 double ate_rmse(const io::Trajectory& estimate) {
@@ -296,4 +303,69 @@ TEST(LidarInertialOdometry, PropagatesTheStateWithTheImuBetweenFrames) {
   // A frame corrects what the IMU predicted over its 0.1 s by millimetres, and the ground robot
   // moves about a centimetre between an IMU sample and the sweep's end after it.
   EXPECT_LT(largest_join, 0.02);
+}
+
+// A correction names a keyframe seconds old: applied to it and carried forward, the odometry from
+// then on is the uncorrected run moved by the correction's shift, as if it had run from the
+// corrected pose. A small window and map, so that the named keyframe and its trail are not the whole map.
+TEST(LidarInertialOdometry, ACorrectionOfAnOlderKeyframeIsCarriedForwardThroughTheOdometry) {
+  odometry::OdometryConfig config;
+  config.smoother.window = 4;
+  config.map.recent_keyframes = 4;
+  config.map.max_keyframes = 4;
+  config.map.radius = 0.5;
+  const OdometryRun plain = run_robot0(KeepAll{}, config);
+  std::vector<Eigen::Isometry3d> keyframe_pose;  // as the plain run output them
+  for (const auto& f : plain.frames)
+    if (f.keyframe) keyframe_pose.push_back(f.world_T_body);
+  ASSERT_GE(keyframe_pose.size(), 9u);
+
+  Eigen::Isometry3d wanted = Eigen::Isometry3d::Identity();  // the server's view: a heading and position error
+  wanted.linear() = Eigen::AngleAxisd(0.05, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  wanted.translation() = Eigen::Vector3d(0.4, -0.3, 0.1);
+  const std::uint64_t at = 8, named = 6;  // applied after keyframe 8, naming keyframe 6
+  std::size_t frame_index = 0, applied_at = 0;
+  std::vector<odometry::CorrectionResult> results;
+  const auto correct = [&](odometry::LidarInertialOdometry& lio, const odometry::OdometryFrame& f) {
+    ++frame_index;
+    if (!f.keyframe || f.keyframe_id != at) return;
+    odometry::KeyframeCorrection bad{named, Eigen::Isometry3d::Identity()};
+    bad.odom_T_body.translation().x() = std::nan("");
+    const odometry::CorrectionResult not_finite = lio.apply_correction(bad);
+    EXPECT_FALSE(not_finite.applied);
+    EXPECT_NE(not_finite.refused.find("not finite"), std::string::npos) << not_finite.refused;
+    const odometry::CorrectionResult unknown = lio.apply_correction({at + 5, Eigen::Isometry3d::Identity()});
+    EXPECT_FALSE(unknown.applied);
+    EXPECT_NE(unknown.refused.find("not been made"), std::string::npos) << unknown.refused;
+    applied_at = frame_index;
+    results.push_back(lio.apply_correction({named, wanted * keyframe_pose[named]}));
+  };
+  const OdometryRun corrected = drive_robot0(KeepAll{}, correct, config);
+  ASSERT_EQ(results.size(), 1u);
+  const odometry::CorrectionResult& r = results[0];
+  ASSERT_TRUE(r.applied) << r.refused;
+  // The shift is the one asked for, up to the smoother's refinement of keyframe 6 since it was
+  // output (about a centimetre here, in a window of four).
+  EXPECT_LT((r.shift.translation() - wanted.translation()).norm(), 0.03);
+  EXPECT_NEAR(Eigen::AngleAxisd(r.shift.linear() * wanted.linear().transpose()).angle(), 0.0, 1e-3);
+  EXPECT_GE(r.map_keyframes_moved, 3u);
+
+  ASSERT_EQ(corrected.frames.size(), plain.frames.size());
+  double before = 0.0, after = 0.0, after_rot = 0.0;
+  for (std::size_t i = 0; i < plain.frames.size(); ++i) {
+    const Eigen::Isometry3d& p = plain.frames[i].world_T_body;
+    const Eigen::Isometry3d& c = corrected.frames[i].world_T_body;
+    if (i < applied_at) {
+      before = std::max(before, (c.translation() - p.translation()).norm());
+      continue;
+    }
+    const Eigen::Isometry3d expected = r.shift * p;
+    after = std::max(after, (c.translation() - expected.translation()).norm());
+    after_rot = std::max(after_rot, Eigen::AngleAxisd(c.linear() * expected.linear().transpose()).angle());
+  }
+  std::printf("largest difference to the plain run moved by the shift: %.2g m, %.2g rad (before: %.2g m)\n", after,
+              after_rot, before);
+  EXPECT_EQ(before, 0.0);
+  EXPECT_LT(after, 0.005);
+  EXPECT_LT(after_rot, 1e-3);
 }

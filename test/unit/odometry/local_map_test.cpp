@@ -131,3 +131,41 @@ TEST(LocalMap, KeyframesLeftBehindGoToDiskAndARevisitBringsThemBack) {
   EXPECT_GE(some.reloaded(), 10u) << "the revisit at keyframe 40 brings the first ones back";
   EXPECT_LT(some.on_disk(), most_on_disk);
 }
+
+// A correction from the server moves the trail of newest keyframes: the rebuilt map is the one
+// made from the moved poses, point for point, and the trail stops where a revisit's keyframes begin.
+TEST(LocalMap, MovedKeyframesRebuildTheMapOfTheMovedPoses) {
+  odometry::LocalMapConfig config;
+  config.recent_keyframes = 3;
+  config.radius = 2.0;  // keyframe 0 is near the newest ones: a revisit
+  registration::Gicp gicp;
+  const geometry::PointCloud cloud = room();
+  std::vector<Eigen::Isometry3d> poses;
+  for (int k = 0; k < 8; ++k) poses.push_back(pose(0.1 * k, {k < 5 ? 3.0 * k : 3.0 * (8 - k) - 1.5, 0.0, 0.0}));
+  odometry::LocalMap map(config);
+  for (std::uint64_t k = 0; k < 8; ++k) map.add_keyframe(k, cloud, poses[k], gicp);
+  map.rebuild(7);
+  EXPECT_EQ(map.trail_start(), 5u) << "keyframes 5 to 7, then a revisit of keyframe 0";
+  ASSERT_TRUE(map.pose(6));
+  EXPECT_TRUE(map.pose(6)->isApprox(poses[6]));
+  EXPECT_FALSE(map.pose(99));
+
+  Eigen::Isometry3d shift = Eigen::Isometry3d::Identity();
+  shift.linear() = Eigen::AngleAxisd(0.02, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  shift.translation() = Eigen::Vector3d(0.3, -0.2, 0.05);
+  EXPECT_EQ(map.move_keyframes(map.trail_start(), shift), 3u);
+  map.rebuild(7);
+
+  // The same keyframes added at the moved poses (covariances come from the map each joined, so
+  // they are added in the same order, each where the moved map has it).
+  odometry::LocalMap expected(config);
+  for (std::uint64_t k = 0; k < 8; ++k) expected.add_keyframe(k, cloud, k >= 5 ? shift * poses[k] : poses[k], gicp);
+  expected.rebuild(7);
+  const auto& a = map.target().cloud();
+  const auto& b = expected.target().cloud();
+  ASSERT_EQ(a.points.size(), b.points.size());
+  double largest = 0.0;
+  for (std::size_t i = 0; i < a.points.size(); ++i) largest = std::max(largest, double((a.points[i] - b.points[i]).norm()));
+  EXPECT_LT(largest, 1e-4);
+  EXPECT_EQ(map.target_keyframes(), expected.target_keyframes());
+}

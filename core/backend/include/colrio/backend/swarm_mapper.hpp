@@ -54,7 +54,17 @@ struct TrajectoryEstimate {
   std::vector<std::uint32_t> indices;
   std::vector<double> stamps;
   std::vector<Eigen::Isometry3d> world_T_body;
+  /// The robot's odometry frame in this one: the rigid transform that best maps the odometry
+  /// poses the robot sent onto world_T_body over the whole session (fit_frame), so that the
+  /// server's estimate of a keyframe can go back to the robot in its own frame with the drift the
+  /// server sees taken out, and no single keyframe's error sets that frame.
+  Eigen::Isometry3d world_T_odom = Eigen::Isometry3d::Identity();
 };
+
+/// The rigid transform X minimising sum_i |X a_i - b_i|^2 over rotations (chordal: the nearest
+/// rotation to sum_i R(b_i) R(a_i)^T) and then positions (the mean of p(b_i) - R p(a_i)): a frame
+/// fitted to paired poses. Both lists must have the same, non-zero size (std::invalid_argument).
+Eigen::Isometry3d fit_frame(const std::vector<Eigen::Isometry3d>& a, const std::vector<Eigen::Isometry3d>& b);
 
 class SwarmMapper {
  public:

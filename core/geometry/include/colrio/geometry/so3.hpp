@@ -28,6 +28,9 @@ inline Eigen::Vector3d so3_log(const Eigen::Matrix3d& R) { return so3_log(Eigen:
 
 /// Right Jacobian of SO(3) and its inverse.
 Eigen::Matrix3d so3_right_jacobian(const Eigen::Vector3d& phi);
+/// The rotation nearest to M in the Frobenius norm (through its SVD, with the sign that keeps
+/// the determinant +1): the chordal mean of rotations when M is their sum.
+Eigen::Matrix3d nearest_rotation(const Eigen::Matrix3d& M);
 Eigen::Matrix3d so3_right_jacobian_inverse(const Eigen::Vector3d& phi);
 
 /// SE(3) exponential: the translation part uses the left Jacobian, so se3_log(se3_exp(xi)) == xi.

@@ -23,6 +23,8 @@ struct GraphFactor {
   int dimension = 0;
   Loss loss;
   std::function<Eigen::VectorXd(const StateRefs&, Jacobians*)> evaluate;
+  /// This factor for the states seen from a moved frame (the factor type's moved()).
+  std::function<GraphFactor(const Eigen::Isometry3d&)> moved;
 };
 
 class FactorGraph {
@@ -41,15 +43,14 @@ class FactorGraph {
   void add(const std::string& type, std::vector<Key> keys, Factor factor, Loss loss = {}) {
     check_keys(keys);
     check_loss(loss);
-    auto shared = std::make_shared<const Factor>(std::move(factor));
-    GraphFactor f;
-    f.type = type;
-    f.keys = std::move(keys);
-    f.dimension = shared->dimension();
-    f.loss = loss;
-    f.evaluate = [shared](const StateRefs& x, Jacobians* J) { return shared->evaluate(x, J); };
-    factors_.push_back(std::move(f));
+    factors_.push_back(make(type, std::move(keys), std::move(factor), loss));
   }
+
+  /// Every state and factor seen from a frame moved by `shift` (new_T_old): a rotation about
+  /// gravity (the z axis) and a translation, the freedom the IMU leaves to the odometry frame, so
+  /// every residual is the same after the move. Throws std::invalid_argument for another rotation
+  /// or a non-finite shift.
+  void move_frame(const Eigen::Isometry3d& shift);
 
   const std::vector<GraphFactor>& factors() const { return factors_; }
   /// Removes a state and every factor touching it (marginalisation adds its prior back).
@@ -60,6 +61,20 @@ class FactorGraph {
   double cost() const;
 
  private:
+  template <class Factor>
+  static GraphFactor make(const std::string& type, std::vector<Key> keys, Factor factor, Loss loss) {
+    auto shared = std::make_shared<const Factor>(std::move(factor));
+    GraphFactor f;
+    f.type = type;
+    f.keys = std::move(keys);
+    f.dimension = shared->dimension();
+    f.loss = loss;
+    f.evaluate = [shared](const StateRefs& x, Jacobians* J) { return shared->evaluate(x, J); };
+    f.moved = [type, keys = f.keys, loss, shared](const Eigen::Isometry3d& shift) {
+      return make(type, keys, shared->moved(shift), loss);
+    };
+    return f;
+  }
   void check_keys(const std::vector<Key>& keys) const;
   static void check_loss(const Loss& loss);
   std::map<Key, imu::ImuState> states_;

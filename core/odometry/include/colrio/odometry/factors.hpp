@@ -17,6 +17,10 @@
 // (a direction with zero eigenvalue gets zero weight), or a covariance with huge variances in the
 // poorly constrained directions with from_covariance(C) (variances above 1e12 get zero weight).
 // Either way the IMU factors carry those directions.
+//
+// moved(shift): the same factor for states seen from a frame moved by `shift` (new_T_old, a
+// rotation about gravity and a translation; FactorGraph::move_frame), so that a server's
+// correction can move the smoother's window without changing any residual.
 #include <vector>
 
 #include <Eigen/Core>
@@ -47,6 +51,9 @@ struct ImuFactor {
                      const Eigen::Matrix3d& extra_accel_bias_covariance = Eigen::Matrix3d::Zero());
   int dimension() const { return kDim; }
   Eigen::VectorXd evaluate(const StateRefs& x, Jacobians* jacobians) const;
+  /// Unchanged: its residuals see R_i^T (p_j - p_i), R_i^T R_j and gravity, all invariant to a
+  /// rotation about gravity and a translation.
+  ImuFactor moved(const Eigen::Isometry3d&) const { return *this; }
 };
 
 /// A rigid-transform measurement with its square-root information (6x6, rotation first).
@@ -78,6 +85,8 @@ struct PoseFactor {
   PoseMeasurement measurement;  ///< world_T_body
   int dimension() const { return kDim; }
   Eigen::VectorXd evaluate(const StateRefs& x, Jacobians* jacobians) const;
+  /// The measured pose moves; its residual lives in the measured frame, so the information stays.
+  PoseFactor moved(const Eigen::Isometry3d& shift) const { return {{shift * measurement.pose, measurement.sqrt_information}}; }
 };
 
 /// Relative pose between keyframes i and j: measurement = i_T_j (body frames).
@@ -86,6 +95,7 @@ struct RelativePoseFactor {
   PoseMeasurement measurement;
   int dimension() const { return kDim; }
   Eigen::VectorXd evaluate(const StateRefs& x, Jacobians* jacobians) const;
+  RelativePoseFactor moved(const Eigen::Isometry3d&) const { return *this; }  ///< relative: unchanged
 };
 
 /// Gaussian prior on a whole state: r = L (x (-) mean).
@@ -95,6 +105,7 @@ struct StatePrior {
   Matrix15d sqrt_information = Matrix15d::Identity();
   int dimension() const { return kDim; }
   Eigen::VectorXd evaluate(const StateRefs& x, Jacobians* jacobians) const;
+  StatePrior moved(const Eigen::Isometry3d& shift) const;
 };
 
 /// What marginalisation leaves of the factors of removed states: a Gaussian on the remaining
@@ -110,6 +121,8 @@ struct MarginalPrior {
   Eigen::VectorXd r0;
   int dimension() const { return static_cast<int>(r0.size()); }
   Eigen::VectorXd evaluate(const StateRefs& x, Jacobians* jacobians) const;
+  /// The same Gaussian: linearisation points moved, J read through moved_tangent's inverse.
+  MarginalPrior moved(const Eigen::Isometry3d& shift) const;
 };
 
 }  // namespace colrio::odometry

@@ -39,6 +39,9 @@ class FixedLagSmoother {
   /// already left the window: its information lives on only in the marginal prior.
   bool add_server_prior(Key key, const PoseMeasurement& measurement, Loss loss = {});
 
+  /// The window seen from a frame moved by `shift` (FactorGraph::move_frame).
+  void move_frame(const Eigen::Isometry3d& shift) { graph_.move_frame(shift); }
+
   /// Solves the window, then marginalises down to `window` keyframes.
   SolveSummary update();
 

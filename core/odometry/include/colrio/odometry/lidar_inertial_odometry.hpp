@@ -130,6 +130,23 @@ struct OdometryCounters {
   std::size_t points_non_finite = 0, keyframes = 0;
 };
 
+/// The server's estimate of one of this odometry's keyframes in the odometry frame, refined by what
+/// the odometry cannot see: intra-robot loops, ranges and other robots.
+struct KeyframeCorrection {
+  std::uint64_t keyframe_id = 0;
+  Eigen::Isometry3d odom_T_body = Eigen::Isometry3d::Identity();
+};
+
+/// What apply_correction did.
+struct CorrectionResult {
+  bool applied = false;
+  std::string refused;  ///< why not, when not applied
+  /// new_T_old of the odometry frame from the named keyframe on: a rotation about gravity and a
+  /// translation.
+  Eigen::Isometry3d shift = Eigen::Isometry3d::Identity();
+  std::size_t map_keyframes_moved = 0;
+};
+
 class LidarInertialOdometry {
  public:
   /// Throws std::invalid_argument on an unusable configuration (naming the setting).
@@ -143,6 +160,22 @@ class LidarInertialOdometry {
   void add_imu(const io::ImuSample& sample, std::vector<OdometryFrame>& out);
   /// Queues a sweep until the IMU covers it. Empty or out-of-order sweeps are counted and skipped.
   void add_lidar(const io::LidarFrame& frame, std::vector<OdometryFrame>& out);
+
+  /// Feeds the server's refined estimate back into the odometry. The odometry's estimate of the
+  /// named keyframe, and everything after it (the smoother's window with its marginal prior, the
+  /// newest state, the map's keyframes from there and the trail that leads to them), move by the
+  /// shift that puts that keyframe where the server has it; the map is rebuilt at the moved poses.
+  /// The
+  /// shift is a rotation about gravity and a translation only: the IMU observes roll and pitch
+  /// itself, the drift it leaves is in position and heading, and only such a shift keeps every
+  /// IMU factor as it was. The estimate since the named keyframe is thereby carried forward
+  /// through the odometry since (the correction is seconds old when it arrives). The trail is the
+  /// map's unbroken run of newest keyframes (LocalMap::trail_start): the server's correction of
+  /// the path just driven is close to that of its end, and leaving it behind would tear the map
+  /// in two. Older keyframes keep their poses: a revisit's keyframes hold the corrections they got
+  /// while they were new. Refused (and nothing changes) for a non-finite pose or a keyframe not
+  /// made or not kept.
+  CorrectionResult apply_correction(const KeyframeCorrection& correction);
 
   /// The newest sweep's state carried forward by the IMU to time t, bias-corrected with its
   /// estimate: the pose and velocity between LiDAR frames, at the IMU's rate. nullopt before the

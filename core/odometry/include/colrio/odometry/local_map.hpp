@@ -14,6 +14,7 @@
 #include <cstdio>
 #include <map>
 #include <memory>
+#include <optional>
 #include <unordered_set>
 
 #include <Eigen/Geometry>
@@ -59,6 +60,11 @@ class LocalMap {
                     registration::Gicp& gicp);
   /// New pose estimate of a stored keyframe; unknown ids are ignored (false).
   bool update_pose(std::uint64_t id, const Eigen::Isometry3d& world_T_lidar);
+  /// world_T_lidar of a stored keyframe; nullopt for an unknown id.
+  std::optional<Eigen::Isometry3d> pose(std::uint64_t id) const;
+  /// Moves the keyframes from `first` on: world_T_lidar becomes shift * world_T_lidar (a
+  /// correction of the odometry's frame from there). Returns how many moved; rebuild() follows.
+  std::size_t move_keyframes(std::uint64_t first, const Eigen::Isometry3d& shift);
 
   /// Merges the selected keyframes around keyframe `newest` into the target.
   void rebuild(std::uint64_t newest);
@@ -69,6 +75,9 @@ class LocalMap {
   std::size_t keyframes() const { return keyframes_.size(); }
   /// Keyframes merged by the last rebuild.
   std::size_t merged() const { return merged_; }
+  /// The oldest keyframe of the trail the last rebuild merged: the unbroken run of ids that ends at
+  /// its newest keyframe (a revisit's older keyframes are not part of it).
+  std::uint64_t trail_start() const { return trail_start_; }
   /// Keyframes whose points are on disk now, and how many times one was read back.
   std::size_t on_disk() const { return on_disk_; }
   std::size_t reloaded() const { return reloaded_; }
@@ -101,6 +110,7 @@ class LocalMap {
   std::vector<std::uint64_t> target_keyframes_;
   std::vector<float> scratch_;
   std::size_t merged_ = 0;
+  std::uint64_t trail_start_ = 0;
   std::unique_ptr<std::FILE, int (*)(std::FILE*)> disk_{nullptr, &std::fclose};
   bool disk_failed_ = false;
   std::uint64_t rebuilds_ = 0;
