@@ -8,7 +8,7 @@
 # Usage: deploy/bench.sh SCENARIO [--no-uwb] [--no-loops] [--robots N] [--duration S]
 #                        [--profile udp|shm_udp] [--link SPEC] [--rate-factor F] [--ablation]
 #                        [--profiles XML] [--keyframe-rate KBPS] [--uplink KBPS] [--cloud-step M] [--netns PREFIX]
-#                        [--security] [--no-feedback] [--data DIR] [--out DIR]
+#                        [--security] [--feedback] [--data DIR] [--out DIR]
 #   SCENARIO      name under deploy/scenarios (ugv3_campus, uav10_rings, tunnel3, archway3) or a YAML path
 #   --robots N    only the first N robots of the scenario
 #   --duration S  only the first S seconds of data (the dataset is simulated for that long if missing)
@@ -18,7 +18,7 @@
 #   --uplink KBPS the robots' radio rate: keyframe clouds are coarsened to fit it (robot_node --uplink-kBps)
 #   --netns P     run the server in network namespace Psrv and robot i in Pr<i> (deploy/netns/run.sh)
 #   --security    DDS-Security on every process, with certificates made once in DATA/security (docs/SECURITY.md)
-#   --no-feedback the robots' odometry runs on its own (robot_node --no-feedback)
+#   --feedback    the server's corrections go back into the robots' odometry (robot_node --feedback)
 #   --data DIR    where datasets live (default: $COLRIO_DATA or <repo>/out/data)
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -27,7 +27,7 @@ usage() { sed -n '2,22p' "$0" | sed 's/^# \{0,1\}//'; }
 [ $# -ge 1 ] || { usage >&2; exit 2; }
 case "$1" in -h|--help) usage; exit 0 ;; esac
 SCENARIO="$1"; shift
-LOOPS=1 UWB=1 ROBOTS=0 DURATION=0 PROFILE=udp LINK="" RATE=0 ABLATION=0 PROFILES="" KF_RATE="" UPLINK="" STEP="" NETNS="" SECURITY=0 FEEDBACK=1
+LOOPS=1 UWB=1 ROBOTS=0 DURATION=0 PROFILE=udp LINK="" RATE=0 ABLATION=0 PROFILES="" KF_RATE="" UPLINK="" STEP="" NETNS="" SECURITY=0 FEEDBACK=0
 DATA="${COLRIO_DATA:-$ROOT/out/data}" OUT=""
 while [ $# -gt 0 ]; do
   case "$1" in
@@ -45,7 +45,7 @@ while [ $# -gt 0 ]; do
     --uplink) UPLINK="$2"; shift 2 ;;
     --netns) NETNS="$2"; shift 2 ;;
     --security) SECURITY=1; shift ;;
-    --no-feedback) FEEDBACK=0; shift ;;
+    --feedback) FEEDBACK=1; shift ;;
     --data) DATA="$2"; shift 2 ;;
     --out) OUT="$2"; shift 2 ;;
     -h|--help) usage; exit 0 ;;
@@ -111,7 +111,7 @@ run_mission() {
     [ -n "$KF_RATE" ] && robot_args+=(--keyframe-rate-kBps "$KF_RATE")
     [ -n "$STEP" ] && robot_args+=(--cloud-step "$STEP")
     [ -n "$UPLINK" ] && robot_args+=(--uplink-kBps "$UPLINK")
-    [ "$FEEDBACK" = 0 ] && robot_args+=(--no-feedback)
+    [ "$FEEDBACK" = 1 ] && robot_args+=(--feedback)
     [ -n "$NETNS" ] && in_robot=(ip netns exec "${NETNS}r$r")
     "${in_robot[@]}" "$BUILD/robot_node/robot_node" "${robot_args[@]}" 2> "$dir/robot$r.log" &
     pids+=($!)

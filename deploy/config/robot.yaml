@@ -26,4 +26,4 @@ status_period_s: 1.0
 #                                   #   under systemd: /var/lib/colrio/robot-<i> (docs/DEPLOY.md); unset, no files at all
 jump_threshold_m: 0.1               # a correction moving the live world pose by more than this counts as a jump
 world_pose_imu_rate_hz: 200         # the world pose between LiDAR frames, carried by the IMU; 0: frames only
-feedback: true                      # the server's estimates go back into the odometry; false: it runs on its own
+feedback: false                     # true: the server's estimates go back into the odometry (docs/ARCHITECTURE.md)

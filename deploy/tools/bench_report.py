@@ -436,7 +436,7 @@ def write_mission_report(args, tmp):
             "keyframes_received": server_robot.get("keyframes", 0),
             "ranges_sent": done["ranges_sent"],
             "registrations_failed": done["registrations_failed"],
-            # The server's estimates given back to the odometry (robot_node --no-feedback: none).
+            # The server's estimates given back to the odometry (robot_node --feedback).
             "feedback": done.get("feedback"),
             "feedback_applied": done.get("feedback_applied"),
             "feedback_refused": done.get("feedback_refused"),
@@ -529,8 +529,8 @@ def write_mission_report(args, tmp):
           f"the front end alone (each robot's odometry so aligned): {report['odometry_pooled_ate_rmse_m']:.3f} m", "",
           f"loops accepted {report['loops_accepted']}, rejected {report['loops_rejected']}; "
           f"ranges accepted {report['ranges_accepted']}, rejected {report['ranges_rejected']}", "",
-          "odometry ATE: the robot's odometry.tum, with the server's estimates fed back into it unless "
-          "robot_node --no-feedback (feedback column: corrections taken / refused, largest shift)", "",
+          "odometry ATE: the robot's odometry.tum, with the server's estimates fed back into it with "
+          "robot_node --feedback (feedback column: corrections taken / refused, largest shift)", "",
           "| robot | ATE (joint) m | ATE (own alignment) m | odometry ATE m | feedback | frame ms (median, wall) | frame CPU ms (median) | uplink kB/s of data | downlink kB/s of data | keyframes sent / received |",
           "|---|---|---|---|---|---|---|---|---|---|"]
     for x in robots:

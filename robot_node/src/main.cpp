@@ -29,7 +29,7 @@ int main(int argc, char** argv) {
   double world_pose_rate = -1.0;
   std::string dataset_dir, bag_path, setup_path, robot_name, security_dir;
   std::vector<std::string> peers;
-  bool no_intensity = false, no_feedback = false;
+  bool no_intensity = false, feedback = false;
   app.add_option("-c,--config", config_path, "YAML configuration file (see deploy/config/robot.yaml)")
       ->check(CLI::ExistingFile);
   app.add_option("-r,--robot-id", robot_id, "this robot's id, 0..65534 (overrides robot_id; default 0)")
@@ -86,8 +86,8 @@ int main(int argc, char** argv) {
   app.add_option("--world-pose-rate", world_pose_rate, "dataset and bag: the world pose between LiDAR frames, "
                  "carried forward by the IMU, at most this many times a second; 0 = at LiDAR frames only "
                  "(default 200)")->check(CLI::Range(0.0, 10000.0));
-  app.add_flag("--no-feedback", no_feedback, "dataset, bag and live input: the odometry runs on its own; the "
-               "server's corrections only place the world pose (default: they go back into the odometry)");
+  app.add_flag("--feedback", feedback, "dataset, bag and live input: the server's corrections go back into the "
+               "odometry (default: it runs on its own, and they only place the world pose)");
   app.add_option("-o,--out", out_dir, "directory for corrections.csv, world.tum (the live world-frame poses once aligned) and, "
                  "with a dataset, odometry.csv, odometry.tum and done.json (default: none)");
   app.add_option("--log-level", log_level, "trace | debug | info | warn | error")
@@ -145,7 +145,7 @@ int main(int argc, char** argv) {
     if (keyframe_rate_kBps >= 0.0) config.dds.keyframe_rate_kBps = keyframe_rate_kBps;
     if (uplink_kBps >= 0.0) config.uplink_kBps = uplink_kBps;
     if (world_pose_rate >= 0.0) config.world_pose_imu_rate_hz = world_pose_rate;
-    if (no_feedback) config.feedback = false;
+    if (feedback) config.feedback = true;
     if (!out_dir.empty()) config.out_dir = out_dir;
     colrio::robot::check_robot_config(config);
     spdlog::set_pattern("[%H:%M:%S.%e] [robot " + std::to_string(config.robot_id) + "] [%l] %v");

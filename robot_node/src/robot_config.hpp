@@ -67,9 +67,12 @@ struct RobotConfig {
   /// not the LiDAR's 10 Hz. 0: at LiDAR frames only.
   double world_pose_imu_rate_hz = 200.0;
   /// The server's estimates go back into the odometry (LidarInertialOdometry::apply_correction),
-  /// so that its loops and ranges take out the robot's own drift as it drives. false: the
-  /// odometry runs on its own, and corrections only place the world pose.
-  bool feedback = true;
+  /// so that its loops and ranges take out the robot's own drift as it drives. Off by default: it
+  /// took the drift out of the robot that drifted most on the whole campus mission (odometry ATE
+  /// 0.056 -> 0.026 m), but made the odometry 10 % worse on every uav10 drone and the tunnel's
+  /// swarm ATE 0.077 -> 0.108 m (docs/BENCHMARKS.md). false: the odometry runs on its own, and
+  /// corrections only place the world pose.
+  bool feedback = false;
 };
 
 /// Reads a robot YAML file (see deploy/config/robot.yaml); throws qos::ConfigError.

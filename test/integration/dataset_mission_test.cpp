@@ -53,7 +53,7 @@ TEST(DatasetMission, RobotsPublishKeyframesThatTrackTheTruth) {
   const std::string dir = colrio::test::make_temp_dir("colrio_ds_");
   const std::string dataset = simulate_campus(dir);
   ASSERT_FALSE(dataset.empty()) << read_file(dir + "/sim.log");
-  Swarm swarm(dir, dataset);
+  Swarm swarm(dir, dataset, {}, {"--feedback"});
 
   // Each robot writes done.json when its streams are consumed.
   const long sent = wait_for_robots(dir);
@@ -190,5 +190,54 @@ TEST(BagSource, BadBagsAndSetupsEndWithAClearError) {
     ASSERT_TRUE(robot.wait(std::chrono::seconds(20), &code)) << "robot_node hung on " << expected;
     EXPECT_EQ(code, 1) << read_file(log);
     EXPECT_NE(read_file(log).find(expected), std::string::npos) << read_file(log);
+  }
+}
+
+// Killed once every robot is in the world frame and restarted on its journal, the server keeps
+// the world: every robot's live world pose goes on in the frame it was in (no new world entry, no
+// step above 0.2 m), the robots that joined the root's world through loops and ranges included,
+// and the odometry still tracks the truth. On this data every robot is in the one world from 116 s
+// on (docs/BENCHMARKS.md), so the server is killed once each has published a world pose after
+// 120 s, with 30 s of data still to come, replayed as fast as the server takes the keyframes.
+TEST(DatasetMission, AServerRestartKeepsEveryAlignedRobotInItsWorld) {
+  const std::string dir = colrio::test::make_temp_dir("colrio_restart_ds_");
+  const std::string dataset = colrio::test::simulate_campus(dir, 150.0);
+  ASSERT_FALSE(dataset.empty()) << read_file(dir + "/sim.log");
+  Swarm swarm(dir, dataset);
+  const auto world = [&](int r) { return colrio::test::read_tum_positions(dir + "/robot" + std::to_string(r) + "/world.tum"); };
+  const auto in_world_at = [&](int r, double t) { const auto w = world(r); return !w.empty() && w.back().t >= t; };
+  ASSERT_TRUE(wait_until([&] { return in_world_at(0, 120.0) && in_world_at(1, 120.0) && in_world_at(2, 120.0); }, 240s))
+      << "not every robot was in the world after 120 s of data\n" << read_file(dir + "/server.log");
+  std::vector<double> killed_at;
+  for (int r = 0; r < kRobots; ++r) killed_at.push_back(world(r).back().t);
+  const long before = journal_lines(dir);
+  ASSERT_TRUE(swarm.restart_server(dir + "/server2.log"));
+  const long sent = wait_for_robots(dir);
+  ASSERT_GE(sent, 0) << read_file(dir + "/robot0.log");
+  EXPECT_LT(before, sent) << "the kill came after the last keyframe: nothing was tested";
+  ASSERT_TRUE(wait_until([&] { return journal_lines(dir) >= sent; }, 60s)) << read_file(dir + "/server2.log");
+  ASSERT_EQ(swarm.stop(dir), "");
+  EXPECT_NE(read_file(dir + "/server2.log").find("resuming the back-end journal"), std::string::npos)
+      << read_file(dir + "/server2.log");
+  for (int r = 0; r < kRobots; ++r) {
+    const std::string robot = dir + "/robot" + std::to_string(r);
+    const auto done = nlohmann::json::parse(read_file(robot + "/done.json"));
+    for (const auto& entry : done["world_entries"])
+      EXPECT_LE(entry.get<double>(), killed_at[r]) << "robot " << r << " entered a world after the restart: " << done.dump();
+    const auto live = world(r);
+    double largest = 0.0, after = 0.0;
+    for (std::size_t i = 1; i < live.size(); ++i) {
+      if (live[i].t <= killed_at[r]) continue;
+      after = live[i].t;
+      largest = std::max(largest, std::hypot(live[i].x - live[i - 1].x, live[i].y - live[i - 1].y, live[i].z - live[i - 1].z));
+    }
+    std::printf("robot %d: world poses up to %.1f s after the kill at %.1f s, largest step %.3f m\n", r, after,
+                killed_at[r], largest);
+    EXPECT_GT(after, killed_at[r] + 10.0) << "robot " << r << ": too few world poses after the restart";
+    EXPECT_LT(largest, 0.2) << "robot " << r;
+    const std::string gt = dataset + "/ground_truth/robot_" + std::to_string(r) + ".tum";
+    const std::string odo = run_eval(gt, robot + "/odometry.tum", dir + "/odometry_" + std::to_string(r) + ".json");
+    ASSERT_FALSE(odo.empty()) << "colrio_eval failed on robot " << r;
+    EXPECT_LT(nlohmann::json::parse(odo)["rmse"].get<double>(), 0.15) << "robot " << r << " odometry";
   }
 }

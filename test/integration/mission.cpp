@@ -76,6 +76,8 @@ Swarm::Swarm(const std::string& dir, const std::string& dataset, int robot_count
   std::vector<std::string> args{CENTRAL_SERVER, "--domain", domain, "--out", dir + "/server", "--dataset", dataset};
   args.insert(args.end(), server_extra.begin(), server_extra.end());
   server = std::make_unique<Process>(args, dir + "/server.log");
+  server_args_ = args;
+  server_log_ = dir + "/server.log";
   for (int r = 0; r < robot_count; ++r) {
     const std::string name = "/robot" + std::to_string(r);
     args = {ROBOT_NODE, "--robot-id", std::to_string(r), "--domain", domain, "--dataset", dataset, "--out", dir + name};
@@ -84,10 +86,18 @@ Swarm::Swarm(const std::string& dir, const std::string& dataset, int robot_count
   }
 }
 
+bool Swarm::restart_server(const std::string& log_path) {
+  server->signal(SIGKILL);
+  if (!server->wait(10s)) return false;
+  server = std::make_unique<Process>(server_args_, log_path);
+  server_log_ = log_path;
+  return true;
+}
+
 std::string Swarm::stop(const std::string& dir) {
   server->signal(SIGTERM);
   int code = -1;
-  if (!server->wait(60s, &code) || code != 0) return "the server did not stop cleanly:\n" + read_file(dir + "/server.log");
+  if (!server->wait(60s, &code) || code != 0) return "the server did not stop cleanly:\n" + read_file(server_log_);
   for (auto& r : robots) r->signal(SIGTERM);
   for (std::size_t r = 0; r < robots.size(); ++r) {
     const std::string log = dir + "/robot" + std::to_string(r) + ".log";

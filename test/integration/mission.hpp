@@ -48,6 +48,13 @@ struct Swarm {
   /// SIGTERM to the server, then to the robots; empty when each exited with 0, else what failed
   /// with its log.
   std::string stop(const std::string& dir);
+  /// SIGKILL to the server, and the same server started again, logging to `log_path`; false when
+  /// the killed one did not end.
+  bool restart_server(const std::string& log_path);
+
+ private:
+  std::vector<std::string> server_args_;
+  std::string server_log_;
 };
 
 }  // namespace colrio::test
