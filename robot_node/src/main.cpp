@@ -89,7 +89,8 @@ int main(int argc, char** argv) {
   app.add_flag("--feedback", feedback, "dataset, bag and live input: the server's corrections go back into the "
                "odometry (default: it runs on its own, and they only place the world pose)");
   app.add_option("-o,--out", out_dir, "directory for corrections.csv, world.tum (the live world-frame poses once aligned) and, "
-                 "with a dataset, odometry.csv, odometry.tum and done.json (default: none)");
+                 "with a dataset, odometry.csv, odometry.tum, done.json and, with --feedback, feedback.csv "
+                 "(default: none)");
   app.add_option("--log-level", log_level, "trace | debug | info | warn | error")
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error"}));
   CLI11_PARSE(app, argc, argv);

@@ -588,8 +588,10 @@ void RobotNode::publish_recorded(EventStream& events, double t_first, double t_l
   io::Trajectory trajectory;
   if (!config_.out_dir.empty()) {
     odometry_csv.open(config_.out_dir + "/odometry.csv");
-    feedback_csv_.open(config_.out_dir + "/feedback.csv");
-    feedback_csv_ << "t,version,keyframe_index,applied,shift_m,shift_rad,map_keyframes_moved,refused\n";
+    if (config_.feedback) {
+      feedback_csv_.open(config_.out_dir + "/feedback.csv");
+      feedback_csv_ << "t,version,keyframe_index,applied,shift_m,shift_rad,map_keyframes_moved,refused\n";
+    }
     odometry_csv << "t,process_ms,cpu_ms,keyframe,keyframe_id,registered,degenerate_directions,scan_points,"
                     "map_points,inlier_ratio,warning\n";
   }
