@@ -23,8 +23,9 @@ add_dependencies(colrio_integration_tests central_server robot_node bad_publishe
   colrio_bag_cli
   colrio_bench)
 colrio_warnings(colrio_integration_tests)
+# A guard against hangs, above the longest test (a server restart on 150 s of campus, about 180 s).
 gtest_discover_tests(colrio_integration_tests DISCOVERY_TIMEOUT 60
-  PROPERTIES LABELS integration TIMEOUT 180)
+  PROPERTIES LABELS integration TIMEOUT 300)
 
 # deploy/netns/run.sh and the QoS variant tool, end to end (skipped without root or namespaces).
 add_test(NAME NetnsMission.TwoRobotsBehindTbfDeliverEveryKeyframe

@@ -8,6 +8,7 @@
 #include <csignal>
 #include <cstdio>
 #include <cstdlib>
+#include <filesystem>
 #include <fstream>
 #include <memory>
 #include <string>
@@ -240,4 +241,6 @@ TEST(DatasetMission, AServerRestartKeepsEveryAlignedRobotInItsWorld) {
     ASSERT_FALSE(odo.empty()) << "colrio_eval failed on robot " << r;
     EXPECT_LT(nlohmann::json::parse(odo)["rmse"].get<double>(), 0.15) << "robot " << r << " odometry";
   }
+  // The dataset and the run take a gigabyte: kept only when something failed, to look at.
+  if (!::testing::Test::HasFailure()) std::filesystem::remove_all(dir);
 }
