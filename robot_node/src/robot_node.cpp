@@ -638,8 +638,10 @@ void RobotNode::publish_recorded(EventStream& events, double t_first, double t_l
       }
       const Eigen::Matrix3d R = sent_T_odom_.linear();
       pose_covariance_ = f.pose_covariance;
-      if (pose_covariance_) pose_covariance_->bottomRows<3>() = R * pose_covariance_->bottomRows<3>();
-      if (pose_covariance_) pose_covariance_->rightCols<3>() = pose_covariance_->rightCols<3>() * R.transpose();
+      if (pose_covariance_) {  // the position block into the sent frame; the rotation is the body's
+        pose_covariance_->bottomRows<3>() = R * pose_covariance_->bottomRows<3>();
+        pose_covariance_->rightCols<3>() = pose_covariance_->rightCols<3>() * R.transpose();
+      }
       velocity_covariance_ = f.velocity_covariance;
       if (velocity_covariance_) velocity_covariance_ = R * *velocity_covariance_ * R.transpose();
       publish_world_pose(f.t, sent, R * f.velocity);

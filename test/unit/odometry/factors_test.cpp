@@ -58,6 +58,21 @@ std::vector<imu::ImuState> perturbed(const std::vector<imu::ImuState>& truth, st
   return out;
 }
 
+// A marginal prior of `rows` random rows on two states, linearised at a and b.
+odometry::MarginalPrior random_marginal_prior(const imu::ImuState& a, const imu::ImuState& b, int rows,
+                                              std::uint64_t seed) {
+  odometry::MarginalPrior prior;
+  prior.linearisation = {a, b};
+  sim::Rng rng(seed);
+  prior.J.resize(rows, 30);
+  prior.r0.resize(rows);
+  for (int i = 0; i < rows; ++i) {
+    prior.r0[i] = rng.normal();
+    for (int j = 0; j < 30; ++j) prior.J(i, j) = rng.normal();
+  }
+  return prior;
+}
+
 }  // namespace
 
 TEST(Factors, ImuFactorJacobiansMatchNumerical) {
@@ -77,15 +92,7 @@ TEST(Factors, PoseFactorJacobiansMatchNumerical) {
 
 TEST(Factors, MarginalPriorJacobiansMatchNumerical) {
   const test::SyntheticWindow w = test::make_synthetic_window();
-  odometry::MarginalPrior prior;
-  prior.linearisation = {w.truth[1], w.truth[2]};
-  sim::Rng rng(9);
-  prior.J.resize(20, 30);
-  prior.r0.resize(20);
-  for (int i = 0; i < 20; ++i) {
-    prior.r0[i] = rng.normal();
-    for (int j = 0; j < 30; ++j) prior.J(i, j) = rng.normal();
-  }
+  const odometry::MarginalPrior prior = random_marginal_prior(w.truth[1], w.truth[2], 20, 9);
   expect_jacobians_match(prior, perturbed({w.truth[1], w.truth[2]}, 5), "marginal prior");
   // At the linearisation point the residual is r0.
   const odometry::StateRefs at_lin = {&prior.linearisation[0], &prior.linearisation[1]};
@@ -194,16 +201,7 @@ TEST(Factors, AFrameMovedAboutGravityKeepsEveryResidual) {
   graph.add("imu", {1, 2}, odometry::ImuFactor(w.imu[1]));
   graph.add("pose", {1}, odometry::PoseFactor{w.absolute[1]});
   graph.add("relative_pose", {1, 2}, odometry::RelativePoseFactor{w.relative[1]});
-  odometry::MarginalPrior prior;
-  prior.linearisation = {w.truth[2], w.truth[3]};
-  sim::Rng rng(11);
-  prior.J.resize(12, 30);
-  prior.r0.resize(12);
-  for (int i = 0; i < 12; ++i) {
-    prior.r0[i] = rng.normal();
-    for (int j = 0; j < 30; ++j) prior.J(i, j) = rng.normal();
-  }
-  graph.add("marginal_prior", {1, 2}, prior);
+  graph.add("marginal_prior", {1, 2}, random_marginal_prior(w.truth[2], w.truth[3], 12, 11));
   std::vector<Eigen::VectorXd> before;
   for (const auto& f : graph.factors()) before.push_back(f.evaluate(graph.refs(f), nullptr));
 

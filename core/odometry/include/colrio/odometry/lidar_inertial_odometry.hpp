@@ -47,7 +47,7 @@ struct OdometryConfig {
   /// simulated runs, 0.01 -> 0.1: drones 0.034-0.109 -> 0.017-0.038 m, ground robots on a campus
   /// 0.030-0.075 -> 0.020-0.053 m. A robot along 90 m of plain tunnel, where only the ribs hold
   /// its axis, is worse, 0.074 -> 0.239 m: its scans gain 0.5 % in length. 0.15 and 0.25 measured
-  /// like 0.1 (docs/BENCHMARKS.md).
+  /// like 0.1 (docs/history.md).
   double registration_information_scale = 0.1;
   /// Directions the registration constrains worse than this sigma (m, or rad) are degenerate and
   /// left to the IMU: eigenvalues of the scaled information below 1 / sigma^2. Only truly blind
