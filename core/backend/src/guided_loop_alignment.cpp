@@ -85,13 +85,14 @@ MeasuredLoop implied_frame(const LoopMeasurement& loop, const Eigen::Isometry3d&
   return {loop, p, cov, along};
 }
 
-/// The settled keyframe horizontally nearest to `at`, and its distance (infinite if none).
+/// The settled keyframe with a cloud horizontally nearest to `at`, and its distance (infinite if none).
 std::pair<Key, double> nearest_settled(const Trajectory& joining, const Eigen::Vector3d& at, const AlignmentContext& c) {
   Key best = 0;
   double best_d = kInf;
   for (const auto& t : c.book) {
     if (t.get() == &joining || !t->settled()) continue;
     for (std::size_t k = 0; k < t->indices.size(); ++k) {
+      if (!t->has_cloud(k)) continue;
       const double d = (c.graph.pose(t->key_at(k)).translation() - at).head<2>().norm();
       if (d < best_d) {
         best_d = d;
@@ -102,7 +103,8 @@ std::pair<Key, double> nearest_settled(const Trajectory& joining, const Eigen::V
   return {best, best_d};
 }
 
-/// The loops verified at places evenly along the joining path, split by the seed's reach.
+/// The loops verified at places evenly along the joining path (those whose keyframe has no cloud
+/// skipped), split by the seed's reach.
 struct PlaceScan {
   std::vector<MeasuredLoop> within, beyond;
   std::size_t tried = 0, near = 0, verified = 0;
@@ -122,6 +124,7 @@ PlaceScan verify_places(const Trajectory& joining, const Eigen::Vector4d& p_seed
   for (std::size_t k = 0, i = 0; k < n && i < joining.indices.size(); ++k) {
     const double target = path * (static_cast<double>(k) + 0.5) / static_cast<double>(n);
     while (i + 1 < joining.indices.size() && joining.travelled[i] < target) ++i;
+    if (!joining.has_cloud(i)) continue;  // skipped, not moved to a keyframe the next place may verify too
     const Eigen::Isometry3d world_T_query = seed_T * joining.odom[i];
     const auto [best, best_d] = nearest_settled(joining, world_T_query.translation(), c);
     ++scan.tried;

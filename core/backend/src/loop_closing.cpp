@@ -64,21 +64,25 @@ std::optional<LoopMeasurement> LoopCloser::verify(Key query, Key candidate, cons
                                                   MapperCounters& counters) {
   const Trajectory& qt = book.of(query);
   const Trajectory& ct = book.of(candidate);
-  const std::size_t ci = ct.position_of(candidate);
+  const std::size_t qi = qt.position_of(query), ci = ct.position_of(candidate);
+  if (!qt.has_cloud(qi) || !ct.has_cloud(ci)) return std::nullopt;
 
-  // The candidate and its neighbours, placed with the current estimate in the candidate's frame.
+  // The candidate and its neighbours that have their clouds, placed with the current estimate in
+  // the candidate's frame.
   const Eigen::Isometry3d candidate_T_world = graph.pose(candidate).inverse();
   const std::size_t n = static_cast<std::size_t>(config_.submap_neighbours);
   const std::size_t first = ci >= n ? ci - n : 0, last = std::min(ct.indices.size() - 1, ci + n);
-  std::vector<geometry::PointCloud> clouds;  // the book keeps them coded
-  clouds.reserve(last - first + 1);
+  const geometry::PointCloud candidate_cloud = ct.cloud(ci);  // the book keeps them coded
+  std::vector<geometry::PointCloud> clouds;
+  clouds.reserve(last - first);  // no reallocation: the neighbours point into it
   std::vector<SubmapCloud> neighbours;
   for (std::size_t k = first; k <= last; ++k) {
+    if (k == ci || !ct.has_cloud(k)) continue;
     clouds.push_back(ct.cloud(k));
-    if (k != ci) neighbours.push_back({&clouds.back(), candidate_T_world * graph.pose(ct.key_at(k))});
+    neighbours.push_back({&clouds.back(), candidate_T_world * graph.pose(ct.key_at(k))});
   }
-  const LoopSubmap submap = verifier_.build_submap(clouds[ci - first], neighbours);
-  const LoopVerification v = verifier_.verify(qt.cloud(qt.position_of(query)), submap, initial, seeded);
+  const LoopSubmap submap = verifier_.build_submap(candidate_cloud, neighbours);
+  const LoopVerification v = verifier_.verify(qt.cloud(qi), submap, initial, seeded);
   ++counters.verified;
   if (!v.accepted()) {
     ++counters.verification_rejections[to_string(v.decision)];

@@ -45,6 +45,7 @@ geometry::PointCloud merged_map(const PoseGraph& graph, const TrajectoryBook& bo
   for (const auto& t : book) {
     if (!t->aligned) continue;
     for (std::size_t i = 0; i < t->indices.size(); ++i) {
+      if (!t->has_cloud(i)) continue;
       const Eigen::Isometry3f T = graph.pose(t->key_at(i)).cast<float>();
       c = t->cloud(i);
       c.time.clear();

@@ -44,20 +44,23 @@ PosedRanges posed_ranges(const Trajectory& joining, const AlignmentContext& c) {
   return out;
 }
 
-/// The z of world_T_odom that puts `joining`'s start as high above the ground as its LiDAR saw it,
-/// over the ground under the references' starts (their first keyframes' estimates less their
-/// heights above ground, averaged); 0 when a height is unknown.
+/// The z of world_T_odom that puts `joining` as high above the ground as its LiDAR saw it, over
+/// the ground under the references (their keyframes' estimates less their heights above ground,
+/// averaged); 0 when a height is unknown. Each height is at the keyframe of its trajectory's first
+/// cloud, often not the first keyframe's (on a bad radio that cloud may never come); the ground is
+/// taken as level between them, as it always was between the robots' starts.
 double start_height_offset(const Trajectory& joining, const std::map<std::size_t, const Trajectory*>& references,
                            const PoseGraph& graph) {
   double ground = 0.0;
   std::size_t n = 0;
   for (const auto& [id, r] : references)
-    if (r->height_above_ground) {
-      ground += graph.pose(r->key_at(0)).translation().z() - *r->height_above_ground;
+    if (const auto& h = r->height_above_ground) {
+      ground += graph.pose(r->key_at(h->position)).translation().z() - h->metres;
       ++n;
     }
-  if (n == 0 || !joining.height_above_ground) return 0.0;
-  return ground / static_cast<double>(n) + *joining.height_above_ground - joining.odom[0].translation().z();
+  const auto& h = joining.height_above_ground;
+  if (n == 0 || !h) return 0.0;
+  return ground / static_cast<double>(n) + h->metres - joining.odom[h->position].translation().z();
 }
 
 /// At most max_alignment_ranges, evenly spread over time: the per-pair bias makes ranges of one
@@ -94,10 +97,10 @@ AlignmentDecision align_by_ranges(Trajectory& joining, const AlignmentContext& c
   ++c.counters.range_alignment_attempts;
   thin_in_time(ranges, config.max_alignment_ranges);
   // Robots moving at one height leave the z offset unobservable: then it is taken from the
-  // ground, as both robots' LiDARs saw it under their first keyframes, and loops or later ranges
-  // refine it in the graph. Without the heights both starts are taken as level: right for ground
-  // robots on flat ground, but drones may start metres apart in height (0.5 to 5.6 m measured),
-  // and a drone aligned under that assumption fitted its ranges at a mirrored place.
+  // ground, as both robots' LiDARs saw it under their first clouds' keyframes, and loops or later
+  // ranges refine it in the graph. Without the heights both starts are taken as level: right for
+  // ground robots on flat ground, but drones may start metres apart in height (0.5 to 5.6 m
+  // measured), and a drone aligned under that assumption fitted its ranges at a mirrored place.
   RangeAlignment a = align_from_ranges(ranges, config.range_alignment);
   std::string with_z;
   if (!a.accepted) {

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <stdexcept>
+#include <string>
 #include <tuple>
 #include <utility>
 
@@ -30,6 +31,15 @@ Matrix6d diagonal_information(double sigma_rad, double sigma_m) {
 }
 
 BetweenFactor between(const LoopMeasurement& loop) { return {loop.a, loop.b, loop.a_T_b, loop.information}; }
+
+/// The cloud as kept: as the robot coded it, or losslessly when it sent none coded.
+std::vector<std::uint8_t> coded(const geometry::PointCloud& cloud, std::vector<std::uint8_t> coded_cloud) {
+  if (!coded_cloud.empty()) return coded_cloud;
+  codec::EncodeOptions lossless;
+  lossless.codec = codec::Codec::kLossless;
+  lossless.keep_time = lossless.keep_ring = true;
+  return codec::encode_cloud(cloud, lossless);
+}
 
 /// `items` without the positions listed in `drop`.
 template <typename T>
@@ -69,7 +79,6 @@ void SwarmMapper::add_keyframe(MapperKeyframe kf) {
   if (t.indices.empty()) {
     graph_.insert(key, kf.odom_T_body);
     graph_.fix(key);  // the gauge of this trajectory's component until it is aligned
-    t.height_above_ground = height_above_ground(kf.cloud, kf.odom_T_body.linear());
   } else {
     // The new keyframe continues from its predecessor's current estimate, so corrections carry on.
     const Key prev = t.key_at(t.indices.size() - 1);
@@ -81,19 +90,41 @@ void SwarmMapper::add_keyframe(MapperKeyframe kf) {
     t.odometry_factors.push_back(graph_.add(
         BetweenFactor{prev, key, prev_T_body, t.odometry_information_scale * information}, /*known_inlier=*/true));
   }
-  if (kf.coded_cloud.empty()) {
-    codec::EncodeOptions lossless;
-    lossless.codec = codec::Codec::kLossless;
-    lossless.keep_time = lossless.keep_ring = true;
-    kf.coded_cloud = codec::encode_cloud(kf.cloud, lossless);
-  }
-  t.append(kf.index, kf.stamp, kf.odom_T_body, std::move(kf.coded_cloud));
+  t.append(kf.index, kf.stamp, kf.odom_T_body);
+  const bool with_cloud = !kf.cloud.empty() || !kf.coded_cloud.empty();
+  if (with_cloud) t.add_cloud(t.indices.size() - 1, kf.cloud, coded(kf.cloud, std::move(kf.coded_cloud)));
+  else ++counters_.keyframes_awaiting_cloud;
   if (config_.loops) {
-    if (loops_.insert(t, kf.index, kf.stamp, kf.descriptor, kf.cloud)) pending_queries_.push_back(key);
+    // Its lateral augmentations need the cloud; a keyframe without a descriptor needs none.
+    if (kf.descriptor && !with_cloud) descriptors_awaiting_cloud_.emplace(key, std::move(*kf.descriptor));
+    else if (loops_.insert(t, kf.index, kf.stamp, kf.descriptor, kf.cloud)) pending_queries_.push_back(key);
     else ++counters_.keyframes_without_descriptor;
   }
   ++counters_.keyframes;
   graph_changed_ = true;
+}
+
+void SwarmMapper::add_cloud(MapperCloud c) {
+  const auto refused = [&](const std::string& why) {
+    return std::invalid_argument("swarm mapper: cloud of robot " + std::to_string(c.robot) + " session " +
+                                 std::to_string(c.session) + " keyframe " + std::to_string(c.index) + ": " + why);
+  };
+  Trajectory* t = book_.find(c.robot, c.session);
+  if (!t || !t->position.count(c.index)) throw refused("unknown keyframe");
+  const std::size_t i = t->position.at(c.index);
+  if (t->has_cloud(i)) throw refused("the keyframe has its cloud already");
+  if (c.cloud.empty()) throw refused("empty cloud");
+  if (t->newest_cloud && i < *t->newest_cloud)
+    throw refused("before keyframe " + std::to_string(t->indices[*t->newest_cloud]) +
+                  ", the trajectory's newest cloud (clouds come in index order)");
+  t->add_cloud(i, c.cloud, coded(c.cloud, std::move(c.coded_cloud)));
+  --counters_.keyframes_awaiting_cloud;
+  ++counters_.clouds_late;
+  const Key key = t->key_at(i);
+  const auto descriptor = descriptors_awaiting_cloud_.find(key);
+  if (descriptor == descriptors_awaiting_cloud_.end()) return;
+  if (loops_.insert(*t, c.index, t->stamps[i], descriptor->second, c.cloud)) pending_queries_.push_back(key);
+  descriptors_awaiting_cloud_.erase(descriptor);
 }
 
 void SwarmMapper::add_range(const MapperRange& range) {

@@ -5,6 +5,8 @@
 #include <algorithm>
 #include <cmath>
 #include <iterator>
+#include <stdexcept>
+#include <string>
 
 namespace colrio::backend {
 
@@ -19,18 +21,29 @@ Eigen::Isometry3d interpolate(const Eigen::Isometry3d& a, const Eigen::Isometry3
 
 }  // namespace
 
-void Trajectory::append(std::uint32_t index, double stamp, const Eigen::Isometry3d& odom_T_body,
-                        std::vector<std::uint8_t> coded_cloud) {
+void Trajectory::append(std::uint32_t index, double stamp, const Eigen::Isometry3d& odom_T_body) {
   travelled.push_back(odom.empty() ? 0.0 : travelled.back() + (odom.back().inverse() * odom_T_body).translation().norm());
   position[index] = indices.size();
   samples[stamp] = {indices.size(), Eigen::Isometry3d::Identity()};
   indices.push_back(index);
   stamps.push_back(stamp);
   odom.push_back(odom_T_body);
-  coded_clouds.push_back(std::move(coded_cloud));
+  coded_clouds.emplace_back();
 }
 
-geometry::PointCloud Trajectory::cloud(std::size_t i) const { return codec::decode_cloud(coded_clouds.at(i)); }
+void Trajectory::add_cloud(std::size_t i, const geometry::PointCloud& cloud, std::vector<std::uint8_t> coded) {
+  if (!newest_cloud)
+    if (const auto h = backend::height_above_ground(cloud, odom.at(i).linear())) height_above_ground = GroundHeight{i, *h};
+  coded_clouds.at(i) = std::move(coded);
+  newest_cloud = i;
+}
+
+geometry::PointCloud Trajectory::cloud(std::size_t i) const {
+  if (!has_cloud(i))
+    throw std::logic_error("trajectory of robot " + std::to_string(robot) + ": keyframe " +
+                           std::to_string(indices.at(i)) + " has no cloud");
+  return codec::decode_cloud(coded_clouds[i]);
+}
 
 Trajectory& TrajectoryBook::open(std::uint16_t robot, std::uint32_t session) {
   if (Trajectory* t = find(robot, session)) return *t;

@@ -34,7 +34,7 @@ struct Scene {
     Trajectory& t = book.open(robot, 1);
     for (int i = 0; i < keyframes; ++i) {
       const Eigen::Isometry3d odom = truth(0).inverse() * truth(i);
-      t.append(static_cast<std::uint32_t>(i), i, odom, {});
+      t.append(static_cast<std::uint32_t>(i), i, odom);
       graph.insert(t.key_at(t.indices.size() - 1), t.aligned ? truth(i) : odom);
     }
   }

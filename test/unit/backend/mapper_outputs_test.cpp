@@ -20,7 +20,7 @@ TEST(GraphEdges, LoopsAndRangesOfAlignedTrajectoriesOnlyAndNeverTheOdometry) {
   Trajectory& c = book.open(2, 1);  // never aligned
   for (Trajectory* t : {&a, &b, &c}) {
     for (std::uint32_t i = 0; i < 3; ++i) {
-      t->append(i, i, at(i, t->robot), {});
+      t->append(i, i, at(i, t->robot));
       graph.insert(t->key_at(i), at(i, 10.0 * t->robot));
     }
   }

@@ -27,7 +27,9 @@ class LoopCloser {
   explicit LoopCloser(const SwarmMapperConfig& config);
 
   /// Enters a keyframe into the place database; true when it carries a descriptor and is queued
-  /// for detect(). Call after its trajectory holds it.
+  /// for detect(). Call after its trajectory holds it, and its cloud if it has a descriptor: then
+  /// it is a candidate, and its query finds the keyframes entered before it. The database's
+  /// exclusions (index and time apart) are symmetric, so keyframes may enter in any order.
   bool insert(const Trajectory& t, std::uint32_t index, double stamp, const std::optional<place::ScanContext>& descriptor,
               const geometry::PointCloud& cloud);
   /// The query's place candidates, each not spaced out by a loop just accepted with its trajectory
@@ -35,9 +37,11 @@ class LoopCloser {
   /// which may accept it before the next candidate is considered.
   void detect(Key query, const TrajectoryBook& book, const PoseGraph& graph, MapperCounters& counters,
               const std::function<void(const LoopMeasurement&)>& accept);
-  /// GICP of the query keyframe against a submap around the candidate, from candidate_T_query =
-  /// `initial`. `seeded` (the start known from elsewhere, the ranges): LoopVerifier's seeded
-  /// verification, and a loop weak along one horizontal direction keeps no information along it.
+  /// GICP of the query keyframe against a submap around the candidate (its neighbours without a
+  /// cloud left out), from candidate_T_query = `initial`. `seeded` (the start known from
+  /// elsewhere, the ranges): LoopVerifier's seeded verification, and a loop weak along one
+  /// horizontal direction keeps no information along it. nullopt, uncounted, when the query or
+  /// the candidate has no cloud.
   std::optional<LoopMeasurement> verify(Key query, Key candidate, const Eigen::Isometry3d& initial, bool seeded,
                                         const TrajectoryBook& book, const PoseGraph& graph, MapperCounters& counters);
   /// An intra-robot loop against the current estimate between its ends: within the loop gate's

@@ -10,6 +10,8 @@ namespace colrio::backend {
 
 struct MapperCounters {
   std::size_t keyframes = 0, keyframes_without_descriptor = 0;
+  std::size_t keyframes_awaiting_cloud = 0;  ///< in the graph, no cloud yet: neither loop query nor candidate
+  std::size_t clouds_late = 0;               ///< clouds that came after their keyframe (SwarmMapper::add_cloud)
   std::size_t candidates = 0, verified = 0, skipped_near_loop = 0;
   std::map<std::string, std::size_t> verification_rejections;  ///< by LoopDecision
   std::size_t intra_accepted = 0, intra_rejected = 0, inter_accepted = 0, inter_rejected = 0;

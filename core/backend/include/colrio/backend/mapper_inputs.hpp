@@ -1,6 +1,6 @@
 #pragma once
-// What the back end takes in: a robot's keyframe, a UWB range it measured, and a loop closure
-// verified elsewhere.
+// What the back end takes in: a robot's keyframe, the cloud of one sent without it, a UWB range
+// it measured, and a loop closure verified elsewhere.
 #include <cstdint>
 #include <optional>
 #include <vector>
@@ -13,6 +13,8 @@
 
 namespace colrio::backend {
 
+/// A keyframe, with its cloud or without it: on a bad radio a robot sends the pose part first and
+/// the cloud later (MapperCloud), or never. `cloud` and `coded_cloud` both empty: no cloud yet.
 struct MapperKeyframe {
   std::uint16_t robot = 0;
   std::uint32_t session = 0;
@@ -26,6 +28,15 @@ struct MapperKeyframe {
   /// where it needs the points. Empty: the mapper codes `cloud` losslessly itself.
   std::vector<std::uint8_t> coded_cloud;
   std::optional<place::ScanContext> descriptor;  ///< nullopt: kept aside from place recognition
+};
+
+/// The cloud of a keyframe sent without it; `cloud` and `coded_cloud` as in MapperKeyframe.
+struct MapperCloud {
+  std::uint16_t robot = 0;
+  std::uint32_t session = 0;
+  std::uint32_t index = 0;
+  geometry::PointCloud cloud;
+  std::vector<std::uint8_t> coded_cloud;
 };
 
 struct MapperRange {

@@ -20,7 +20,8 @@ void write_graph_g2o(const std::string& path, const PoseGraph& graph);
 /// arms, residual at the current estimate, GNC weight and the pair's bias.
 void write_range_factors_csv(const std::string& path, const PoseGraph& graph, const TrajectoryBook& book,
                              const std::vector<FactorId>& range_factors);
-/// Aligned keyframes' clouds in the world frame, merged on a voxel grid of `voxel` metres.
+/// The clouds of the aligned keyframes that have them, in the world frame, merged on a voxel
+/// grid of `voxel` metres.
 geometry::PointCloud merged_map(const PoseGraph& graph, const TrajectoryBook& book, double voxel);
 
 /// A loop or range factor drawn as a segment in the world frame: between the keyframe positions

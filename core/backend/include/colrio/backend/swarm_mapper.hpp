@@ -11,8 +11,9 @@
 //   noise_calibration.hpp the odometry's and the loops' noise from their residuals
 //   mapper_outputs.hpp    g2o, range CSV and the merged map
 //
-//   add_keyframe: odometry factor to the robot's previous keyframe (known inlier), descriptor into
-//                 the place database, the keyframe queued for loop detection.
+//   add_keyframe: odometry factor to the robot's previous keyframe (known inlier); with its cloud,
+//                 descriptor into the place database, the keyframe queued for loop detection.
+//   add_cloud:    the cloud of a keyframe sent without it: then into the place database and queued.
 //   add_range:    kept until both ends can be placed (the peer's samples must reach its time).
 //   update:       loops for each queued keyframe (intra-robot ones that agree with the odometry
 //                 are known inliers; inter-robot ones between robots in one frame go to GNC, the
@@ -74,7 +75,17 @@ class SwarmMapper {
   SwarmMapper& operator=(const SwarmMapper&) = delete;
 
   /// Throws std::invalid_argument for a non-finite pose or an index not after the trajectory's last.
+  /// A keyframe without its cloud is in the graph at once, and neither loop query nor candidate
+  /// until add_cloud brings the cloud.
   void add_keyframe(MapperKeyframe keyframe);
+  /// The cloud of a keyframe added without it: kept for submaps and the merged map, and the
+  /// keyframe enters place recognition (queried at the next update). The clouds of a trajectory,
+  /// with their keyframes or after them, must come in increasing index order (a robot's one
+  /// reliable writer delivers them so): the loop spacing compares each query's index with the
+  /// last loop's. One that never comes is a gap. Throws std::invalid_argument, the mapper
+  /// unchanged, for an unknown keyframe, one that has its cloud, an empty cloud, or a cloud before
+  /// the trajectory's newest.
+  void add_cloud(MapperCloud cloud);
   void add_range(const MapperRange& range);
   /// Queued for the next update(), where it meets the same tests as a detected loop (intra-robot:
   /// against the odometry; inter-robot: the alignment checks while the robots are not in one
@@ -99,7 +110,8 @@ class SwarmMapper {
   /// Every range factor: robot and keyframe index of both ends, measured distance, lever arms,
   /// residual at the final estimate and GNC weight.
   void write_ranges_csv(const std::string& path) const;
-  /// Aligned keyframes' clouds in the world frame, merged on a voxel grid of `voxel` metres.
+  /// The clouds of the aligned keyframes that have them, in the world frame, merged on a voxel
+  /// grid of `voxel` metres.
   geometry::PointCloud merged_map(double voxel) const;
   /// The loops and ranges of the current estimate as world-frame segments (mapper_outputs.hpp).
   std::vector<GraphEdge> edges() const { return graph_edges(graph_, book_); }
@@ -122,6 +134,7 @@ class SwarmMapper {
   NoiseCalibration calibration_;
   SolveSchedule schedule_;
   std::vector<Key> pending_queries_;
+  std::map<Key, place::ScanContext> descriptors_awaiting_cloud_;  // the place database needs the cloud too
   std::vector<LoopMeasurement> pending_loops_;  // from add_loop
   std::vector<LoopMeasurement> waiting_loops_;  // inter-robot, robots not yet in one frame
   double last_calibration_change_ = 0.0;       // of the noise calibration's last step

@@ -40,9 +40,17 @@ struct Trajectory {
   std::vector<double> stamps;
   std::vector<Eigen::Isometry3d> odom;  ///< odom_T_body as the robot sent it
   std::vector<double> travelled;        ///< metres along the odometry up to each keyframe
-  /// Each keyframe's cloud as coded (MapperKeyframe::coded_cloud); cloud() decodes one.
+  /// Each keyframe's cloud as coded (MapperKeyframe::coded_cloud), empty until it comes; cloud()
+  /// decodes one.
   std::vector<std::vector<std::uint8_t>> coded_clouds;
-  std::optional<double> height_above_ground;  ///< of the first keyframe, from its cloud
+  std::optional<std::size_t> newest_cloud;  ///< position of the last keyframe that received its cloud
+  /// The body's height above the ground under it at one keyframe, from the first cloud the
+  /// trajectory received: keyframe 0's may come late or never.
+  struct GroundHeight {
+    std::size_t position = 0;
+    double metres = 0.0;
+  };
+  std::optional<GroundHeight> height_above_ground;
   std::map<std::uint32_t, std::size_t> position;  ///< index -> position in the vectors above
   /// Body poses by time: each keyframe, and each range this robot measured (an offset from a keyframe).
   struct Sample {
@@ -65,10 +73,15 @@ struct Trajectory {
   std::map<std::size_t, std::uint32_t> last_loop_query;
 
   /// A new keyframe after the last (the caller checks the order): its odometry, its place along
-  /// the path, its pose sample and its coded cloud.
-  void append(std::uint32_t index, double stamp, const Eigen::Isometry3d& odom_T_body,
-              std::vector<std::uint8_t> coded_cloud);
+  /// the path and its pose sample; no cloud yet (add_cloud).
+  void append(std::uint32_t index, double stamp, const Eigen::Isometry3d& odom_T_body);
+  /// The cloud of the keyframe at position i, which has none yet and is after newest_cloud (the
+  /// caller checks both): `cloud` decoded and `coded` as kept; the first one also gives the
+  /// height above ground.
+  void add_cloud(std::size_t i, const geometry::PointCloud& cloud, std::vector<std::uint8_t> coded);
+  bool has_cloud(std::size_t i) const { return !coded_clouds.at(i).empty(); }
   /// The cloud of the keyframe at position i, decoded (about 0.15 ms for a robot's keyframe).
+  /// Throws std::logic_error for a keyframe without its cloud.
   geometry::PointCloud cloud(std::size_t i) const;
   Key key_at(std::size_t i) const { return make_key(id, indices[i]); }
   std::size_t position_of(Key key) const { return position.at(index_of_key(key)); }
