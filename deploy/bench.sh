@@ -7,7 +7,7 @@
 #
 # Usage: deploy/bench.sh SCENARIO [--no-uwb] [--no-loops] [--robots N] [--duration S]
 #                        [--profile udp|shm_udp] [--link SPEC] [--rate-factor F] [--ablation]
-#                        [--profiles XML] [--keyframe-rate KBPS] [--uplink KBPS] [--cloud-step M] [--netns PREFIX]
+#                        [--profiles XML] [--keyframe-rate KBPS] [--cloud-step M] [--netns PREFIX]
 #                        [--security] [--feedback] [--data DIR] [--out DIR]
 #   SCENARIO      name under deploy/scenarios (ugv3_campus, uav10_rings, tunnel3, archway3) or a YAML path
 #   --robots N    only the first N robots of the scenario
@@ -15,7 +15,6 @@
 #   --link SPEC   link impairment for every process (robot_node --help lists the syntax)
 #   --ablation    three runs side by side: front end only, with loop closures, full system with UWB
 #   --profiles, --keyframe-rate, --cloud-step   passed to the processes (see their --help)
-#   --uplink KBPS the robots' radio rate: keyframe clouds are coarsened to fit it (robot_node --uplink-kBps)
 #   --netns P     run the server in network namespace Psrv and robot i in Pr<i> (deploy/netns/run.sh)
 #   --security    DDS-Security on every process, with certificates made once in DATA/security (docs/SECURITY.md)
 #   --feedback    the server's corrections go back into the robots' odometry (robot_node --feedback)
@@ -27,7 +26,7 @@ usage() { sed -n '2,22p' "$0" | sed 's/^# \{0,1\}//'; }
 [ $# -ge 1 ] || { usage >&2; exit 2; }
 case "$1" in -h|--help) usage; exit 0 ;; esac
 SCENARIO="$1"; shift
-LOOPS=1 UWB=1 ROBOTS=0 DURATION=0 PROFILE=udp LINK="" RATE=0 ABLATION=0 PROFILES="" KF_RATE="" UPLINK="" STEP="" NETNS="" SECURITY=0 FEEDBACK=0
+LOOPS=1 UWB=1 ROBOTS=0 DURATION=0 PROFILE=udp LINK="" RATE=0 ABLATION=0 PROFILES="" KF_RATE="" STEP="" NETNS="" SECURITY=0 FEEDBACK=0
 DATA="${COLRIO_DATA:-$ROOT/out/data}" OUT=""
 while [ $# -gt 0 ]; do
   case "$1" in
@@ -42,7 +41,6 @@ while [ $# -gt 0 ]; do
     --profiles) PROFILES="$2"; shift 2 ;;
     --keyframe-rate) KF_RATE="$2"; shift 2 ;;
     --cloud-step) STEP="$2"; shift 2 ;;
-    --uplink) UPLINK="$2"; shift 2 ;;
     --netns) NETNS="$2"; shift 2 ;;
     --security) SECURITY=1; shift ;;
     --feedback) FEEDBACK=1; shift ;;
@@ -110,7 +108,6 @@ run_mission() {
     [ "$DURATION" != 0 ] && robot_args+=(--duration "$DURATION")
     [ -n "$KF_RATE" ] && robot_args+=(--keyframe-rate-kBps "$KF_RATE")
     [ -n "$STEP" ] && robot_args+=(--cloud-step "$STEP")
-    [ -n "$UPLINK" ] && robot_args+=(--uplink-kBps "$UPLINK")
     [ "$FEEDBACK" = 1 ] && robot_args+=(--feedback)
     [ -n "$NETNS" ] && in_robot=(ip netns exec "${NETNS}r$r")
     "${in_robot[@]}" "$BUILD/robot_node/robot_node" "${robot_args[@]}" 2> "$dir/robot$r.log" &

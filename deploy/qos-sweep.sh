@@ -70,11 +70,10 @@ declare -A VARIANT=(
   [frag64k]="max_message_size=65500"   # Fast DDS's default: a keyframe in one UDP datagram
   [hb3s]="heartbeat_ms=3000"           # Fast DDS's default heartbeat period
   [hb500]="heartbeat_ms=500"           # heartbeat period above a 400 ms round trip
+  [nack400]="nack_suppression_ms=400"  # NACKs of a sample younger than a 400 ms round trip ignored
   [noflow]="--keyframe-rate 0"         # keyframe writer without its flow controller
   [flow30]="--keyframe-rate 30"        # flow controller at 30 kB/s instead of the shipped 60
   [flow24]="--keyframe-rate 24"        # budget below a 256 kbit/s (32 kB/s) link, its overhead included
-  [uplink32]="--uplink 32"             # the robots told their 256 kbit/s radio: clouds fitted to it
-  [uplink24]="--uplink 24"             # the same with a quarter of the radio kept free
 )
 for run in ${RUNS//,/ }; do
   l="${run%%.*}" v="${run#*.}"

@@ -6,7 +6,7 @@
 # SVG plots as deploy/bench.sh does.
 #
 # Usage: deploy/replay.sh BAG --setup FILE [--gt DIR] [--out DIR] [--rate-factor F] [--duration S]
-#                         [--no-uwb] [--no-loops] [--link SPEC] [--profile udp|shm_udp] [--uplink KBPS]
+#                         [--no-uwb] [--no-loops] [--link SPEC] [--profile udp|shm_udp]
 #                         [--input ros2]
 #   BAG            rosbag2 directory, .db3, .mcap or ROS 1 .bag (colrio_bag info BAG lists it)
 #   --setup FILE   the dataset setup (deploy/datasets/s3e.yaml for S3E; docs/DATASET.md, "Bags")
@@ -16,7 +16,7 @@
 #   --out DIR      output directory (default <repo>/out/replay/<bag name>)
 #   --rate-factor  0 = as fast as the odometry runs and the server acknowledges (default), 1 = real time
 #   --duration S   only the first S seconds of the bag
-#   --link, --profile, --uplink   as for deploy/bench.sh
+#   --link, --profile   as for deploy/bench.sh
 #   --input ros2   the robots read no bag: `colrio_bag play` publishes it as ROS 2 topics, in real
 #                  time, and each robot_node --input ros2 hears its own, as from any ROS 2 driver
 set -euo pipefail
@@ -26,7 +26,7 @@ usage() { sed -n '2,21p' "$0" | sed 's/^# \{0,1\}//'; }
 [ $# -ge 1 ] || { usage >&2; exit 2; }
 case "$1" in -h|--help) usage; exit 0 ;; esac
 BAG="$1"; shift
-SETUP="" GT="" OUT="" RATE=0 DURATION=0 LOOPS=1 UWB=1 LINK="" PROFILE=udp UPLINK="" INPUT=bag
+SETUP="" GT="" OUT="" RATE=0 DURATION=0 LOOPS=1 UWB=1 LINK="" PROFILE=udp INPUT=bag
 while [ $# -gt 0 ]; do
   case "$1" in
     --setup) SETUP="$2"; shift 2 ;;
@@ -38,7 +38,6 @@ while [ $# -gt 0 ]; do
     --no-loops) LOOPS=0; shift ;;
     --link) LINK="$2"; shift 2 ;;
     --profile) PROFILE="$2"; shift 2 ;;
-    --uplink) UPLINK="$2"; shift 2 ;;
     --input) INPUT="$2"; shift 2 ;;
     -h|--help) usage; exit 0 ;;
     *) echo "replay: unknown argument '$1' (see --help)" >&2; exit 2 ;;
@@ -121,7 +120,6 @@ for entry in "${ROBOTS[@]}"; do
     robot_args=("${common[@]}" --bag "$BAG" --setup "$SETUP" --robot "$name" --out "$OUT/robot$id" --rate-factor "$RATE")
   fi
   [ "$DURATION" != 0 ] && robot_args+=(--duration "$DURATION")
-  [ -n "$UPLINK" ] && robot_args+=(--uplink-kBps "$UPLINK")
   "$BUILD/robot_node/robot_node" "${robot_args[@]}" 2> "$OUT/robot$id.log" &
   pids+=($!)
   robot_dirs+=("$OUT/robot$id")

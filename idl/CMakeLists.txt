@@ -2,7 +2,7 @@
 # tree (nothing generated is committed).
 find_program(FASTDDSGEN fastddsgen REQUIRED)
 
-set(idl_names Common Keyframe RangeBatch Correction NodeStatus WorldPose)
+set(idl_names Common Keyframe RangeBatch Correction NodeStatus WorldPose Receipt)
 set(gen_dir ${CMAKE_CURRENT_BINARY_DIR}/gen)
 set(gen_sources)
 set(idl_files)

@@ -138,12 +138,13 @@
       </rtps>
     </participant>
 
-    <!-- colrio/keyframe, robot to server. A restarted server resumes its own journal and gets
-         what it missed from this transient-local history: 512 keyframes (6.5 min at 1.3 per
-         second, 9 MB) hold the keyframes in flight and the server's backlog with room to spare,
-         and bound the robot's memory however long the mission. A server that starts late, or
-         restarts without its journal, gets the last 512 back. Asynchronous so the flow
-         controller paces it. -->
+    <!-- colrio/keyframe, robot to server: the pose part of each keyframe (about 1.7 kB). A
+         restarted server resumes its own journal and gets what it missed from this
+         transient-local history: 512 keyframes (6.5 min at 1.3 per second) hold the keyframes in
+         flight and the server's backlog with room to spare, and bound the robot's memory however
+         long the mission. A server that starts late, or restarts without its journal, gets the
+         last 512 back. Asynchronous without the flow controller: its 2 kB/s never wait behind the
+         clouds there (docs/QOS.md). -->
     <data_writer profile_name="colrio.keyframe.writer">
       <topic>
         <historyQos>
@@ -195,6 +196,57 @@
           <kind>MANUAL_BY_TOPIC</kind>
           <lease_duration><sec>2</sec></lease_duration>
         </liveliness>
+      </qos>
+      <historyMemoryPolicy>DYNAMIC_REUSABLE</historyMemoryPolicy>
+    </data_reader>
+
+    <!-- colrio/keyframe_cloud, robot to server: each keyframe's cloud (about 15 kB), paced by
+         the keyframe flow controller and handed to DDS only when the link has room
+         (robot_node/src/uplink_control.hpp). Transient local with the pose part's history, so a
+         restarted server gets the same keyframes' clouds back. -->
+    <data_writer profile_name="colrio.keyframe_cloud.writer">
+      <topic>
+        <historyQos>
+          <kind>KEEP_LAST</kind>
+          <depth>512</depth>
+        </historyQos>
+        <resourceLimitsQos>
+          <max_samples>512</max_samples>
+          <max_instances>1</max_instances>
+          <max_samples_per_instance>512</max_samples_per_instance>
+        </resourceLimitsQos>
+      </topic>
+      <qos>
+        <reliability>
+          <kind>RELIABLE</kind>
+          <max_blocking_time><sec>1</sec></max_blocking_time>
+        </reliability>
+        <durability><kind>TRANSIENT_LOCAL</kind></durability>
+        <publishMode><kind>ASYNCHRONOUS</kind></publishMode>
+      </qos>
+      <!-- A heartbeat and NACK suppression above the round trip of a slow radio: at 200 ms a way
+           the reader asked again for fragments still on their way (or still waiting in the flow
+           controller), and they went twice. On the worst link of docs/QOS.md the robots' bytes on
+           the wire per payload byte fell from 1.97 to 1.58. The pose parts keep 200 ms: their
+           repairs are what their transit waits for, and they are small. -->
+      <times>
+        <heartbeatPeriod><nanosec>500000000</nanosec></heartbeatPeriod>
+        <nackSupressionDuration><nanosec>400000000</nanosec></nackSupressionDuration>
+      </times>
+      <historyMemoryPolicy>DYNAMIC_REUSABLE</historyMemoryPolicy>
+    </data_writer>
+    <data_reader profile_name="colrio.keyframe_cloud.reader">
+      <topic>
+        <historyQos><kind>KEEP_ALL</kind></historyQos>
+        <resourceLimitsQos>
+          <max_samples>16384</max_samples>
+          <max_instances>64</max_instances>
+          <max_samples_per_instance>256</max_samples_per_instance>
+        </resourceLimitsQos>
+      </topic>
+      <qos>
+        <reliability><kind>RELIABLE</kind></reliability>
+        <durability><kind>TRANSIENT_LOCAL</kind></durability>
       </qos>
       <historyMemoryPolicy>DYNAMIC_REUSABLE</historyMemoryPolicy>
     </data_reader>
@@ -254,6 +306,28 @@
       <qos>
         <reliability><kind>RELIABLE</kind></reliability>
         <durability><kind>TRANSIENT_LOCAL</kind></durability>
+      </qos>
+    </data_reader>
+
+    <!-- colrio/receipt/<robot_id>: what of a robot's keyframes reached the server. Cumulative, so
+         only the newest matters: best effort, keep last 1, volatile (a lost one is repeated by the
+         next, within a second). -->
+    <data_writer profile_name="colrio.receipt.writer">
+      <topic>
+        <historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos>
+      </topic>
+      <qos>
+        <reliability><kind>BEST_EFFORT</kind></reliability>
+        <durability><kind>VOLATILE</kind></durability>
+      </qos>
+    </data_writer>
+    <data_reader profile_name="colrio.receipt.reader">
+      <topic>
+        <historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos>
+      </topic>
+      <qos>
+        <reliability><kind>BEST_EFFORT</kind></reliability>
+        <durability><kind>VOLATILE</kind></durability>
       </qos>
     </data_reader>
 

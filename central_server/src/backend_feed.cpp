@@ -25,6 +25,16 @@ void BackendFeed::add_keyframe(backend::MapperKeyframe keyframe) {
   }
 }
 
+void BackendFeed::add_cloud(backend::MapperCloud cloud) {
+  ++fed_.robots[cloud.robot].clouds;
+  ++fed_.clouds;
+  try {
+    mapper_->add_cloud(std::move(cloud));
+  } catch (const std::exception& e) {
+    spdlog::warn("back-end: cloud not added: {}", e.what());
+  }
+}
+
 void BackendFeed::add_ranges(std::uint16_t robot, const std::vector<backend::MapperRange>& ranges) {
   ++fed_.range_batches;
   fed_.ranges += ranges.size();

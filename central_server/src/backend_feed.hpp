@@ -18,10 +18,10 @@ namespace colrio::server {
 /// What was fed, per robot (that sent a keyframe or a range batch) and in all.
 struct FedInput {
   struct Robot {
-    std::size_t keyframes = 0, ranges = 0;
+    std::size_t keyframes = 0, clouds = 0, ranges = 0;
   };
   std::map<std::uint16_t, Robot> robots;
-  std::size_t keyframes = 0, range_batches = 0, ranges = 0, updates = 0;
+  std::size_t keyframes = 0, clouds = 0, range_batches = 0, ranges = 0, updates = 0;
 };
 
 class BackendFeed {
@@ -32,6 +32,8 @@ class BackendFeed {
   /// A keyframe the mapper refuses (backend::SwarmMapper::add_keyframe throws) is logged and
   /// counted as fed: the schedule follows the input, not the mapper's verdict.
   void add_keyframe(backend::MapperKeyframe keyframe);
+  /// A keyframe's cloud, after the keyframe; one the mapper refuses is logged and counted as fed.
+  void add_cloud(backend::MapperCloud cloud);
   /// One batch's ranges; the mapper places them at the next update.
   void add_ranges(std::uint16_t robot, const std::vector<backend::MapperRange>& ranges);
   /// K keyframes have been fed since the last update.

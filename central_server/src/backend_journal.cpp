@@ -21,8 +21,8 @@ constexpr char kMagic[8] = {'C', 'O', 'L', 'R', 'I', 'O', 'B', 'J'};
 constexpr std::size_t kRecordHead = 5;  // type and length
 constexpr std::size_t kCrcBytes = 4;
 constexpr std::uint32_t kMaxSettingsBytes = 1u << 20;
-// Bounds of a record's payload, from the header's limits: a keyframe is its cloud blob and its
-// descriptor plus some hundred bytes of fixed fields; a range is 84 bytes of CDR.
+// Bounds of a record's payload, from the header's limits: a keyframe is some hundred bytes of fixed
+// fields, a cloud its blob and descriptor and as much again; a range is 84 bytes of CDR.
 constexpr std::uint64_t kFixedFieldsBytes = 4096;
 constexpr std::uint64_t kRangeBytes = 128;
 
@@ -82,6 +82,7 @@ const char* to_string(RecordType type) {
     case RecordType::kRangeBatch: return "range batch";
     case RecordType::kUpdate: return "update marker";
     case RecordType::kFinish: return "finish marker";
+    case RecordType::kKeyframeCloud: return "keyframe cloud";
   }
   return "unknown";
 }
@@ -118,6 +119,11 @@ JournalWriter::JournalWriter(const std::string& dir, std::uint64_t end) : path_(
 void JournalWriter::keyframe(const msgs::Keyframe& keyframe) {
   serialize<msgs::KeyframePubSubType>(keyframe, record_);
   append(RecordType::kKeyframe, record_);
+}
+
+void JournalWriter::cloud(const msgs::KeyframeCloud& cloud) {
+  serialize<msgs::KeyframeCloudPubSubType>(cloud, record_);
+  append(RecordType::kKeyframeCloud, record_);
 }
 
 void JournalWriter::ranges(const msgs::RangeBatch& batch) {
@@ -201,7 +207,8 @@ void JournalReader::read_exactly(void* data, std::size_t size) {
 std::uint64_t JournalReader::max_payload(RecordType type) const {
   const auto& l = settings_.limits;
   switch (type) {
-    case RecordType::kKeyframe: return std::uint64_t(l.max_cloud_bytes) + l.max_descriptor_bytes + kFixedFieldsBytes;
+    case RecordType::kKeyframe: return kFixedFieldsBytes;
+    case RecordType::kKeyframeCloud: return std::uint64_t(l.max_cloud_bytes) + l.max_descriptor_bytes + kFixedFieldsBytes;
     case RecordType::kRangeBatch: return std::uint64_t(l.max_ranges_per_batch) * kRangeBytes + kFixedFieldsBytes;
     case RecordType::kUpdate:
     case RecordType::kFinish: return 0;
@@ -224,7 +231,7 @@ bool JournalReader::next(JournalRecord& r) {
   std::uint8_t head[kRecordHead];
   read_exactly(head, kRecordHead);
   const std::uint8_t type = head[0];
-  if (type < static_cast<std::uint8_t>(RecordType::kKeyframe) || type > static_cast<std::uint8_t>(RecordType::kFinish))
+  if (type < static_cast<std::uint8_t>(RecordType::kKeyframe) || type > static_cast<std::uint8_t>(RecordType::kKeyframeCloud))
     fail(r, "unknown record type " + std::to_string(type));
   r.type = static_cast<RecordType>(type);
   const std::uint32_t length = get_u32(head + 1);
@@ -253,6 +260,13 @@ msgs::Keyframe JournalReader::keyframe(const JournalRecord& r) const {
   std::string error;
   auto msg = deserialize<msgs::KeyframePubSubType, msgs::Keyframe>(r.payload, error);
   if (!error.empty()) fail(r, "keyframe payload does not decode: " + error);
+  return msg;
+}
+
+msgs::KeyframeCloud JournalReader::cloud(const JournalRecord& r) const {
+  std::string error;
+  auto msg = deserialize<msgs::KeyframeCloudPubSubType, msgs::KeyframeCloud>(r.payload, error);
+  if (!error.empty()) fail(r, "keyframe cloud payload does not decode: " + error);
   return msg;
 }
 

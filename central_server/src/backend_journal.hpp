@@ -7,7 +7,7 @@
 //   header: "COLRIOBJ" | u32 format version | u32 n | n bytes JSON (mapper_settings.hpp) |
 //           u32 CRC-32 of the version, n and the JSON
 //   record: u8 type | u32 n | n bytes payload | u32 CRC-32 of the type, n and the payload
-// A keyframe or range-batch payload is the accepted sample as its fastddsgen PubSubType
+// A keyframe, keyframe-cloud or range-batch payload is the accepted sample as its fastddsgen PubSubType
 // serializes it (CDR with its encapsulation, as on the wire); update and finish markers are empty.
 // Each record is flushed as it is written: a SIGKILLed server's journal is complete up to its last
 // record, and the reader replays up to there.
@@ -27,13 +27,14 @@
 namespace colrio::server {
 
 inline constexpr char kJournalFile[] = "backend_journal.bin";
-inline constexpr std::uint32_t kJournalVersion = 1;
+inline constexpr std::uint32_t kJournalVersion = 2;  // 2: keyframes in two parts (pose, cloud)
 
 enum class RecordType : std::uint8_t {
   kKeyframe = 1,    ///< a keyframe the server accepted
   kRangeBatch = 2,  ///< a range batch the server accepted
   kUpdate = 3,      ///< SwarmMapper::update() ran here
   kFinish = 4,      ///< the server stopped normally: finish() ran here (the last record)
+  kKeyframeCloud = 5,  ///< a keyframe's cloud the server accepted (after its pose part)
 };
 
 const char* to_string(RecordType type);
@@ -55,6 +56,7 @@ class JournalWriter {
   JournalWriter(const std::string& dir, std::uint64_t end);
 
   void keyframe(const msgs::Keyframe& keyframe);
+  void cloud(const msgs::KeyframeCloud& cloud);
   void ranges(const msgs::RangeBatch& batch);
   void update_marker();
   void finish_marker();
@@ -93,6 +95,7 @@ class JournalReader {
   bool finished() const { return finished_; }  ///< the finish marker was read
 
   msgs::Keyframe keyframe(const JournalRecord& record) const;
+  msgs::KeyframeCloud cloud(const JournalRecord& record) const;
   msgs::RangeBatch range_batch(const JournalRecord& record) const;
 
   const std::string& path() const { return path_; }

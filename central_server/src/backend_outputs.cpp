@@ -43,6 +43,9 @@ nlohmann::json backend_json(const backend::SwarmMapper& mapper, const FedInput& 
                         {"waiting_for_alignment", mc.ranges_waiting_for_alignment},
                         {"gnc_outliers", mc.gnc_range_outliers}}},
                       {"keyframes_without_descriptor", mc.keyframes_without_descriptor},
+                      // Keyframes whose cloud had not come by the end, and clouds taken after their keyframe.
+                      {"keyframes_awaiting_cloud", mc.keyframes_awaiting_cloud},
+                      {"clouds_late", mc.clouds_late},
                       {"alignments", mc.alignments},
                       {"range_alignments", mc.range_alignments},
                       {"range_guided_alignments", mc.range_guided_alignments},

@@ -60,12 +60,16 @@ CentralServer::CentralServer(ServerConfig config)
   // Resumed, keyframes.csv goes on (its journaled keyframes are not taken again); the other logs
   // are this process's own, by its uptime.
   keyframe_log_.open(config_.out_dir + "/keyframes.csv", journal ? std::ios::app : std::ios::trunc);
+  cloud_log_.open(config_.out_dir + "/clouds.csv", journal ? std::ios::app : std::ios::trunc);
   status_csv_.open(config_.out_dir + "/status.csv");
   nodes_csv_.open(config_.out_dir + "/nodes.csv");
   memory_csv_.open(config_.out_dir + "/memory.csv");
-  if (!keyframe_log_ || !status_csv_ || !nodes_csv_ || !memory_csv_)
+  if (!keyframe_log_ || !cloud_log_ || !status_csv_ || !nodes_csv_ || !memory_csv_)
     throw std::runtime_error("cannot write to output directory '" + config_.out_dir + "'");
-  if (!journal) keyframe_log_ << "robot_id,session_id,index,stamp,cloud_bytes,points,transit_ms\n";
+  if (!journal) {
+    keyframe_log_ << "robot_id,session_id,index,stamp,cloud_follows,transit_ms\n";
+    cloud_log_ << "robot_id,session_id,index,cloud_bytes,points,transit_ms\n";
+  }
   status_csv_ << "uptime_s,topic,bytes_sent,samples_sent,bytes_received,samples_received\n";
   memory_csv_ << "uptime_s,keyframes,rss_bytes,heap_bytes\n";
   nodes_csv_ << "server_uptime_s,node_id,session_id,node_uptime_s,cpu_percent,rss_bytes,topic,bytes_sent,"
@@ -105,18 +109,23 @@ CentralServer::CentralServer(ServerConfig config)
         if (events_.size() < 1024)
           events_.push_back({s.last_publication_handle, s.alive_count_change, s.not_alive_count_change});
       });
+  clouds_ = std::make_unique<qos::Reader<msgs::KeyframeCloud, msgs::KeyframeCloudPubSubType>>(
+      participant_, subscriber_, qos::topic::kKeyframeCloud, qos::profile::kKeyframeCloudReader, traffic_,
+      config_.queue_capacity);
 
   // Each reader keeps an instance per node (the topics are keyed by it), and DDS refuses a node
   // beyond the profile's max_instances without a word: one robot of ten never appeared in the
   // status with Fast DDS's default of 10, the server's own status being the eleventh.
   const std::size_t robots = config_.limits.max_robots;
   require_instances(keyframes_->raw(), qos::profile::kKeyframeReader, robots);
+  require_instances(clouds_->raw(), qos::profile::kKeyframeCloudReader, robots);
   require_instances(ranges_->raw(), qos::profile::kRangeReader, robots);
   require_instances(node_status_->raw(), qos::profile::kStatusReader, robots);
   const auto lease = keyframes_->raw()->get_qos().liveliness().lease_duration;
   session_hold_ = std::chrono::seconds(lease.seconds) + std::chrono::nanoseconds(lease.nanosec) + 1s;
 
   keyframe_thread_ = std::thread([this] { keyframe_worker(); });
+  cloud_thread_ = std::thread([this] { cloud_worker(); });
   range_thread_ = std::thread([this] { range_worker(); });
   backend_thread_ = std::thread([this] { backend_worker(); });
   spdlog::info("central_server: domain {}, transport {}, output '{}'", config_.dds.domain_id,
@@ -126,15 +135,18 @@ CentralServer::CentralServer(ServerConfig config)
 CentralServer::~CentralServer() {
   workers_stop_ = true;
   if (keyframe_thread_.joinable()) keyframe_thread_.join();
+  if (cloud_thread_.joinable()) cloud_thread_.join();
   if (range_thread_.joinable()) range_thread_.join();
   backend_stop_ = true;
   input_ready_.notify_all();
   if (backend_thread_.joinable()) backend_thread_.join();
   keyframes_.reset();
+  clouds_.reset();
   ranges_.reset();
   node_status_.reset();
   status_.reset();
   corrections_.clear();
+  receipts_.clear();
   view_.reset();
   qos::destroy_participant(participant_);
 }
@@ -209,6 +221,10 @@ void CentralServer::settle_held_sessions() {
     if (!robot.alive || robot.session_id != h.live_session) {
       spdlog::info("robot {}: session {} has ended; taking session {}", id, h.live_session, session);
       for (const auto& kf : h.keyframes) admit_keyframe(kf);
+      for (const auto& kc : h.clouds) {
+        if (ledger_.keyframe_passed(kc.msg)) admit_cloud(kc);
+        else early_clouds_[it->first].push_back(kc);
+      }
     } else if (now >= h.until) {
       spdlog::error("robot {}: refused session {} ({}): session {} of this robot id is still live. Are two "
                     "robot_nodes running with robot id {}? The refused one is told so in its corrections.",
@@ -216,7 +232,7 @@ void CentralServer::settle_held_sessions() {
       refused_.insert(it->first);
       robot.refused_session = session;
       robot.correction_due = true;
-      rejections_[static_cast<std::size_t>(Rejection::kSessionConflict)] += h.keyframes.size();
+      rejections_[static_cast<std::size_t>(Rejection::kSessionConflict)] += h.keyframes.size() + h.clouds.size();
     } else {
       ++it;
       continue;
@@ -247,10 +263,94 @@ void CentralServer::admit_keyframe(const qos::Received<msgs::Keyframe>& item) {
   robot.session_id = kf.session_id();
   robot.writer = item.publication;
   keyframe_log_ << kf.robot_id() << ',' << kf.session_id() << ',' << kf.index() << ',' << std::setprecision(17)
-                << kf.stamp() << ',' << kf.cloud().size() << ',' << kf.cloud_point_count() << ','
-                << std::setprecision(6) << static_cast<double>(item.transit_ns) * 1e-6 << '\n';
+                << kf.stamp() << ',' << int(kf.cloud_follows()) << ',' << std::setprecision(6)
+                << static_cast<double>(item.transit_ns) * 1e-6 << '\n';
   keyframe_log_.flush();  // the log must survive a SIGKILL
+  ReceiptState& receipt = receipt_state_[kf.robot_id()];
+  receipt.session = kf.session_id();
+  receipt.news = true;
   push_input(AcceptedKeyframe{kf});
+  admit_early_clouds(kf.robot_id(), kf.session_id(), kf.index());
+}
+
+void CentralServer::cloud_worker() {
+  qos::Received<msgs::KeyframeCloud> item;
+  while (!workers_stop_)
+    if (clouds_->pop(item, 100ms)) take_cloud(std::move(item));
+}
+
+void CentralServer::take_cloud(qos::Received<msgs::KeyframeCloud> item) {
+  const auto& kc = item.msg;
+  auto problem = validate(kc, config_.limits);
+  const auto identity = check_writer(item.publication, kc.robot_id());
+  std::lock_guard<std::mutex> lock(state_mutex_);
+  if (identity) {
+    reject("cloud", kc.robot_id(), kc.index(), *identity);
+    return;
+  }
+  // Delivered, whatever becomes of it: what the robot's uplink control measures.
+  ledger_.received(kc);
+  ReceiptState& receipt = receipt_state_[kc.robot_id()];
+  receipt.session = kc.session_id();
+  receipt.news = true;
+  const auto session = std::make_pair(kc.robot_id(), kc.session_id());
+  if (refused_.count(session)) {
+    ++rejections_[static_cast<std::size_t>(Rejection::kSessionConflict)];
+    return;
+  }
+  if (journaled_cloud(kc)) {
+    ++journaled_again_;  // fed from the journal on restart; its robot's writer hands it again
+    return;
+  }
+  if (problem) {
+    reject("cloud", kc.robot_id(), kc.index(), *problem);
+    return;
+  }
+  const auto held = held_.find(session);
+  if (held != held_.end()) {
+    held->second.clouds.push_back(std::move(item));
+    return;
+  }
+  if (ledger_.keyframe_passed(kc)) {
+    admit_cloud(item);
+    return;
+  }
+  // It overtook its pose part (a repair of that one took longer): kept until it comes. A robot
+  // sends a pose part before its cloud, so a few are in flight at most; the bound is for a
+  // writer that sends clouds alone.
+  constexpr std::size_t kMaxEarlyClouds = 64;
+  auto& early = early_clouds_[session];
+  if (early.size() == kMaxEarlyClouds) {
+    reject("cloud", kc.robot_id(), early.front().msg.index(),
+           Problem{Rejection::kNoKeyframe, "its keyframe has not come while " + std::to_string(kMaxEarlyClouds) +
+                                               " later clouds did"});
+    early.pop_front();
+  }
+  early.push_back(std::move(item));
+}
+
+void CentralServer::admit_cloud(const qos::Received<msgs::KeyframeCloud>& item) {
+  const auto& kc = item.msg;
+  if (const auto problem = ledger_.insert(kc)) {
+    reject("cloud", kc.robot_id(), kc.index(), *problem);
+    return;
+  }
+  cloud_log_ << kc.robot_id() << ',' << kc.session_id() << ',' << kc.index() << ',' << kc.cloud().size() << ','
+             << kc.cloud_point_count() << ',' << std::setprecision(6) << static_cast<double>(item.transit_ns) * 1e-6
+             << '\n';
+  cloud_log_.flush();
+  push_input(AcceptedCloud{kc});
+}
+
+void CentralServer::admit_early_clouds(std::uint16_t robot, std::uint32_t session, std::uint32_t index) {
+  const auto it = early_clouds_.find({robot, session});
+  if (it == early_clouds_.end()) return;
+  auto& early = it->second;
+  while (!early.empty() && early.front().msg.index() <= index) {
+    admit_cloud(early.front());  // the ledger refuses one whose keyframe was refused
+    early.pop_front();
+  }
+  if (early.empty()) early_clouds_.erase(it);
 }
 
 void CentralServer::range_worker() {
@@ -310,6 +410,7 @@ void CentralServer::backend_worker() {
     }
     for (auto& input : taken) feed(input);
     taken.clear();
+    if (!awaited_root_) update_if_due();  // a wait for clouds may have ended
   }
 }
 
@@ -360,15 +461,36 @@ void CentralServer::record_world_root() {
 void CentralServer::feed(BackendInput& input) {
   if (auto* kf = std::get_if<AcceptedKeyframe>(&input)) {
     backend_journal_->keyframe(kf->message);
-    const auto& cloud = kf->message.cloud();  // validated: it decodes
-    feed_->add_keyframe(
-        to_mapper_keyframe(kf->message, codec::decode_cloud(cloud.data(), cloud.size(), config_.limits.max_cloud_points)));
+    feed_->add_keyframe(to_mapper_keyframe(kf->message));
+    if (kf->message.cloud_follows())
+      clouds_awaited_[{kf->message.robot_id(), kf->message.session_id(), kf->message.index()}] =
+          std::chrono::steady_clock::now();
+  } else if (auto* kc = std::get_if<AcceptedCloud>(&input)) {
+    backend_journal_->cloud(kc->message);
+    const auto& cloud = kc->message.cloud();  // validated: it decodes
+    feed_->add_cloud(
+        to_mapper_cloud(kc->message, codec::decode_cloud(cloud.data(), cloud.size(), config_.limits.max_cloud_points)));
+    clouds_awaited_.erase({kc->message.robot_id(), kc->message.session_id(), kc->message.index()});
   } else {
     const auto& batch = std::get<AcceptedRanges>(input).message;
     backend_journal_->ranges(batch);
     feed_->add_ranges(batch.robot_id(), to_mapper_ranges(batch));
   }
+  update_if_due();
+}
+
+void CentralServer::update_if_due() {
   if (!feed_->update_due()) return;
+  const auto now = std::chrono::steady_clock::now();
+  if (!update_due_since_) update_due_since_ = now;
+  const auto wait = std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+      std::chrono::duration<double>(config_.cloud_wait_s));
+  // A cloud that waited its time joins a later update if it comes. The wait counts from when the
+  // update fell due, so keyframes that keep coming do not hold it back for longer.
+  for (auto it = clouds_awaited_.begin(); it != clouds_awaited_.end();)
+    it = now - it->second >= wait ? clouds_awaited_.erase(it) : std::next(it);
+  if (!clouds_awaited_.empty() && now - *update_due_since_ < wait) return;
+  update_due_since_.reset();
   backend_journal_->update_marker();
   feed_->update();
   record_world_root();
@@ -416,6 +538,14 @@ std::uint64_t CentralServer::resume(JournalReader& reader) {
         journaled_[{kf.robot_id(), kf.session_id()}].last_keyframe = kf.index();
         robots_[kf.robot_id()].joined = true;
         robots_[kf.robot_id()].session_id = kf.session_id();
+      } else if (r.type == RecordType::kKeyframeCloud) {
+        const msgs::KeyframeCloud kc = reader.cloud(r);
+        if (!feed_cloud(reader, r, kc, *feed_)) ++skipped;
+        ledger_.received(kc);
+        ledger_.insert(kc);
+        JournaledSession& s = journaled_[{kc.robot_id(), kc.session_id()}];
+        s.last_cloud = kc.index();
+        s.clouds = true;
       } else if (r.type == RecordType::kRangeBatch) {
         const msgs::RangeBatch batch = reader.range_batch(r);
         if (!feed_range_batch(reader, r, batch, *feed_)) ++skipped;
@@ -444,7 +574,7 @@ std::uint64_t CentralServer::resume(JournalReader& reader) {
   estimates_ = feed_->mapper().estimates();
   ++estimates_version_;
   const FedInput& fed = feed_->fed();
-  resumed_ = {{"keyframes", fed.keyframes}, {"range_batches", fed.range_batches}, {"updates", fed.updates},
+  resumed_ = {{"keyframes", fed.keyframes}, {"clouds", fed.clouds}, {"range_batches", fed.range_batches}, {"updates", fed.updates},
               {"skipped", skipped}};
   spdlog::info("restarted: resumed {} keyframes and {} range batches of {} robots ({} updates) from the journal; the "
                "robots' writers bring what came after", fed.keyframes, fed.range_batches, fed.robots.size(), fed.updates);
@@ -454,6 +584,11 @@ std::uint64_t CentralServer::resume(JournalReader& reader) {
 bool CentralServer::journaled_keyframe(const msgs::Keyframe& kf) const {
   const auto it = journaled_.find({kf.robot_id(), kf.session_id()});
   return it != journaled_.end() && kf.index() <= it->second.last_keyframe;
+}
+
+bool CentralServer::journaled_cloud(const msgs::KeyframeCloud& kc) const {
+  const auto it = journaled_.find({kc.robot_id(), kc.session_id()});
+  return it != journaled_.end() && it->second.clouds && kc.index() <= it->second.last_cloud;
 }
 
 void CentralServer::take_journaled_again(const qos::Received<msgs::Keyframe>& item) {
@@ -541,6 +676,40 @@ void CentralServer::publish_corrections() {
   }
 }
 
+void CentralServer::publish_receipts() {
+  std::vector<msgs::KeyframeReceipt> due;
+  {
+    std::lock_guard<std::mutex> lock(state_mutex_);
+    const auto now = std::chrono::steady_clock::now();
+    for (auto& [id, state] : receipt_state_) {
+      const auto robot = robots_.find(id);
+      const bool alive = robot != robots_.end() && robot->second.alive;
+      if (!(state.news && now - state.sent >= 100ms) && !(alive && now - state.sent >= 1s)) continue;
+      const SessionKeyframes* s = ledger_.session(id, state.session);
+      if (!s) continue;
+      msgs::KeyframeReceipt r;
+      r.schema_version(msgs::RECEIPT_SCHEMA_VERSION);
+      r.robot_id(id);
+      r.session_id(state.session);
+      r.server_session(session_id_);
+      r.keyframes(static_cast<std::uint32_t>(s->count));
+      r.next_keyframe_index(s->count > 0 ? s->last_index + 1 : 0);
+      r.clouds(static_cast<std::uint32_t>(s->clouds_received));
+      r.next_cloud_index(s->next_cloud_index);
+      due.push_back(r);
+      state.news = false;
+      state.sent = now;
+    }
+  }
+  for (auto& r : due) {
+    auto& writer = receipts_[r.robot_id()];
+    if (!writer)
+      writer = std::make_unique<qos::Writer<msgs::KeyframeReceipt, msgs::KeyframeReceiptPubSubType>>(
+          participant_, publisher_, qos::topic::receipt(r.robot_id()), qos::profile::kReceiptWriter, traffic_);
+    if (!writer->write(r)) spdlog::warn("receipt for robot {} could not be written", r.robot_id());
+  }
+}
+
 void CentralServer::publish_status() {
   msgs::NodeStatus s = qos::make_node_status(msgs::SERVER_NODE_ID, session_id_, process_, traffic_);
   for (const auto& t : traffic_.snapshot())
@@ -551,6 +720,7 @@ void CentralServer::publish_status() {
   {
     std::lock_guard<std::mutex> lock(state_mutex_);
     add("keyframes", ledger_.total_keyframes());
+    add("clouds", ledger_.total_clouds());
     memory_.emplace_back(ledger_.total_keyframes(), s.rss_bytes());
     // Beside the RSS, the bytes malloc has handed out and not had back: what the data holds, apart
     // from code, stacks and the allocator's own slack.
@@ -568,6 +738,7 @@ void CentralServer::publish_status() {
       if (rejections_[i]) add(std::string("rejected.") + to_string(static_cast<Rejection>(i)), rejections_[i]);
   }
   add("keyframe_queue", keyframes_->queued());
+  add("cloud_queue", clouds_->queued());
   qos::add_link_counters(s, qos::participant_link(participant_).get());
   status_->write(s);
 }
@@ -624,6 +795,7 @@ void CentralServer::run(const std::atomic<bool>& stop) {
   while (!stop) {
     handle_liveliness_events();
     publish_corrections();
+    publish_receipts();
     record_node_statuses();
     if (std::chrono::steady_clock::now() >= next_status) {
       publish_status();
@@ -637,6 +809,7 @@ void CentralServer::run(const std::atomic<bool>& stop) {
   spdlog::info("central_server: stopping");
   workers_stop_ = true;
   keyframe_thread_.join();
+  cloud_thread_.join();
   range_thread_.join();
   // The back-end worker feeds what the workers took in, on the same schedule; then the final
   // update and whole-graph solve.
@@ -653,6 +826,19 @@ void CentralServer::write_outputs() {
   std::lock_guard<std::mutex> lock(state_mutex_);
   nlohmann::json summary;
   summary["keyframes"] = ledger_.total_keyframes();
+  summary["clouds"] = ledger_.total_clouds();
+  // Per robot, over its sessions: the clouds taken, and the announced ones that never came (the
+  // robot dropped them, too old for its link, or they were still on their way at the end).
+  nlohmann::json cloud_arrivals = nlohmann::json::object();
+  for (const std::uint16_t id : ledger_.robots()) {
+    std::size_t clouds = 0, missing = 0;
+    for (const auto& s : ledger_.sessions(id)) {
+      clouds += s.clouds;
+      missing += s.clouds_missing + s.awaiting.size();
+    }
+    cloud_arrivals[std::to_string(id)] = {{"clouds", clouds}, {"missing", missing}};
+  }
+  summary["cloud_arrivals"] = cloud_arrivals;
   summary["range_batches"] = range_batches_;
   summary["ranges"] = range_count_;
   nlohmann::json rejected = nlohmann::json::object();

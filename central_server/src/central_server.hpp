@@ -1,9 +1,9 @@
 #pragma once
-// The server process around core: DDS entities created once, a keyframe worker and a range
-// worker fed by bounded queues, both handing what they accept to one arrival-ordered back-end
-// input; a back-end worker that feeds it to the mapper (backend_feed.hpp) and journals it
+// The server process around core: DDS entities created once, a keyframe worker, a cloud worker
+// and a range worker fed by bounded queues, each handing what it accepts to one arrival-ordered
+// back-end input (a keyframe's cloud after its pose part); a back-end worker that feeds it to the mapper (backend_feed.hpp) and journals it
 // (backend_journal.hpp); and a main loop that handles robots coming and going, publishes
-// corrections and status, and writes the outputs on shutdown.
+// corrections, receipts and status, and writes the outputs on shutdown.
 #include <array>
 #include <atomic>
 #include <condition_variable>
@@ -16,12 +16,14 @@
 #include <mutex>
 #include <set>
 #include <thread>
+#include <tuple>
 #include <variant>
 
 #include <colrio/msgs/CorrectionPubSubTypes.h>
 #include <colrio/msgs/KeyframePubSubTypes.h>
 #include <colrio/msgs/NodeStatusPubSubTypes.h>
 #include <colrio/msgs/RangeBatchPubSubTypes.h>
+#include <colrio/msgs/ReceiptPubSubTypes.h>
 #include <colrio/qos/endpoint.hpp>
 #include <colrio/qos/process_stats.hpp>
 
@@ -62,6 +64,7 @@ class CentralServer {
     eprosima::fastdds::dds::InstanceHandle_t writer;
     std::chrono::steady_clock::time_point until;
     std::deque<qos::Received<msgs::Keyframe>> keyframes;
+    std::deque<qos::Received<msgs::KeyframeCloud>> clouds;
   };
   struct LivelinessEvent {
     eprosima::fastdds::dds::InstanceHandle_t writer;
@@ -69,16 +72,19 @@ class CentralServer {
     int not_alive_change = 0;
   };
 
-  /// A sample as it was accepted. A keyframe waits coded: when the back end falls behind (ten
+  /// A sample as it was accepted. A cloud waits coded: when the back end falls behind (ten
   /// drones on 2 cores), hundreds wait, and decoded they held 105 kB each instead of 17; the
-  /// back end decodes its cloud again when it takes it (0.14 ms).
+  /// back end decodes it again when it takes it (0.14 ms).
   struct AcceptedKeyframe {
     msgs::Keyframe message;
+  };
+  struct AcceptedCloud {
+    msgs::KeyframeCloud message;
   };
   struct AcceptedRanges {
     msgs::RangeBatch message;
   };
-  using BackendInput = std::variant<AcceptedKeyframe, AcceptedRanges>;
+  using BackendInput = std::variant<AcceptedKeyframe, AcceptedCloud, AcceptedRanges>;
 
   void keyframe_worker();
   /// Validates a keyframe (decoding the cloud) and its writer's identity, then takes it, holds it
@@ -87,6 +93,16 @@ class CentralServer {
   /// Enters a keyframe in the ledger and logs it, follows its robot joining or coming back, and
   /// queues it for the back end. With state_mutex_ held.
   void admit_keyframe(const qos::Received<msgs::Keyframe>& item);
+  void cloud_worker();
+  /// Validates a cloud (decoding it) and its writer's identity, counts it for the receipt, then
+  /// takes it (its keyframe has passed), keeps it until its pose part comes, holds it with its
+  /// session, or rejects it (counted).
+  void take_cloud(qos::Received<msgs::KeyframeCloud> item);
+  /// Pairs a cloud with its keyframe in the ledger, logs it and queues it for the back end; with
+  /// state_mutex_ held.
+  void admit_cloud(const qos::Received<msgs::KeyframeCloud>& item);
+  /// The clouds that came before the pose part of keyframe `index` (or earlier) of a session: admitted now.
+  void admit_early_clouds(std::uint16_t robot, std::uint32_t session, std::uint32_t index);
   /// Takes the held sessions whose live session has gone; refuses those whose hold has ended.
   void settle_held_sessions();
   /// A problem when the writer does not publish in the partition of `robot`.
@@ -102,15 +118,19 @@ class CentralServer {
   std::uint64_t resume(JournalReader& reader);
   /// A keyframe of a resumed journal, handed again by its robot's writer history.
   bool journaled_keyframe(const msgs::Keyframe& keyframe) const;
+  bool journaled_cloud(const msgs::KeyframeCloud& cloud) const;
   /// Not fed again; it tells the server its robot is back (the writer, for liveliness and corrections).
   void take_journaled_again(const qos::Received<msgs::Keyframe>& item);
   /// Called with state_mutex_ held, so the input's order is the order in which samples were accepted.
   void push_input(BackendInput input);
   /// Owns the feed: takes the input in its order until backend_stop_ and the input is empty.
   void backend_worker();
-  /// Journals one input, feeds it, and updates the mapper when an update is due (journalling the
-  /// marker first, so a journal of a crash ends with what caused it); new estimates go to the corrections.
+  /// Journals one input and feeds it, then update_if_due().
   void feed(BackendInput& input);
+  /// Updates the mapper when an update is due, once the clouds announced by the keyframes fed have
+  /// come or the update has waited config cloud_wait_s for them (journalling the marker first, so
+  /// a journal of a crash ends with what caused it); new estimates go to the corrections.
+  void update_if_due();
   /// While a restarted server awaits the last run's world robot: feeds `held` once a keyframe of it
   /// is there (that one first, then the rest in order), or in order when `give_up`; true then.
   bool feed_world_root_first(std::deque<BackendInput>& held, bool give_up);
@@ -118,6 +138,9 @@ class CentralServer {
   void record_world_root();
   void handle_liveliness_events();
   void publish_corrections();
+  /// Each robot's receipt (Receipt.idl): when something of it arrived, at most every 100 ms, and
+  /// at least every second while it is alive.
+  void publish_receipts();
   void publish_status();
   void record_node_statuses();
   /// Logs a robot's clock offset when first known or moved by a few ms, warning above clock_warn_ms.
@@ -135,14 +158,16 @@ class CentralServer {
   eprosima::fastdds::dds::Publisher* publisher_ = nullptr;
   eprosima::fastdds::dds::Subscriber* subscriber_ = nullptr;
   std::unique_ptr<qos::Reader<msgs::Keyframe, msgs::KeyframePubSubType>> keyframes_;
+  std::unique_ptr<qos::Reader<msgs::KeyframeCloud, msgs::KeyframeCloudPubSubType>> clouds_;
   std::unique_ptr<qos::Reader<msgs::RangeBatch, msgs::RangeBatchPubSubType>> ranges_;
   std::unique_ptr<qos::Writer<msgs::NodeStatus, msgs::NodeStatusPubSubType>> status_;
   std::unique_ptr<qos::Reader<msgs::NodeStatus, msgs::NodeStatusPubSubType>> node_status_;
   std::map<std::uint16_t, std::unique_ptr<qos::Writer<msgs::Correction, msgs::CorrectionPubSubType>>> corrections_;
+  std::map<std::uint16_t, std::unique_ptr<qos::Writer<msgs::KeyframeReceipt, msgs::KeyframeReceiptPubSubType>>> receipts_;
 
-  std::atomic<bool> workers_stop_{false};  // keyframe and range workers
+  std::atomic<bool> workers_stop_{false};  // keyframe, cloud and range workers
   std::atomic<bool> backend_stop_{false};  // back-end worker: once the input is empty
-  std::thread keyframe_thread_, range_thread_, backend_thread_;
+  std::thread keyframe_thread_, cloud_thread_, range_thread_, backend_thread_;
 
   // Back-end input (filled by the workers) and output (read by publish_corrections).
   std::mutex backend_mutex_;
@@ -152,6 +177,10 @@ class CentralServer {
   std::uint64_t estimates_version_ = 0, published_version_ = 0;
   // Used by backend_worker only, then by run() and write_outputs once it has ended.
   MapperSettings settings_;
+  // Keyframes fed with a cloud announced and not yet fed: (robot, session, index) -> when fed.
+  std::map<std::tuple<std::uint16_t, std::uint32_t, std::uint32_t>, std::chrono::steady_clock::time_point>
+      clouds_awaited_;
+  std::optional<std::chrono::steady_clock::time_point> update_due_since_;  // when the pending update fell due
   std::unique_ptr<BackendFeed> feed_;
   std::unique_ptr<JournalWriter> backend_journal_;
   std::unique_ptr<ViewOutputs> view_;  // after every update (swarm_view.hpp); created with the participant
@@ -164,13 +193,24 @@ class CentralServer {
   std::map<std::uint16_t, RobotState> robots_;
   std::map<eprosima::fastdds::dds::InstanceHandle_t, std::uint16_t> writer_robot_;
   std::map<std::pair<std::uint16_t, std::uint32_t>, HeldSession> held_;  // by (robot, session)
+  // Clouds that overtook their pose part, by (robot, session), in index order; bounded.
+  std::map<std::pair<std::uint16_t, std::uint32_t>, std::deque<qos::Received<msgs::KeyframeCloud>>> early_clouds_;
+  // Receipts: the session each robot's next one counts, whether it has news, and when the last went.
+  struct ReceiptState {
+    std::uint32_t session = 0;
+    bool news = false;
+    std::chrono::steady_clock::time_point sent{};
+  };
+  std::map<std::uint16_t, ReceiptState> receipt_state_;
   std::set<std::pair<std::uint16_t, std::uint32_t>> refused_;           // (robot, session)
   // What a resumed journal held per (robot, session): what the robots' writers hand again is not
   // taken twice.
   struct JournaledSession {
     std::uint32_t last_keyframe = 0;
     std::uint32_t last_batch = 0;
+    std::uint32_t last_cloud = 0;
     bool batches = false;
+    bool clouds = false;
   };
   std::map<std::pair<std::uint16_t, std::uint32_t>, JournaledSession> journaled_;
   std::uint64_t journaled_again_ = 0;
@@ -182,7 +222,7 @@ class CentralServer {
   std::uint64_t range_batches_ = 0, range_count_ = 0;
   // Resident memory at each status (memory.csv): keyframes taken so far and RSS, for summary.json.
   std::vector<std::pair<std::size_t, std::uint64_t>> memory_;
-  std::ofstream keyframe_log_, status_csv_, nodes_csv_, memory_csv_;  // keyframes.csv, ..., memory.csv
+  std::ofstream keyframe_log_, cloud_log_, status_csv_, nodes_csv_, memory_csv_;  // keyframes.csv, clouds.csv, ...
   // Used by the main loop only (record_node_statuses, then write_outputs).
   ClockOffsets clock_offsets_;
   std::map<std::uint16_t, double> logged_offset_ms_;  // what the log last said of each robot's clock

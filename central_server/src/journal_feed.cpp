@@ -18,12 +18,21 @@ void warn_skipped(const JournalReader& reader, const JournalRecord& r, const Pro
 }  // namespace
 
 bool feed_keyframe(const JournalReader& reader, const JournalRecord& r, const msgs::Keyframe& kf, BackendFeed& feed) {
-  geometry::PointCloud cloud;
-  if (const auto problem = validate(kf, reader.settings().limits, &cloud)) {
+  if (const auto problem = validate(kf, reader.settings().limits)) {
     warn_skipped(reader, r, *problem);
     return false;
   }
-  feed.add_keyframe(to_mapper_keyframe(kf, std::move(cloud)));
+  feed.add_keyframe(to_mapper_keyframe(kf));
+  return true;
+}
+
+bool feed_cloud(const JournalReader& reader, const JournalRecord& r, const msgs::KeyframeCloud& kc, BackendFeed& feed) {
+  geometry::PointCloud cloud;
+  if (const auto problem = validate(kc, reader.settings().limits, &cloud)) {
+    warn_skipped(reader, r, *problem);
+    return false;
+  }
+  feed.add_cloud(to_mapper_cloud(kc, std::move(cloud)));
   return true;
 }
 
@@ -40,6 +49,7 @@ bool feed_range_batch(const JournalReader& reader, const JournalRecord& r, const
 bool feed_journal_record(const JournalReader& reader, const JournalRecord& r, BackendFeed& feed) {
   switch (r.type) {
     case RecordType::kKeyframe: return feed_keyframe(reader, r, reader.keyframe(r), feed);
+    case RecordType::kKeyframeCloud: return feed_cloud(reader, r, reader.cloud(r), feed);
     case RecordType::kRangeBatch: return feed_range_batch(reader, r, reader.range_batch(r), feed);
     case RecordType::kUpdate: feed.update(); return true;
     case RecordType::kFinish: return true;

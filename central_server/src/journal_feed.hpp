@@ -6,14 +6,16 @@
 
 namespace colrio::server {
 
-/// A keyframe or range batch, validated again (which decodes the cloud) and converted by the
+/// A keyframe, keyframe cloud or range batch, validated again (which decodes a cloud) and converted by the
 /// live server's functions; an update marker runs the update. A sample this build rejects was
 /// accepted by the server that wrote the journal: it is skipped with a warning (the state then
 /// differs from that server's), and false is returned. Finish markers are left to the caller.
 bool feed_journal_record(const JournalReader& reader, const JournalRecord& record, BackendFeed& feed);
-/// The same for a keyframe or range batch already read from `record` (a caller that also needs it).
+/// The same for a keyframe, cloud or range batch already read from `record` (a caller that also needs it).
 bool feed_keyframe(const JournalReader& reader, const JournalRecord& record, const msgs::Keyframe& keyframe,
                    BackendFeed& feed);
+bool feed_cloud(const JournalReader& reader, const JournalRecord& record, const msgs::KeyframeCloud& cloud,
+                BackendFeed& feed);
 bool feed_range_batch(const JournalReader& reader, const JournalRecord& record, const msgs::RangeBatch& batch,
                       BackendFeed& feed);
 

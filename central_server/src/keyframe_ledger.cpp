@@ -5,30 +5,70 @@
 namespace colrio::server {
 
 std::optional<Problem> KeyframeLedger::check(const msgs::Keyframe& kf) const {
-  for (const auto& s : sessions(kf.robot_id())) {
-    if (s.session_id != kf.session_id() || s.count == 0) continue;
-    if (kf.index() == s.last_index)
-      return Problem{Rejection::kDuplicate, "index " + std::to_string(kf.index()) + " already received"};
-    if (kf.index() < s.last_index)
-      return Problem{Rejection::kOutOfOrder, "index " + std::to_string(kf.index()) + " after " + std::to_string(s.last_index)};
-  }
+  const SessionKeyframes* s = session(kf.robot_id(), kf.session_id());
+  if (!s || s->count == 0) return std::nullopt;
+  if (kf.index() == s->last_index)
+    return Problem{Rejection::kDuplicate, "index " + std::to_string(kf.index()) + " already received"};
+  if (kf.index() < s->last_index)
+    return Problem{Rejection::kOutOfOrder, "index " + std::to_string(kf.index()) + " after " + std::to_string(s->last_index)};
   return std::nullopt;
 }
 
 std::optional<Problem> KeyframeLedger::insert(const msgs::Keyframe& kf) {
   if (auto problem = check(kf)) return problem;
-  auto& sessions = robots_[kf.robot_id()];
-  SessionKeyframes* session = nullptr;
-  for (auto& s : sessions)
-    if (s.session_id == kf.session_id()) session = &s;
-  if (!session) {
-    sessions.push_back(SessionKeyframes{kf.session_id(), 0, 0});
-    session = &sessions.back();
-  }
-  session->last_index = kf.index();
-  ++session->count;
+  SessionKeyframes& s = open(kf.robot_id(), kf.session_id());
+  s.last_index = kf.index();
+  ++s.count;
   ++total_;
+  if (kf.cloud_follows()) s.awaiting.insert(kf.index());
   return std::nullopt;
+}
+
+void KeyframeLedger::received(const msgs::KeyframeCloud& kc) {
+  SessionKeyframes& s = open(kc.robot_id(), kc.session_id());
+  ++s.clouds_received;
+  if (kc.index() >= s.next_cloud_index) s.next_cloud_index = kc.index() + 1;
+}
+
+bool KeyframeLedger::keyframe_passed(const msgs::KeyframeCloud& kc) const {
+  const SessionKeyframes* s = session(kc.robot_id(), kc.session_id());
+  return s && s->count > 0 && kc.index() <= s->last_index;
+}
+
+std::optional<Problem> KeyframeLedger::insert(const msgs::KeyframeCloud& kc) {
+  SessionKeyframes& s = open(kc.robot_id(), kc.session_id());
+  const auto it = s.awaiting.find(kc.index());
+  if (it == s.awaiting.end()) {
+    return Problem{kc.index() <= s.last_index && s.count > 0 ? Rejection::kNoKeyframe : Rejection::kOutOfOrder,
+                   "cloud " + std::to_string(kc.index()) +
+                       (s.count > 0 && kc.index() <= s.last_index
+                            ? ": its keyframe was refused, announced no cloud, or has its cloud already"
+                            : ": its keyframe has not come")};
+  }
+  // One writer delivers a robot's clouds in index order: the announced ones before this never come.
+  for (auto older = s.awaiting.begin(); older != it;) {
+    older = s.awaiting.erase(older);
+    ++s.clouds_missing;
+  }
+  s.awaiting.erase(it);
+  ++s.clouds;
+  ++clouds_;
+  return std::nullopt;
+}
+
+SessionKeyframes& KeyframeLedger::open(std::uint16_t robot_id, std::uint32_t session_id) {
+  auto& sessions = robots_[robot_id];
+  for (auto& s : sessions)
+    if (s.session_id == session_id) return s;
+  sessions.push_back(SessionKeyframes{});
+  sessions.back().session_id = session_id;
+  return sessions.back();
+}
+
+const SessionKeyframes* KeyframeLedger::session(std::uint16_t robot_id, std::uint32_t session_id) const {
+  for (const auto& s : sessions(robot_id))
+    if (s.session_id == session_id) return &s;
+  return nullptr;
 }
 
 const std::vector<SessionKeyframes>& KeyframeLedger::sessions(std::uint16_t robot_id) const {

@@ -87,7 +87,7 @@ int main(int argc, char** argv) {
                "verifies loop closures, adds UWB range factors, solves one robust pose graph (PCM, GNC),\n"
                "publishes one correction topic per robot, and on shutdown (SIGINT/SIGTERM) writes\n"
                "robot_<id>.tum trajectories (world frame), graph.g2o, ranges.csv, map.pcd (or map.ply) and\n"
-               "summary.json; keyframes.csv, status.csv, memory.csv, nodes.csv (every robot's traffic) and\n"
+               "summary.json; keyframes.csv, clouds.csv, status.csv, memory.csv, nodes.csv (every robot's traffic) and\n"
                "backend_journal.bin (the back end's input, for --replay) and world_root.json (the robot whose\n"
                "frame is the world) as it runs. Without --security it publishes the swarm for rviz2 and\n"
                "Foxglove as ROS 2 topics: rt/colrio/map (PointCloud2, transient local), rt/colrio/graph\n"

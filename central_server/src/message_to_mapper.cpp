@@ -9,7 +9,7 @@
 
 namespace colrio::server {
 
-backend::MapperKeyframe to_mapper_keyframe(const msgs::Keyframe& kf, geometry::PointCloud cloud) {
+backend::MapperKeyframe to_mapper_keyframe(const msgs::Keyframe& kf) {
   backend::MapperKeyframe m;
   m.robot = kf.robot_id();
   m.session = kf.session_id();
@@ -17,14 +17,22 @@ backend::MapperKeyframe to_mapper_keyframe(const msgs::Keyframe& kf, geometry::P
   m.stamp = kf.stamp();
   m.odom_T_body = msgs::to_eigen(kf.odom_T_body());
   m.relative_covariance = Eigen::Map<const Eigen::Matrix<double, 6, 6, Eigen::RowMajor>>(kf.relative_covariance().data());
+  return m;
+}
+
+backend::MapperCloud to_mapper_cloud(const msgs::KeyframeCloud& kc, geometry::PointCloud cloud) {
+  backend::MapperCloud m;
+  m.robot = kc.robot_id();
+  m.session = kc.session_id();
+  m.index = kc.index();
   m.cloud = std::move(cloud);
-  m.coded_cloud = kf.cloud();  // what the mapper keeps (it decodes to `cloud`: validate() decoded it)
-  if (!kf.descriptor().empty()) {
+  m.coded_cloud = kc.cloud();  // what the mapper keeps (it decodes to `cloud`: validate() decoded it)
+  if (!kc.descriptor().empty()) {
     codec::QuantizedDescriptor d;
-    d.rows = kf.descriptor_rows();
-    d.cols = kf.descriptor_cols();
-    d.scale = kf.descriptor_scale();
-    d.values = kf.descriptor();
+    d.rows = kc.descriptor_rows();
+    d.cols = kc.descriptor_cols();
+    d.scale = kc.descriptor_scale();
+    d.values = kc.descriptor();
     std::string error;
     m.descriptor = place::try_from_message(d, place::ScanContextParams{}, &error);
     if (!m.descriptor) spdlog::warn("robot {} keyframe {}: descriptor kept aside: {}", m.robot, m.index, error);

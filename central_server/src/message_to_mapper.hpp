@@ -10,9 +10,11 @@
 
 namespace colrio::server {
 
-/// A validated keyframe with its cloud as validate() decoded it. A descriptor the place module
-/// cannot read is logged and left out (the keyframe is kept aside from place recognition).
-backend::MapperKeyframe to_mapper_keyframe(const msgs::Keyframe& keyframe, geometry::PointCloud cloud);
+/// A validated keyframe's pose part (its cloud and descriptor come as a MapperCloud).
+backend::MapperKeyframe to_mapper_keyframe(const msgs::Keyframe& keyframe);
+/// A validated keyframe cloud with its points as validate() decoded them. A descriptor the place
+/// module cannot read is logged and left out (the keyframe is kept aside from place recognition).
+backend::MapperCloud to_mapper_cloud(const msgs::KeyframeCloud& cloud_part, geometry::PointCloud cloud);
 
 /// Every range of a validated batch, in the batch's order.
 std::vector<backend::MapperRange> to_mapper_ranges(const msgs::RangeBatch& batch);

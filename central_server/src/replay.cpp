@@ -49,6 +49,7 @@ void replay_journal(const std::string& dir, const std::string& out_dir, MapForma
   nlohmann::json summary = write_mapper_outputs(feed, out_dir, reader.settings().map_voxel_m, map_format);
   const FedInput& fed = feed.fed();
   summary["keyframes"] = fed.keyframes;
+  summary["clouds"] = fed.clouds;
   summary["range_batches"] = fed.range_batches;
   summary["ranges"] = fed.ranges;
   summary["replay"] = {{"journal", reader.path()},
@@ -60,8 +61,8 @@ void replay_journal(const std::string& dir, const std::string& out_dir, MapForma
   std::ofstream out(out_dir + "/summary.json");
   out << summary.dump(2) << '\n';
   if (!out) throw std::runtime_error("cannot write '" + out_dir + "/summary.json'");
-  spdlog::info("replay: {} records, {} keyframes, {} range batches, {} updates; outputs in '{}'", records,
-               fed.keyframes, fed.range_batches, fed.updates, out_dir);
+  spdlog::info("replay: {} records, {} keyframes, {} clouds, {} range batches, {} updates; outputs in '{}'", records,
+               fed.keyframes, fed.clouds, fed.range_batches, fed.updates, out_dir);
 }
 
 }  // namespace colrio::server

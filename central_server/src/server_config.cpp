@@ -29,6 +29,7 @@ ServerConfig load_server_config(const std::string& path) {
   backend.read("map_voxel_m", config.map_voxel_m);
   backend.read("map_format", config.map_format);
   backend.read("restart_root_wait_s", config.restart_root_wait_s);
+  backend.read("cloud_wait_s", config.cloud_wait_s);
   double min_quality = std::numeric_limits<double>::quiet_NaN();  // NaN: absent
   backend.read("uwb_min_quality", min_quality);
   if (!std::isnan(min_quality)) {
@@ -69,6 +70,8 @@ ServerConfig load_server_config(const std::string& path) {
     throw qos::ConfigError("config '" + path + "': key 'clock_warn_ms': must be positive");
   if (config.update_keyframes_per_robot == 0)
     throw qos::ConfigError("config '" + path + "': key 'backend.update_keyframes_per_robot': must be positive");
+  if (!(config.cloud_wait_s >= 0.0) || config.cloud_wait_s > 60.0)
+    throw qos::ConfigError("config '" + path + "': key 'backend.cloud_wait_s': must be in [0, 60] s");
   if (!(config.restart_root_wait_s >= 0.0) || config.restart_root_wait_s > 3600.0)
     throw qos::ConfigError("config '" + path + "': key 'backend.restart_root_wait_s': must be in [0, 3600] s");
   if (!(config.map_voxel_m > 0.0))

@@ -30,6 +30,12 @@ struct ServerConfig {
   /// keyframe period of each robot (a keyframe per metre, a second or so), the cadence the
   /// mapper's solve budget is set for; more trades correction latency for less solving.
   std::uint32_t update_keyframes_per_robot = 1;
+  /// Seconds a due update waits for the clouds announced by the keyframes fed since the last one
+  /// (a keyframe comes in two parts, its pose first). On a clean link a cloud follows its pose by
+  /// its time through the flow controller (0.3 s for 15 kB at 60 kB/s), so the update sees the
+  /// keyframes whole, as when they were one sample; on a bad link the update goes on without
+  /// them and the clouds join at the next. The journal marks where it ran, so replays agree.
+  double cloud_wait_s = 1.0;
   /// Seconds a restarted server that cannot resume its journal (an out_dir with world_root.json
   /// but no journal written with these settings) holds the input back until a keyframe of that
   /// run's world robot arrives, so that robot is the world again and the robots' live world poses

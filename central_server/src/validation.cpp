@@ -22,6 +22,7 @@ const char* to_string(Rejection reason) {
     case Rejection::kCloudTooLarge: return "cloud_too_large";
     case Rejection::kDescriptorSize: return "descriptor_size";
     case Rejection::kDuplicate: return "duplicate";
+    case Rejection::kNoKeyframe: return "no_keyframe";
     case Rejection::kOutOfOrder: return "out_of_order";
     case Rejection::kUnknownPeer: return "unknown_peer";
     case Rejection::kBadRange: return "bad_range";
@@ -59,8 +60,7 @@ bool known_codec(std::uint8_t id) {
 
 }  // namespace
 
-std::optional<Problem> validate(const msgs::Keyframe& kf, const ValidationLimits& limits,
-                                geometry::PointCloud* cloud) {
+std::optional<Problem> validate(const msgs::Keyframe& kf, const ValidationLimits& limits) {
   if (kf.schema_version() != msgs::KEYFRAME_SCHEMA_VERSION)
     return Problem{Rejection::kSchemaVersion, "schema version " + std::to_string(kf.schema_version()) +
                                                   ", expected " + std::to_string(msgs::KEYFRAME_SCHEMA_VERSION)};
@@ -86,33 +86,42 @@ std::optional<Problem> validate(const msgs::Keyframe& kf, const ValidationLimits
   if (std::abs(std::sqrt(g[0] * g[0] + g[1] * g[1] + g[2] * g[2]) - 1.0) > 1e-3)
     return Problem{Rejection::kBadGravity, "gravity direction is not a unit vector"};
 
-  if (!known_codec(kf.cloud_codec()))
-    return Problem{Rejection::kUnknownCodec, "cloud codec " + std::to_string(kf.cloud_codec()) + " is unknown"};
-  if (kf.cloud_point_count() > limits.max_cloud_points || kf.cloud().size() > limits.max_cloud_bytes)
-    return Problem{Rejection::kCloudTooLarge, std::to_string(kf.cloud_point_count()) + " points in " +
-                                                  std::to_string(kf.cloud().size()) + " bytes exceeds the limit"};
+  return std::nullopt;
+}
+
+std::optional<Problem> validate(const msgs::KeyframeCloud& kc, const ValidationLimits& limits,
+                                geometry::PointCloud* cloud) {
+  if (kc.schema_version() != msgs::KEYFRAME_CLOUD_SCHEMA_VERSION)
+    return Problem{Rejection::kSchemaVersion, "schema version " + std::to_string(kc.schema_version()) +
+                                                  ", expected " + std::to_string(msgs::KEYFRAME_CLOUD_SCHEMA_VERSION)};
+  if (auto p = check_robot_id(kc.robot_id(), limits)) return p;
+  if (!known_codec(kc.cloud_codec()))
+    return Problem{Rejection::kUnknownCodec, "cloud codec " + std::to_string(kc.cloud_codec()) + " is unknown"};
+  if (kc.cloud_point_count() > limits.max_cloud_points || kc.cloud().size() > limits.max_cloud_bytes)
+    return Problem{Rejection::kCloudTooLarge, std::to_string(kc.cloud_point_count()) + " points in " +
+                                                  std::to_string(kc.cloud().size()) + " bytes exceeds the limit"};
   try {
-    const auto info = codec::inspect_blob(kf.cloud().data(), kf.cloud().size(), limits.max_cloud_points);
-    if (static_cast<std::uint8_t>(info.codec) != kf.cloud_codec())
+    const auto info = codec::inspect_blob(kc.cloud().data(), kc.cloud().size(), limits.max_cloud_points);
+    if (static_cast<std::uint8_t>(info.codec) != kc.cloud_codec())
       return Problem{Rejection::kCloudSize, "blob codec differs from the declared codec"};
-    if (info.point_count != kf.cloud_point_count())
+    if (info.point_count != kc.cloud_point_count())
       return Problem{Rejection::kCloudSize, "blob holds " + std::to_string(info.point_count) +
-                                                " points, keyframe declares " + std::to_string(kf.cloud_point_count())};
-    if (info.size_bytes != kf.cloud().size())
-      return Problem{Rejection::kCloudSize, "blob is " + std::to_string(kf.cloud().size()) +
+                                                " points, keyframe declares " + std::to_string(kc.cloud_point_count())};
+    if (info.size_bytes != kc.cloud().size())
+      return Problem{Rejection::kCloudSize, "blob is " + std::to_string(kc.cloud().size()) +
                                                 " bytes, its header declares " + std::to_string(info.size_bytes)};
-    geometry::PointCloud decoded = codec::decode_cloud(kf.cloud().data(), kf.cloud().size(), limits.max_cloud_points);
+    geometry::PointCloud decoded = codec::decode_cloud(kc.cloud().data(), kc.cloud().size(), limits.max_cloud_points);
     if (cloud) *cloud = std::move(decoded);
   } catch (const codec::DecodeError& e) {
     return Problem{Rejection::kCloudCorrupt, e.what()};
   }
 
-  const std::size_t expected = static_cast<std::size_t>(kf.descriptor_rows()) * kf.descriptor_cols();
-  if (kf.descriptor().size() != expected || expected > limits.max_descriptor_bytes)
-    return Problem{Rejection::kDescriptorSize, "descriptor has " + std::to_string(kf.descriptor().size()) +
-                                                   " bytes for " + std::to_string(kf.descriptor_rows()) + "x" +
-                                                   std::to_string(kf.descriptor_cols())};
-  if (!std::isfinite(kf.descriptor_scale()) || kf.descriptor_scale() < 0.0f)
+  const std::size_t expected = static_cast<std::size_t>(kc.descriptor_rows()) * kc.descriptor_cols();
+  if (kc.descriptor().size() != expected || expected > limits.max_descriptor_bytes)
+    return Problem{Rejection::kDescriptorSize, "descriptor has " + std::to_string(kc.descriptor().size()) +
+                                                   " bytes for " + std::to_string(kc.descriptor_rows()) + "x" +
+                                                   std::to_string(kc.descriptor_cols())};
+  if (!std::isfinite(kc.descriptor_scale()) || kc.descriptor_scale() < 0.0f)
     return Problem{Rejection::kNonFinite, "descriptor scale is not a finite non-negative number"};
   return std::nullopt;
 }

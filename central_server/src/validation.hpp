@@ -23,7 +23,8 @@ enum class Rejection {
   kCloudCorrupt,         ///< blob header or checksum invalid
   kCloudTooLarge,        ///< more points or bytes than the configured limit
   kDescriptorSize,       ///< descriptor byte count differs from rows x cols
-  kDuplicate,            ///< keyframe or batch index already received for this session
+  kDuplicate,            ///< keyframe, cloud or batch index already received for this session
+  kNoKeyframe,           ///< a cloud whose keyframe was refused, or that never came while the robot went on
   kOutOfOrder,           ///< index lower than one already received for this session
   kUnknownPeer,          ///< range to a node id outside the robot id range, or to itself
   kBadRange,             ///< negative distance
@@ -47,9 +48,11 @@ struct ValidationLimits {
   std::uint32_t max_ranges_per_batch = 100000;
 };
 
-/// Stateless checks of one keyframe (order and duplicates are the store's job). Decodes the cloud
-/// blob to verify it; the decoded cloud goes to `cloud` when given, so it is decoded only once.
-std::optional<Problem> validate(const msgs::Keyframe& keyframe, const ValidationLimits& limits,
+/// Stateless checks of one keyframe's pose part (order and duplicates are the ledger's job).
+std::optional<Problem> validate(const msgs::Keyframe& keyframe, const ValidationLimits& limits);
+/// Stateless checks of one keyframe's cloud. Decodes the blob to verify it; the decoded cloud goes
+/// to `cloud` when given, so it is decoded only once.
+std::optional<Problem> validate(const msgs::KeyframeCloud& cloud_part, const ValidationLimits& limits,
                                 geometry::PointCloud* cloud = nullptr);
 
 std::optional<Problem> validate(const msgs::RangeBatch& batch, const ValidationLimits& limits);

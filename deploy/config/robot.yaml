@@ -21,7 +21,6 @@ generator:
 #   rate_factor: 0                   # 0 = as fast as the server acknowledges, 1 = real time
 #   duration: 0                      # seconds of data, 0 = all
 status_period_s: 1.0
-# uplink_kBps: 32                     # the radio's rate for this robot: keyframe clouds are coarsened to fit it (0 = unknown)
 # out_dir: robot0_out               # corrections.csv and world.tum (the live world poses) are written here when set;
 #                                   #   under systemd: /var/lib/colrio/robot-<i> (docs/DEPLOY.md); unset, no files at all
 jump_threshold_m: 0.1               # a correction moving the live world pose by more than this counts as a jump

@@ -24,10 +24,11 @@ builtin.Access-Permissions, builtin.AES-GCM-GMAC) need for a central server and 
   DIR/server/           cert.pem key.pem permissions.xml permissions.p7s, subject CN=server,O=CoLRIO-DDS
   DIR/robot_<i>/        the same for robot i, subject CN=robot_<i>,O=CoLRIO-DDS
 
-  robot i may publish keyframes, ranges, status and colrio/world_pose/i only in its own
-  partition robot_i (it can speak only as robot i) and read only colrio/correction/i;
-  the server reads keyframes, ranges and status from every robot_* partition and writes
-  colrio/correction/* and its status. Everything else is denied.
+  robot i may publish keyframes (pose parts and clouds), ranges, status and colrio/world_pose/i
+  only in its own partition robot_i (it can speak only as robot i) and read only
+  colrio/correction/i and colrio/receipt/i; the server reads keyframes, clouds, ranges and status
+  from every robot_* partition and writes colrio/correction/*, colrio/receipt/* and its status.
+  Everything else is denied.
 
 Options:
   --robots N   number of robots, 1..1000 (required)
@@ -242,18 +243,19 @@ permissions_comment() {
   if [ "$name" = server ]; then
     cat <<'EOF'
 <!-- Permissions of the central server, made by deploy/security/make-certs.sh. It reads keyframes,
-     ranges and status from every robot's partition (robot_*) and writes the corrections of every
-     robot (colrio/correction/*) and its own status in the default partition. It may not publish in
+     their clouds, ranges and status from every robot's partition (robot_*) and writes the
+     corrections and receipts of every robot (colrio/correction/*, colrio/receipt/*) and its own
+     status in the default partition. It may not publish in
      a robot's partition, so not even the server can speak as a robot. Everything else is denied. -->
 EOF
   else
     local i="${name#robot_}"
     cat <<EOF
 <!-- Permissions of $name, made by deploy/security/make-certs.sh. $name may speak only as
-     $name: it publishes keyframes, ranges, status and its world pose only in its own partition
-     $name, so it cannot forge another robot's data, and the server knows whose data it reads.
-     It subscribes only to its own corrections, colrio/correction/$i (default partition), so it
-     reads nothing meant for another robot. Everything else is denied. -->
+     $name: it publishes keyframes, their clouds, ranges, status and its world pose only in its
+     own partition $name, so it cannot forge another robot's data, and the server knows whose
+     data it reads. It subscribes only to its own corrections and receipts, colrio/correction/$i
+     and colrio/receipt/$i (default partition), so it reads nothing meant for another robot. Everything else is denied. -->
 EOF
   fi
 }
@@ -280,12 +282,12 @@ write_permissions() {
 EOF
     domains_xml "        "
     if [ "$name" = server ]; then
-      criteria_xml publish "" "colrio/correction/*" colrio/status
-      criteria_xml subscribe "robot_*" colrio/keyframe colrio/range colrio/status
+      criteria_xml publish "" "colrio/correction/*" "colrio/receipt/*" colrio/status
+      criteria_xml subscribe "robot_*" colrio/keyframe colrio/keyframe_cloud colrio/range colrio/status
     else
       local i="${name#robot_}"
-      criteria_xml publish "$name" colrio/keyframe colrio/range colrio/status "colrio/world_pose/$i"
-      criteria_xml subscribe "" "colrio/correction/$i"
+      criteria_xml publish "$name" colrio/keyframe colrio/keyframe_cloud colrio/range colrio/status "colrio/world_pose/$i"
+      criteria_xml subscribe "" "colrio/correction/$i" "colrio/receipt/$i"
     fi
     cat <<'EOF'
       </allow_rule>

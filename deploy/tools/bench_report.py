@@ -348,12 +348,31 @@ def write_mission_report(args, tmp):
     odometry = {f"robot_{r}.tum": os.path.join(run, f"robot{r}", "odometry.tum") for r in robot_ids}
     odometry_pooled = evaluate(args.eval, gt, linked_dir(tmp, "odometry", odometry), False)
 
-    # Keyframe transit per robot: taken by the server minus the writer's source timestamp (one host's clock).
-    transit = {}
+    # Keyframe transit per robot: the pose part taken by the server minus the writer's source
+    # timestamp (one host's clock), by keyframe stamp; and the clouds' (from their write, after
+    # any wait in the robot's queue: robot_node/src/uplink_control.hpp).
+    transit, stamped = {}, []
     with open(os.path.join(run, "server", "keyframes.csv")) as f:
         for row in csv.DictReader(f):
             transit.setdefault(int(row["robot_id"]), []).append(float(row["transit_ms"]))
+            stamped.append((float(row["stamp"]), float(row["transit_ms"])))
     pooled_transit = sorted(t for ts in transit.values() for t in ts)
+    cloud_transit = {}
+    clouds_csv = os.path.join(run, "server", "clouds.csv")
+    if os.path.exists(clouds_csv):
+        with open(clouds_csv) as f:
+            for row in csv.DictReader(f):
+                cloud_transit.setdefault(int(row["robot_id"]), []).append(float(row["transit_ms"]))
+    pooled_cloud_transit = sorted(t for ts in cloud_transit.values() for t in ts)
+    # Whether the poses fall behind as the mission goes on: the p95 over the first and the last
+    # 60 s of keyframe stamps (or thirds of the mission, when it is shorter than 180 s).
+    trend = {}
+    if stamped:
+        t0, t1 = min(t for t, _ in stamped), max(t for t, _ in stamped)
+        span = min(60.0, (t1 - t0) / 3.0)
+        trend = {"window_s": span,
+                 "first_p95_ms": percentile(sorted(x for t, x in stamped if t <= t0 + span), 0.95),
+                 "last_p95_ms": percentile(sorted(x for t, x in stamped if t >= t1 - span), 0.95)}
 
     robots = []
     uplink, downlink, world_error = [], [], []
@@ -365,6 +384,7 @@ def write_mission_report(args, tmp):
         payload_sent = sum(t["bytes_sent"] for t in traffic["traffic"] if over_the_link(t["topic"]))
         link = traffic["link"]
         ts = sorted(transit.get(r, []))
+        cts = sorted(cloud_transit.get(r, []))
         odo = odometry_pooled["robots"][f"robot_{r}"]
         with open(os.path.join(run, f"robot{r}", "odometry.csv")) as f:
             rows = list(csv.DictReader(f))
@@ -445,6 +465,13 @@ def write_mission_report(args, tmp):
             "keyframe_transit_ms_median": percentile(ts, 0.5),
             "keyframe_transit_ms_p95": percentile(ts, 0.95),
             "keyframe_transit_ms_max": ts[-1] if ts else None,
+            # Clouds: sent, dropped by the robot (too old for its link), coarsened to fit it, received.
+            "clouds_sent": done.get("clouds_sent"),
+            "clouds_dropped": done.get("clouds_dropped"),
+            "clouds_coarsened": done.get("clouds_coarsened"),
+            "clouds_received": summary.get("cloud_arrivals", {}).get(str(r), {}).get("clouds"),
+            "cloud_transit_ms_median": percentile(cts, 0.5),
+            "cloud_transit_ms_p95": percentile(cts, 0.95),
             "payload_bytes_sent": payload_sent,
             "wire_bytes_sent": link["bytes_sent"] if link else None,
             # Over the process's life: the link carries repairs and heartbeats after the data ends.
@@ -500,6 +527,11 @@ def write_mission_report(args, tmp):
         "keyframe_transit_ms_median": percentile(pooled_transit, 0.5),
         "keyframe_transit_ms_p95": percentile(pooled_transit, 0.95),
         "keyframe_transit_ms_max": pooled_transit[-1] if pooled_transit else None,
+        "keyframe_transit_trend": trend,
+        "cloud_transit_ms_median": percentile(pooled_cloud_transit, 0.5),
+        "cloud_transit_ms_p95": percentile(pooled_cloud_transit, 0.95),
+        "clouds_dropped": sum(x["clouds_dropped"] or 0 for x in robots),
+        "clouds_coarsened": sum(x["clouds_coarsened"] or 0 for x in robots),
         "server_link": summary.get("link"),
         "server_rss_mb": summary.get("rss_mb"),
         "server_rss_bytes_per_keyframe": summary.get("rss_bytes_per_keyframe"),
@@ -549,9 +581,16 @@ def write_mission_report(args, tmp):
                   f"{fmt(x['correction_latency_ms_median'], 0)} / {fmt(x['correction_latency_ms_p95'], 0)} | "
                   f"{x['corrections_applied']} | {x['world_pose_jumps']} ({fmt(x['world_pose_jump_max_m'], 2)}) |")
     if report["keyframe_transit_ms_median"] is not None:
-        md += ["", f"keyframe transit (taken by the server minus source timestamp): median "
+        md += ["", f"keyframe pose transit (taken by the server minus source timestamp): median "
                    f"{report['keyframe_transit_ms_median']:.1f} ms, p95 {report['keyframe_transit_ms_p95']:.1f} ms, "
-                   f"max {report['keyframe_transit_ms_max']:.1f} ms"]
+                   f"max {report['keyframe_transit_ms_max']:.1f} ms; p95 over the first / last "
+                   f"{trend['window_s']:.0f} s of stamps {fmt(trend['first_p95_ms'], 0)} / {fmt(trend['last_p95_ms'], 0)} ms"]
+    if report["cloud_transit_ms_median"] is not None:
+        md += ["", f"clouds: transit from their write median {report['cloud_transit_ms_median']:.1f} ms, p95 "
+                   f"{report['cloud_transit_ms_p95']:.1f} ms; per robot sent / dropped (too old for the link) / "
+                   f"coarsened / received: " +
+               ", ".join(f"{x['robot']}: {x['clouds_sent']} / {x['clouds_dropped']} / {x['clouds_coarsened']} / "
+                         f"{x['clouds_received']}" for x in robots)]
     if report["server_rss_mb"] is not None:
         per_robot = [x["rss_bytes_per_keyframe"] for x in robots if x["rss_bytes_per_keyframe"] is not None]
         md += ["", f"resident memory (the slope over the second half of the keyframes): server "

@@ -7,7 +7,8 @@ exactly the settings named.
 
 Settings:
   max_message_size=BYTES   UDP transport maxMessageSize: samples above it are sent as RTPS fragments
-  heartbeat_ms=MS          heartbeat period of the reliable keyframe and range writers
+  heartbeat_ms=MS          heartbeat period of the reliable keyframe, keyframe cloud and range writers
+  nack_suppression_ms=MS   time the keyframe and keyframe cloud writers ignore NACKs of a sample just sent
   lease_s=S                liveliness lease of the keyframe writer and reader
 """
 import sys
@@ -65,9 +66,13 @@ def main(argv):
                 if transport.find(Q + "type").text == "UDPv4":
                     child(transport, "maxMessageSize").text = str(int(number))
         elif key == "heartbeat_ms":
-            for name in ("colrio.keyframe.writer", "colrio.range.writer"):
+            for name in ("colrio.keyframe.writer", "colrio.keyframe_cloud.writer", "colrio.range.writer"):
                 times = child(profile(root, "data_writer", name), "times")
                 set_duration(child(times, "heartbeatPeriod"), number / 1e3)
+        elif key == "nack_suppression_ms":
+            for name in ("colrio.keyframe.writer", "colrio.keyframe_cloud.writer"):
+                times = child(profile(root, "data_writer", name), "times")
+                set_duration(child(times, "nackSupressionDuration"), number / 1e3)
         elif key == "lease_s":
             for kind, name in (("data_writer", "colrio.keyframe.writer"), ("data_reader", "colrio.keyframe.reader")):
                 liveliness = profile(root, kind, name).find(Q + "qos/" + Q + "liveliness")

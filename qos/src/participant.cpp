@@ -23,6 +23,8 @@ std::string topic::correction(std::uint16_t robot_id) {
   return "colrio/correction/" + std::to_string(robot_id);
 }
 
+std::string topic::receipt(std::uint16_t robot_id) { return "colrio/receipt/" + std::to_string(robot_id); }
+
 std::string topic::world_pose(std::uint16_t robot_id) { return "colrio/world_pose/" + std::to_string(robot_id); }
 
 std::string partition::robot(std::uint16_t robot_id) { return "robot_" + std::to_string(robot_id); }

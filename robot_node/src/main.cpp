@@ -20,12 +20,13 @@ void on_signal(int) { g_stop = true; }
 
 int main(int argc, char** argv) {
   CLI::App app{"CoLRIO-DDS robot node: runs LiDAR-inertial odometry on this robot's dataset streams\n"
-               "(--dataset) or recorded bag (--bag, --setup, --robot) or generates synthetic keyframes, publishes keyframes (colrio/keyframe) and\n"
-               "UWB range batches (colrio/range), receives its own corrections (colrio/correction/<id>)\n"
+               "(--dataset) or recorded bag (--bag, --setup, --robot) or generates synthetic keyframes, publishes keyframes (their pose\n"
+               "parts on colrio/keyframe, their clouds on colrio/keyframe_cloud, fitted to what the link delivers) and UWB range\n"
+               "batches (colrio/range), receives its own corrections (colrio/correction/<id>) and receipts (colrio/receipt/<id>)\n"
                "and publishes NodeStatus at 1 Hz. Stops cleanly on SIGINT/SIGTERM."};
   std::string config_path, source, transport, discovery_server, profiles, out_dir, link, log_level = "info";
   int robot_id = -1, domain = -1, keyframes = -1, points = -1, robots = -1;
-  double rate = -1.0, keyframe_rate_kBps = -1.0, uplink_kBps = -1.0, rate_factor = -1.0, duration = -1.0, cloud_step = -1.0;
+  double rate = -1.0, keyframe_rate_kBps = -1.0, rate_factor = -1.0, duration = -1.0, cloud_step = -1.0;
   double world_pose_rate = -1.0;
   std::string dataset_dir, bag_path, setup_path, robot_name, security_dir;
   std::vector<std::string> peers;
@@ -78,10 +79,7 @@ int main(int argc, char** argv) {
   app.add_option("--peer", peers, colrio::qos::kPeerHelp);
   app.add_option("--profiles", profiles, "Fast DDS XML QoS profiles (default: qos/colrio_profiles.xml)")
       ->check(CLI::ExistingFile);
-  app.add_option("--keyframe-rate-kBps", keyframe_rate_kBps, "flow-controller budget for keyframes in kB/s, 0 = unlimited (default 60)")
-      ->check(CLI::Range(0.0, 1e7));
-  app.add_option("--uplink-kBps", uplink_kBps, "kB/s this robot's radio carries, 0 = unknown (default): keyframe "
-                 "clouds are coarsened to fit it")
+  app.add_option("--keyframe-rate-kBps", keyframe_rate_kBps, "flow-controller budget for keyframe clouds in kB/s, 0 = unlimited (default 60)")
       ->check(CLI::Range(0.0, 1e7));
   app.add_option("--world-pose-rate", world_pose_rate, "dataset and bag: the world pose between LiDAR frames, "
                  "carried forward by the IMU, at most this many times a second; 0 = at LiDAR frames only "
@@ -144,7 +142,6 @@ int main(int argc, char** argv) {
     if (!peers.empty()) config.dds.initial_peers = peers;
     if (!profiles.empty()) config.dds.profiles_file = profiles;
     if (keyframe_rate_kBps >= 0.0) config.dds.keyframe_rate_kBps = keyframe_rate_kBps;
-    if (uplink_kBps >= 0.0) config.uplink_kBps = uplink_kBps;
     if (world_pose_rate >= 0.0) config.world_pose_imu_rate_hz = world_pose_rate;
     if (feedback) config.feedback = true;
     if (!out_dir.empty()) config.out_dir = out_dir;

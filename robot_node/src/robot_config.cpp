@@ -34,7 +34,6 @@ RobotConfig load_robot_config(const std::string& path) {
   sensors.read("imu", config.sensors.imu);
   sensors.read("uwb", config.sensors.uwb);
   sensors.reject_unknown_keys();
-  root.read("uplink_kBps", config.uplink_kBps);
   root.read("out_dir", config.out_dir);
   root.read("status_period_s", config.status_period_s);
   root.read("jump_threshold_m", config.jump_threshold_m);
@@ -51,7 +50,6 @@ RobotConfig load_robot_config(const std::string& path) {
 
 void check_robot_config(const RobotConfig& c) {
   if (c.robot_id >= 65535) throw qos::ConfigError("key 'robot_id': 65535 is reserved for the server");
-  if (!(c.uplink_kBps >= 0.0) || c.uplink_kBps > 1e7) throw qos::ConfigError("key 'uplink_kBps': must be in [0, 1e7] kB/s");
   if (c.source != "generator" && c.source != "dataset" && c.source != "bag" && !c.live())
     throw qos::ConfigError("key 'source': '" + c.source + "' is not a known source (generator, dataset, bag, ros2, "
                            "sensors)");

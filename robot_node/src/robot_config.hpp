@@ -53,9 +53,6 @@ struct RobotConfig {
   LiveSensorConfig sensors;  ///< source sensors: the drivers' URIs
   GeneratorConfig generator;
   DatasetSourceConfig dataset;
-  /// kB/s the robot's radio carries for it, 0 = unknown. When set, keyframe clouds are coarsened
-  /// so that the stream, with its measured wire overhead, fits it (cloud_rate_control.hpp).
-  double uplink_kBps = 0.0;
   std::string out_dir;               ///< when set, corrections.csv and world.tum are written here
   double status_period_s = 1.0;
   /// Metres: a correction that moves the live world pose by more than this counts as a jump

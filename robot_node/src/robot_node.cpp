@@ -42,6 +42,10 @@ namespace {
 // Keyframes whose odometry pose a correction may name. The server names the newest keyframe it has
 // solved, seconds old; 1024 keyframes are minutes of driving at one keyframe per metre.
 constexpr std::size_t kRememberedKeyframes = 1024;
+double steady_seconds() {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
 }  // namespace
 
 void RobotNode::open_ros2_input() {
@@ -166,7 +170,6 @@ RobotNode::RobotNode(RobotConfig config)
   config_.dds.name = "robot_node_" + std::to_string(config_.robot_id);
   config_.dds.security_identity = qos::security_identity(config_.robot_id);
   CloudRateOptions rate;
-  rate.budget_bytes_per_s = 1000.0 * config_.uplink_kBps;
   rate.base_voxel = config_.dataset.scan_voxel;
   rate.max_voxel = std::max(rate.max_voxel, rate.base_voxel);
   cloud_rate_ = CloudRateControl(rate);
@@ -178,9 +181,14 @@ RobotNode::RobotNode(RobotConfig config)
   publisher_ = qos::create_publisher(participant_, qos::partition::robot(config_.robot_id));
   subscriber_ = qos::create_subscriber(participant_);
   if (config_.source == "ros2") open_ros2_input();
+  // The pose parts never wait behind the clouds in the flow controller: 2 kB/s, paced by nothing.
   keyframes_ = std::make_unique<qos::Writer<msgs::Keyframe, msgs::KeyframePubSubType>>(
-      participant_, publisher_, qos::topic::kKeyframe, qos::profile::kKeyframeWriter, traffic_,
+      participant_, publisher_, qos::topic::kKeyframe, qos::profile::kKeyframeWriter, traffic_);
+  clouds_ = std::make_unique<qos::Writer<msgs::KeyframeCloud, msgs::KeyframeCloudPubSubType>>(
+      participant_, publisher_, qos::topic::kKeyframeCloud, qos::profile::kKeyframeCloudWriter, traffic_,
       qos::keyframe_flow_limited(config_.dds) ? qos::kKeyframeFlowController : nullptr);
+  receipts_ = std::make_unique<qos::Reader<msgs::KeyframeReceipt, msgs::KeyframeReceiptPubSubType>>(
+      participant_, subscriber_, qos::topic::receipt(config_.robot_id), qos::profile::kReceiptReader, traffic_, 16);
   ranges_ = std::make_unique<qos::Writer<msgs::RangeBatch, msgs::RangeBatchPubSubType>>(
       participant_, publisher_, qos::topic::kRange, qos::profile::kRangeWriter, traffic_);
   status_ = std::make_unique<qos::Writer<msgs::NodeStatus, msgs::NodeStatusPubSubType>>(
@@ -203,6 +211,7 @@ RobotNode::RobotNode(RobotConfig config)
                  config_.robot_id, config_.robot_id);
   }
   correction_thread_ = std::thread([this] { correction_worker(); });
+  receipt_thread_ = std::thread([this] { receipt_worker(); });
   // The keyframe writer's liveliness is MANUAL_BY_TOPIC (see qos/colrio_profiles.xml): assert it at
   // a quarter of the 2 s lease, from a thread of its own so a busy source never lets it lapse.
   liveliness_thread_ = std::thread([this] {
@@ -219,10 +228,13 @@ RobotNode::~RobotNode() {
   workers_stop_ = true;
   if (correction_thread_.joinable()) correction_thread_.join();
   if (liveliness_thread_.joinable()) liveliness_thread_.join();
+  if (receipt_thread_.joinable()) receipt_thread_.join();
   corrections_.reset();
+  receipts_.reset();
   world_poses_.reset();
   ros2_odometry_.reset();
   keyframes_.reset();
+  clouds_.reset();
   ranges_.reset();
   status_.reset();
   bag_.reset();  // live ROS 2 input reads through the participant
@@ -315,6 +327,12 @@ void RobotNode::record_latency(std::uint64_t keyframe_index) {
 }
 
 void RobotNode::keyframe_written(std::uint64_t index, const Eigen::Isometry3d& odom_T_body) {
+  {
+    // The uplink control watches the pose parts' time to their receipt: the radio's queue.
+    std::lock_guard<std::mutex> lock(uplink_mutex_);
+    if (link_controlled()) uplink_.pose_written(steady_seconds(), static_cast<std::uint32_t>(index));
+  }
+  keyframes_written_through_ = index + 1;
   std::lock_guard<std::mutex> lock(correction_mutex_);
   world_pose_.add_keyframe(index, odom_T_body);
   keyframe_written_at_.emplace_back(index, std::chrono::steady_clock::now());
@@ -370,6 +388,10 @@ void RobotNode::publish_status() {
   msgs::NodeStatus s = qos::make_node_status(config_.robot_id, session_id_, process_, traffic_);
   auto add = [&s](const char* name, std::uint64_t value) { qos::add_counter(s, name, value); };
   add("keyframes_sent", keyframes_sent_);
+  add("clouds_sent", clouds_sent_);
+  add("clouds_dropped", clouds_dropped_);
+  add("clouds_coarsened", clouds_coarsened_);
+  add("receipts_received", receipts_received_);
   add("write_failures", write_failures_);
   add("corrections_received", corrections_received_);
   add("foreign_corrections", foreign_corrections_);
@@ -409,10 +431,16 @@ void RobotNode::publish_generated(const std::atomic<bool>& stop) {
     cov.diagonal() << 1e-6, 1e-6, 1e-6, 1e-4, 1e-4, 1e-4;
     kf.relative_covariance(msgs::to_msg(cov));
     kf.gravity_body({0.0, 0.0, -1.0});
-    kf.cloud(codec::encode_cloud(g.cloud, raw));
-    kf.cloud_codec(static_cast<std::uint8_t>(raw.codec));
-    kf.cloud_step_m(0.0f);
-    kf.cloud_point_count(static_cast<std::uint32_t>(g.cloud.size()));
+    kf.cloud_follows(true);
+    msgs::KeyframeCloud kc;
+    kc.schema_version(msgs::KEYFRAME_CLOUD_SCHEMA_VERSION);
+    kc.robot_id(config_.robot_id);
+    kc.session_id(session_id_);
+    kc.index(g.index);
+    kc.cloud(codec::encode_cloud(g.cloud, raw));
+    kc.cloud_codec(static_cast<std::uint8_t>(raw.codec));
+    kc.cloud_step_m(0.0f);
+    kc.cloud_point_count(static_cast<std::uint32_t>(g.cloud.size()));
     if (keyframes_->write(kf)) {
       ++keyframes_sent_;
       keyframe_written(g.index, g.odom_T_body);
@@ -420,6 +448,7 @@ void RobotNode::publish_generated(const std::atomic<bool>& stop) {
       ++write_failures_;
       spdlog::error("robot {}: keyframe {} could not be written", config_.robot_id, i);
     }
+    queue_cloud(std::move(kc));
     publish_world_pose(g.stamp, g.odom_T_body, Eigen::Vector3d::Zero());
 
     msgs::RangeBatch batch;
@@ -481,40 +510,52 @@ void RobotNode::publish_keyframe(const odometry::OdometryFrame& frame, const Eig
   const Eigen::Vector3d down = odom_T_body.linear().transpose() * Eigen::Vector3d(0.0, 0.0, -1.0);
   kf.gravity_body({down.x(), down.y(), down.z()});
 
-  codec::EncodeOptions options;
-  options.codec = config_.dataset.cloud_step_m > 0.0 ? codec::Codec::kQuantized : codec::Codec::kLossless;
-  options.step_m = config_.dataset.cloud_step_m > 0.0 ? static_cast<float>(config_.dataset.cloud_step_m) : 0.01f;
-  // The odometry's cloud, or a coarser one when the stream would not fit the uplink.
-  const double voxel = cloud_rate_.voxel();
-  if (std::abs(voxel - logged_voxel_) > 0.1 * logged_voxel_) {
-    spdlog::info("robot {}: keyframe clouds at {:.2f} m voxels to fit the {} kB/s uplink", config_.robot_id, voxel,
-                 config_.uplink_kBps);
-    logged_voxel_ = voxel;
-  }
-  geometry::PointCloud coarse;
-  if (voxel > 1.01 * config_.dataset.scan_voxel) coarse = lidar::voxel_downsample(frame.cloud, voxel);
-  const geometry::PointCloud& cloud = coarse.empty() ? frame.cloud : coarse;
-  kf.cloud(codec::encode_cloud(cloud, options));
-  kf.cloud_codec(static_cast<std::uint8_t>(options.codec));
-  kf.cloud_step_m(options.codec == codec::Codec::kQuantized ? options.step_m : 0.0f);
-  kf.cloud_point_count(static_cast<std::uint32_t>(cloud.size()));
-  if (config_.dataset.send_descriptor) {
-    const codec::QuantizedDescriptor d =
-        place::to_message(place::ScanContext::from_cloud(frame.cloud, place::ScanContextParams{}));
-    kf.descriptor_rows(d.rows);
-    kf.descriptor_cols(d.cols);
-    kf.descriptor_scale(d.scale);
-    kf.descriptor(d.values);
-  }
+  kf.cloud_follows(true);
   if (keyframes_->write(kf)) {
     ++keyframes_sent_;
     keyframe_written(frame.keyframe_id, odom_T_body);
-    const std::size_t bytes = qos::serialized_size<msgs::KeyframePubSubType>(kf);
-    cloud_rate_.sent(frame.t, kf.cloud().size(), bytes - std::min(bytes, kf.cloud().size()), wire_overhead());
   } else {
     ++write_failures_;
     spdlog::error("robot {}: keyframe {} could not be written", config_.robot_id, frame.keyframe_id);
   }
+
+  codec::EncodeOptions options;
+  options.codec = config_.dataset.cloud_step_m > 0.0 ? codec::Codec::kQuantized : codec::Codec::kLossless;
+  options.step_m = config_.dataset.cloud_step_m > 0.0 ? static_cast<float>(config_.dataset.cloud_step_m) : 0.01f;
+  // The odometry's cloud, or a coarser one when the stream does not fit what the link delivers.
+  double voxel = 0.0;
+  {
+    std::lock_guard<std::mutex> lock(uplink_mutex_);
+    voxel = cloud_rate_.voxel();
+  }
+  if (std::abs(voxel - logged_voxel_) > 0.1 * logged_voxel_) {
+    spdlog::info("robot {}: keyframe clouds at {:.2f} m voxels to fit what the link delivers", config_.robot_id, voxel);
+    logged_voxel_ = voxel;
+  }
+  geometry::PointCloud coarse;
+  if (voxel > 1.01 * config_.dataset.scan_voxel) {
+    coarse = lidar::voxel_downsample(frame.cloud, voxel);
+    ++clouds_coarsened_;
+  }
+  const geometry::PointCloud& cloud = coarse.empty() ? frame.cloud : coarse;
+  msgs::KeyframeCloud kc;
+  kc.schema_version(msgs::KEYFRAME_CLOUD_SCHEMA_VERSION);
+  kc.robot_id(config_.robot_id);
+  kc.session_id(session_id_);
+  kc.index(kf.index());
+  kc.cloud(codec::encode_cloud(cloud, options));
+  kc.cloud_codec(static_cast<std::uint8_t>(options.codec));
+  kc.cloud_step_m(options.codec == codec::Codec::kQuantized ? options.step_m : 0.0f);
+  kc.cloud_point_count(static_cast<std::uint32_t>(cloud.size()));
+  if (config_.dataset.send_descriptor) {  // of the odometry's cloud, whatever the voxel sent
+    const codec::QuantizedDescriptor d =
+        place::to_message(place::ScanContext::from_cloud(frame.cloud, place::ScanContextParams{}));
+    kc.descriptor_rows(d.rows);
+    kc.descriptor_cols(d.cols);
+    kc.descriptor_scale(d.scale);
+    kc.descriptor(d.values);
+  }
+  queue_cloud(std::move(kc));
   has_previous_keyframe_ = true;
   previous_keyframe_pose_ = odom_T_body;
 }
@@ -524,12 +565,20 @@ void RobotNode::wait_for_keyframe_acks(const std::atomic<bool>& stop) {
   // keyframes in order. Replayed faster than the keyframes leave, they queued in the writer, and
   // one lost fragment held back every later keyframe of that robot until the queue had drained
   // (at 2 % loss a campus mission's server took 12 of 1195 keyframes). So a replay as fast as
-  // possible writes a keyframe only once the ones before it are acknowledged: it goes as fast as
-  // the link, the repairs and the server allow. (No reader matched: nothing to wait for.)
-  const eprosima::fastrtps::Duration_t slice(0, 100000000);
+  // possible writes a keyframe only once the server's receipts say it has the ones before it,
+  // pose parts and clouds: it goes as fast as the link, the repairs and the server allow. (The
+  // receipts, not the writers' acknowledgements: the cloud writer's heartbeat is slow on purpose,
+  // docs/QOS.md, and an acknowledgement waits for one. No reader matched: nothing to wait for.)
   const auto start = std::chrono::steady_clock::now();
   auto next_log = start + 10s;
-  while (!stop && keyframes_->raw()->wait_for_acknowledgments(slice) != ReturnCode_t::RETCODE_OK) {
+  const auto received = [this] {
+    dds::PublicationMatchedStatus matched;
+    keyframes_->raw()->get_publication_matched_status(matched);
+    return matched.current_count == 0 ||
+           (receipted_keyframes_ >= keyframes_written_through_ && receipted_clouds_ >= clouds_written_through_);
+  };
+  while (!stop && !received()) {
+    std::this_thread::sleep_for(5ms);
     if (std::chrono::steady_clock::now() < next_log) continue;
     spdlog::info("robot {}: waiting {:.0f} s for the server to acknowledge the {} keyframes sent", config_.robot_id,
                  std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(), keyframes_sent_.load());
@@ -537,14 +586,109 @@ void RobotNode::wait_for_keyframe_acks(const std::atomic<bool>& stop) {
   }
 }
 
-double RobotNode::wire_overhead() const {
-  // Bytes on the wire per payload byte, from the link counters when the participant has them;
-  // otherwise the ratio measured on a clean link (docs/QOS.md: 1.24).
-  const auto link = qos::participant_link(participant_);
-  std::uint64_t payload = 0;
-  for (const auto& t : traffic_.snapshot()) payload += t.bytes_sent;
-  if (!link || payload == 0) return 1.25;
-  return static_cast<double>(link->counters().bytes_sent) / static_cast<double>(payload);
+void RobotNode::drain_clouds(const std::atomic<bool>& stop) {
+  // Every queued cloud is written or dropped within max_wait_s (the receipt worker sends them).
+  const auto until = std::chrono::steady_clock::now() +
+                     std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                         std::chrono::duration<double>(UplinkOptions{}.max_wait_s + 1.0));
+  for (;;) {
+    {
+      std::lock_guard<std::mutex> lock(uplink_mutex_);
+      if (queued_clouds_.empty()) return;
+    }
+    if (stop || std::chrono::steady_clock::now() >= until) break;
+    std::this_thread::sleep_for(100ms);
+  }
+  std::lock_guard<std::mutex> lock(uplink_mutex_);
+  spdlog::warn("robot {}: {} clouds still queued for the link at the end", config_.robot_id, queued_clouds_.size());
+}
+
+bool RobotNode::link_controlled() const {
+  if (config_.dataset.rate_factor == 0.0 && !config_.live() && config_.source != "generator") return false;
+  eprosima::fastdds::dds::PublicationMatchedStatus matched;
+  return clouds_->raw()->get_publication_matched_status(matched) == ReturnCode_t::RETCODE_OK && matched.current_count > 0;
+}
+
+void RobotNode::queue_cloud(msgs::KeyframeCloud cloud) {
+  const double now = steady_seconds();
+  std::lock_guard<std::mutex> lock(uplink_mutex_);
+  fit_clouds(now, cloud.cloud().size());
+  if (!link_controlled()) {
+    if (clouds_->write(cloud)) {
+      ++clouds_sent_;
+      clouds_written_through_ = cloud.index() + 1;
+    } else {
+      ++write_failures_;
+    }
+    return;
+  }
+  const std::uint32_t index = cloud.index();
+  if (!uplink_.enqueue(now, index, qos::serialized_size<msgs::KeyframeCloudPubSubType>(cloud))) {
+    spdlog::error("robot {}: cloud {} is not after the last one queued; not sent", config_.robot_id, index);
+    ++clouds_dropped_;
+    return;
+  }
+  queued_clouds_.emplace(index, std::move(cloud));
+  send_clouds(now);
+}
+
+void RobotNode::fit_clouds(double now, std::size_t cloud_bytes) {
+  cloud_rate_.sent(now, cloud_bytes, link_controlled() ? uplink_.cloud_budget(now) : HUGE_VAL);
+}
+
+void RobotNode::send_clouds(double now) {
+  while (const auto index = uplink_.next(now)) {
+    const auto it = queued_clouds_.find(*index);
+    if (it == queued_clouds_.end()) continue;  // never: every queued index has its cloud
+    if (clouds_->write(it->second)) ++clouds_sent_;
+    else ++write_failures_;
+    uplink_.written(now, *index);
+    queued_clouds_.erase(it);
+  }
+  const std::vector<std::uint32_t> dropped = uplink_.take_dropped();
+  for (const std::uint32_t index : dropped) queued_clouds_.erase(index);
+  if (dropped.empty()) return;
+  clouds_dropped_ += dropped.size();
+  spdlog::warn("robot {}: dropped the clouds of keyframes {}..{} ({} in all): they waited more than {:.0f} s for the "
+               "link (delivering {:.1f} kB/s), too long for loop verification; {} dropped so far",
+               config_.robot_id, dropped.front(), dropped.back(), dropped.size(), UplinkOptions{}.max_wait_s,
+               1e-3 * uplink_.delivered_rate(now), clouds_dropped_.load());
+}
+
+void RobotNode::receipt_worker() {
+  qos::Received<msgs::KeyframeReceipt> item;
+  double next_log = steady_seconds() + 10.0;
+  while (!workers_stop_) {
+    const bool got = receipts_->pop(item, 100ms);
+    const double now = steady_seconds();
+    std::lock_guard<std::mutex> lock(uplink_mutex_);
+    if (got) {
+      const auto& r = item.msg;
+      if (r.schema_version() != msgs::RECEIPT_SCHEMA_VERSION || r.robot_id() != config_.robot_id) {
+        spdlog::warn("robot {}: receipt of schema {} for robot {} ignored", config_.robot_id, r.schema_version(),
+                     r.robot_id());
+      } else if (r.session_id() == session_id_) {
+        ++receipts_received_;
+        const auto newest = [](std::uint32_t next) {
+          return next > 0 ? std::optional<std::uint32_t>(next - 1) : std::nullopt;
+        };
+        uplink_.acknowledged(now, newest(r.next_cloud_index()), newest(r.next_keyframe_index()));
+        receipted_keyframes_ = r.next_keyframe_index();
+        receipted_clouds_ = r.next_cloud_index();
+      }
+    }
+    send_clouds(now);  // room made by the receipt, or clouds aged out while none came
+    if (now >= next_log && uplink_.counts().enqueued > 0) {
+      const double budget = uplink_.cloud_budget(now);
+      spdlog::info("robot {}: uplink: clouds delivered at {:.1f} kB/s, budget {}, window {:.1f} kB ({:.1f} kB in "
+                   "flight, {:.1f} kB waiting), the radio's queue {:.2f} s, {} clouds dropped",
+                   config_.robot_id, 1e-3 * uplink_.delivered_rate(now),
+                   std::isinf(budget) ? std::string("unlimited") : fmt::format("{:.1f} kB/s", 1e-3 * budget),
+                   1e-3 * uplink_.window_bytes(now), 1e-3 * static_cast<double>(uplink_.backlog_bytes()),
+                   1e-3 * static_cast<double>(uplink_.queued_bytes()), uplink_.queue_s(), clouds_dropped_.load());
+      next_log = now + 10.0;
+    }
+  }
 }
 
 void RobotNode::apply_feedback(double t) {
@@ -720,6 +864,7 @@ void RobotNode::publish_recorded(EventStream& events, double t_first, double t_l
                  "with too few points, {} non-finite points",
                  config_.robot_id, c.imu_out_of_order, c.imu_non_finite, c.sweeps_out_of_order, c.sweeps_empty,
                  c.points_non_finite);
+  drain_clouds(stop);
   if (!config_.out_dir.empty()) {
     io::write_tum(config_.out_dir + "/odometry.tum", trajectory);
     close_world_tum();
@@ -729,6 +874,8 @@ void RobotNode::publish_recorded(EventStream& events, double t_first, double t_l
     for (std::size_t i = 0; i < world_entry_stamps_.size(); ++i) entry_stamps << (i ? ", " : "") << world_entry_stamps_[i];
     std::ofstream done(config_.out_dir + "/done.json");
     done << "{\"frames\": " << odometry_frames_.load() << ", \"keyframes_sent\": " << keyframes_sent_.load()
+         << ", \"clouds_sent\": " << clouds_sent_.load() << ", \"clouds_dropped\": " << clouds_dropped_.load()
+         << ", \"clouds_coarsened\": " << clouds_coarsened_.load()
          << ", \"world_poses_aligned\": " << world_poses_aligned_
          << ", \"world_poses_imu_propagated\": " << world_poses_imu_propagated_
          << ", \"world_poses_out_of_order\": " << (world_tum_ ? world_tum_->late() : 0) << ", \"world_entries\": ["

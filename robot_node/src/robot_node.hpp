@@ -1,13 +1,15 @@
 #pragma once
-// The robot process around core: one participant, writers for keyframes, ranges, status and the
-// robot's live world pose, a reader for this robot's own correction topic. The source thread
-// produces keyframes and publishes the world pose at every odometry frame and, carried by the
-// IMU, between frames; corrections are applied by their own worker and never block it.
+// The robot process around core: one participant, writers for keyframes (pose parts and clouds),
+// ranges, status and the robot's live world pose, readers for this robot's own corrections and
+// receipts. The source thread produces keyframes and publishes the world pose at every odometry
+// frame and, carried by the IMU, between frames; corrections are applied by their own worker and
+// never block it; the receipt worker hands queued clouds to DDS as the link has room for them.
 #include <atomic>
 #include <chrono>
 #include <deque>
 #include <cstdint>
 #include <fstream>
+#include <map>
 #include <memory>
 #include <mutex>
 #include <optional>
@@ -21,6 +23,7 @@
 #include <colrio/msgs/KeyframePubSubTypes.h>
 #include <colrio/msgs/NodeStatusPubSubTypes.h>
 #include <colrio/msgs/RangeBatchPubSubTypes.h>
+#include <colrio/msgs/ReceiptPubSubTypes.h>
 #include <colrio/msgs/WorldPosePubSubTypes.h>
 #include <colrio/qos/discovered_types.hpp>
 #include <colrio/qos/endpoint.hpp>
@@ -33,6 +36,7 @@
 #include "cloud_rate_control.hpp"
 #include "live_sensors.hpp"
 #include "robot_config.hpp"
+#include "uplink_control.hpp"
 #include "world_pose_tracker.hpp"
 
 namespace colrio::io {
@@ -76,7 +80,22 @@ class RobotNode {
   void publish_keyframe(const odometry::OdometryFrame& frame, const Eigen::Isometry3d& odom_T_body);
   /// Hands the newest correction to the odometry (config feedback); `t` is the newest frame's time.
   void apply_feedback(double t);
-  /// Until the server has acknowledged every keyframe written, or stop.
+  /// A keyframe's cloud after its pose part: fitted to the link by the uplink control (queued, and
+  /// written as the link has room), or written at once where the link needs no control (below).
+  void queue_cloud(msgs::KeyframeCloud cloud);
+  /// Hands the queued clouds that fit the link to DDS, and counts the ones too old to send (lock held).
+  void send_clouds(double now);
+  /// The link is fitted when keyframes come at the data's pace (live, or a recording at a rate
+  /// factor) and a server reads the clouds. A replay as fast as the server acknowledges paces
+  /// itself (wait_for_keyframe_acks), and without a reader the clouds wait in the writer's history.
+  bool link_controlled() const;
+  void receipt_worker();
+  /// At the end of the data: until every queued cloud is written or dropped, so that done.json
+  /// counts them all (at most UplinkOptions::max_wait_s), or stop.
+  void drain_clouds(const std::atomic<bool>& stop);
+  /// The budget for the next clouds (UplinkControl) into CloudRateControl's voxel (lock held).
+  void fit_clouds(double now, std::size_t cloud_bytes);
+  /// Until the server's receipts say it has every keyframe and cloud written, or stop.
   void wait_for_keyframe_acks(const std::atomic<bool>& stop);
   void correction_worker();
   /// The live pose at an odometry frame (or a generated keyframe), or carried forward by the IMU
@@ -91,7 +110,6 @@ class RobotNode {
   void publish_status();
   /// world.tum written to its end; a write error or poses too far out of order are logged.
   void close_world_tum();
-  double wire_overhead() const;
 
   RobotConfig config_;
   std::uint32_t session_id_;
@@ -102,6 +120,8 @@ class RobotNode {
   eprosima::fastdds::dds::Publisher* publisher_ = nullptr;
   eprosima::fastdds::dds::Subscriber* subscriber_ = nullptr;
   std::unique_ptr<qos::Writer<msgs::Keyframe, msgs::KeyframePubSubType>> keyframes_;
+  std::unique_ptr<qos::Writer<msgs::KeyframeCloud, msgs::KeyframeCloudPubSubType>> clouds_;
+  std::unique_ptr<qos::Reader<msgs::KeyframeReceipt, msgs::KeyframeReceiptPubSubType>> receipts_;
   std::unique_ptr<qos::Writer<msgs::RangeBatch, msgs::RangeBatchPubSubType>> ranges_;
   std::unique_ptr<qos::Writer<msgs::NodeStatus, msgs::NodeStatusPubSubType>> status_;
   std::unique_ptr<qos::Reader<msgs::Correction, msgs::CorrectionPubSubType>> corrections_;
@@ -119,7 +139,7 @@ class RobotNode {
   std::optional<Eigen::Matrix3d> velocity_covariance_;
 
   std::atomic<bool> workers_stop_{false};
-  std::thread correction_thread_, liveliness_thread_;
+  std::thread correction_thread_, liveliness_thread_, receipt_thread_;
   std::atomic<std::uint64_t> keyframes_sent_{0}, write_failures_{0};
   std::atomic<std::uint64_t> corrections_received_{0}, foreign_corrections_{0}, corrections_refused_{0};
   // The server refused this session: another robot_node with this robot id was live first.
@@ -135,7 +155,17 @@ class RobotNode {
   const std::atomic<bool>* run_stop_ = nullptr;  ///< run()'s stop flag, which ends live input
   std::unique_ptr<odometry::LidarInertialOdometry> odometry_;
   bool has_previous_keyframe_ = false;
+  // The clouds on their way to the server (uplink_control.hpp): the controller, the clouds it
+  // holds by index, and what became of them.
+  std::mutex uplink_mutex_;
+  UplinkControl uplink_;
   CloudRateControl cloud_rate_;
+  std::map<std::uint32_t, msgs::KeyframeCloud> queued_clouds_;
+  std::atomic<std::uint64_t> clouds_sent_{0}, clouds_dropped_{0}, clouds_coarsened_{0}, receipts_received_{0};
+  // One past the newest pose part and the newest cloud written at once (a replay as fast as the
+  // server takes them), and what the newest receipt of this session says the server has.
+  std::atomic<std::uint64_t> keyframes_written_through_{0}, clouds_written_through_{0};
+  std::atomic<std::uint64_t> receipted_keyframes_{0}, receipted_clouds_{0};
   double logged_voxel_ = 0.0;  // the keyframe cloud voxel last reported in the log
   Eigen::Isometry3d previous_keyframe_pose_ = Eigen::Isometry3d::Identity();
   // The frame of everything sent (keyframes, ranges, the world pose): the odometry's frame before

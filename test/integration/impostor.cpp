@@ -62,7 +62,7 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "impostor: no server matched within 20 s\n");
       return 1;
     }
-    Keyframe kf = colrio::test::raw_keyframe(static_cast<std::uint16_t>(claim), 4242, 0, 1000);
+    Keyframe kf = colrio::test::raw_keyframe(static_cast<std::uint16_t>(claim), 4242, 0);
     std::printf("keyframe claiming robot %d in partition robot_%d: written=%d\n", claim, as, writer.write(kf));
     std::fflush(stdout);
     writer.raw()->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(10, 0));

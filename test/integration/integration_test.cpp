@@ -93,8 +93,10 @@ TEST_F(Mission, EveryKeyframeArrivesOnceInOrder) {
   auto server = start_server("server");
   std::vector<std::unique_ptr<Process>> robots;
   for (int r = 0; r < 3; ++r) robots.push_back(start_robot(r));
-  ASSERT_TRUE(wait_until([&] { return read_journal(journal("server")).lines >= 3 * kKeyframes; }, 60s))
-      << read_journal(journal("server")).lines << " keyframes\n" << log("server");
+  ASSERT_TRUE(wait_until([&] {
+    return read_journal(journal("server")).lines >= 3 * kKeyframes &&
+           read_journal(dir_ + "/server/clouds.csv").lines >= 3 * kKeyframes;
+  }, 60s)) << read_journal(journal("server")).lines << " keyframes\n" << log("server");
   // Robots report their own traffic in NodeStatus; the server records it per robot in nodes.csv.
   auto keyframe_bytes_reported = [&](int robot) {
     std::istringstream in(read_file(dir_ + "/server/nodes.csv"));
@@ -104,7 +106,7 @@ TEST_F(Mission, EveryKeyframeArrivesOnceInOrder) {
       std::vector<std::string> f;
       std::istringstream fields(line);
       for (std::string x; std::getline(fields, x, ',');) f.push_back(x);
-      if (f.size() == 11 && f[1] == std::to_string(robot) && f[6] == "colrio/keyframe")
+      if (f.size() == 11 && f[1] == std::to_string(robot) && f[6] == "colrio/keyframe_cloud")
         best = std::max(best, std::stoll(f[7]));
     }
     return best;
@@ -128,19 +130,25 @@ TEST_F(Mission, EveryKeyframeArrivesOnceInOrder) {
     EXPECT_NE(log("server").find("robot " + std::to_string(r) + ": clock "), std::string::npos) << log("server");
   }
 
-  // Payloads are full size: at least 250 kB of cloud per keyframe. Transit (taken by the server minus the
-  // writer's source timestamp, one host's clock) is non-negative and within the test's minute.
-  std::istringstream in(read_file(journal("server")));
-  std::string line;
-  std::getline(in, line);
-  while (std::getline(in, line)) {
-    std::vector<std::string> f;
-    std::istringstream fields(line);
-    for (std::string x; std::getline(fields, x, ',');) f.push_back(x);
-    ASSERT_EQ(f.size(), 7u);
-    EXPECT_GE(std::stol(f[4]), 250000) << line;
-    EXPECT_GE(std::stod(f[6]), 0.0) << line;
-    EXPECT_LT(std::stod(f[6]), 60000.0) << line;
+  // Every cloud came with its keyframe, full size: at least 250 kB each. Transit (taken by the
+  // server minus the writer's source timestamp, one host's clock) is non-negative and within the
+  // test's minute, for the pose parts and the clouds.
+  EXPECT_EQ(summary["clouds"], 3 * kKeyframes);
+  for (const std::string& file : {journal("server"), dir_ + "/server/clouds.csv"}) {
+    std::istringstream in(read_file(file));
+    std::string line;
+    std::getline(in, line);
+    const bool clouds = line.find("cloud_bytes") != std::string::npos;
+    while (std::getline(in, line)) {
+      std::vector<std::string> f;
+      std::istringstream fields(line);
+      for (std::string x; std::getline(fields, x, ',');) f.push_back(x);
+      ASSERT_EQ(f.size(), 6u) << file;
+      if (clouds) EXPECT_GE(std::stol(f[3]), 250000) << line;
+      else EXPECT_EQ(f[4], "1") << line;  // each announced its cloud
+      EXPECT_GE(std::stod(f[5]), 0.0) << line;
+      EXPECT_LT(std::stod(f[5]), 60000.0) << line;
+    }
   }
 
   for (int r = 0; r < 3; ++r) {
@@ -150,6 +158,7 @@ TEST_F(Mission, EveryKeyframeArrivesOnceInOrder) {
     EXPECT_EQ(code, 0) << log("robot" + std::to_string(r));
     const std::string corrections = read_file(dir_ + "/robot" + std::to_string(r) + "/corrections.csv");
     std::istringstream cin(corrections);
+    std::string line;
     std::getline(cin, line);
     int own = 0;
     while (std::getline(cin, line)) {
@@ -218,7 +227,7 @@ TEST_F(Mission, ServerRestartedAfterManyHistoriesResumesItsJournalAndMissesNoKey
     std::size_t n = 0;
     for (auto at = profiles.find(from); at != std::string::npos; at = profiles.find(from, at + to.size()), ++n)
       profiles.replace(at, from.size(), to);
-    ASSERT_EQ(n, 2u) << from << ": the keyframe and range writers' histories are no longer both 512";
+    ASSERT_EQ(n, 3u) << from << ": the keyframe, cloud and range writers' histories are no longer all 512";
   }
   const std::string xml = dir_ + "/profiles.xml";
   std::ofstream(xml) << profiles;
@@ -337,19 +346,24 @@ TEST_F(Mission, RobotRestartedWithinItsLeaseIsTakenWhole) {
   EXPECT_EQ(j.sessions.at(0).at(second), 30) << "the restarted session lost keyframes";
 }
 
-// 4. Malformed keyframes are rejected and counted, and good keyframes sent after them arrive.
+// 4. Malformed keyframes and clouds are rejected and counted, and good ones sent after them arrive.
 TEST_F(Mission, MalformedKeyframesRejectedGoodOnesKept) {
   auto server = start_server("server");
   Process bad({BAD_PUBLISHER, "--domain", std::to_string(domain_)}, dir_ + "/bad.log");
   int code = -1;
   ASSERT_TRUE(bad.wait(60s, &code)) << log("bad");
   ASSERT_EQ(code, 0) << log("bad");
-  ASSERT_TRUE(wait_until([&] { return read_journal(journal("server")).indices[7].size() >= 3; }, 20s)) << log("server");
+  const std::string clouds = dir_ + "/server/clouds.csv";
+  ASSERT_TRUE(wait_until([&] {
+    return read_journal(journal("server")).indices[7].size() >= 6 && read_journal(clouds).indices[7].size() >= 3;
+  }, 20s)) << log("server");
   std::this_thread::sleep_for(500ms);
   const auto summary = stop_server(*server, "server");
   const Journal j = read_journal(journal("server"));
-  EXPECT_EQ(j.indices.at(7), (std::vector<long>{0, 5, 6}));
+  EXPECT_EQ(j.indices.at(7), (std::vector<long>{0, 2, 3, 4, 5, 6}));
   EXPECT_EQ(j.indices.count(200), 0u);
+  EXPECT_EQ(read_journal(clouds).indices.at(7), (std::vector<long>{0, 5, 6}));
+  EXPECT_EQ(summary["clouds"], 3);
   const auto& rejected = summary["rejected"];
   EXPECT_EQ(rejected.value("non_finite", 0), 1) << rejected.dump();
   EXPECT_EQ(rejected.value("cloud_corrupt", 0), 1) << rejected.dump();  // blob shorter than its header says
@@ -358,12 +372,13 @@ TEST_F(Mission, MalformedKeyframesRejectedGoodOnesKept) {
   EXPECT_EQ(rejected.value("robot_id", 0), 1) << rejected.dump();
   EXPECT_EQ(rejected.value("duplicate", 0), 1) << rejected.dump();
   EXPECT_EQ(rejected.value("out_of_order", 0), 1) << rejected.dump();
+  EXPECT_EQ(rejected.value("no_keyframe", 0), 1) << rejected.dump();  // the cloud of the NaN keyframe
   // Each rejection is logged with the robot, the index and the reason.
   const std::string server_log = log("server");
   for (const char* line : {"robot=7 index=1 reason=non_finite", "robot=7 index=2 reason=cloud_corrupt",
                            "robot=7 index=3 reason=unknown_codec", "robot=7 index=4 reason=cloud_size",
                            "robot=200 index=0 reason=robot_id", "robot=7 index=0 reason=duplicate",
-                           "robot=7 index=3 reason=out_of_order"})
+                           "robot=7 index=3 reason=out_of_order", "robot=7 index=1 reason=no_keyframe"})
     EXPECT_NE(server_log.find(line), std::string::npos) << line << "\n" << server_log;
 }
 
@@ -393,6 +408,85 @@ TEST_F(Mission, ServerRefusesMoreRobotsThanItsReadersAdmit) {
   ASSERT_TRUE(server.wait(20s, &code)) << log("server");
   EXPECT_NE(code, 0);
   EXPECT_NE(log("server").find("colrio.keyframe.reader admits 64 nodes"), std::string::npos) << log("server");
+}
+
+namespace {
+
+/// Column `column` of every line of a server CSV (after its header), in file order.
+std::vector<double> csv_column(const std::string& path, std::size_t column) {
+  std::vector<double> values;
+  std::istringstream in(read_file(path));
+  std::string line;
+  std::getline(in, line);
+  while (std::getline(in, line)) {
+    std::istringstream fields(line);
+    std::string field;
+    for (std::size_t i = 0; i <= column && std::getline(fields, field, ','); ++i) {
+    }
+    if (!field.empty()) values.push_back(std::stod(field));
+  }
+  return values;
+}
+
+double p95(std::vector<double> v) {
+  if (v.empty()) return 0.0;
+  std::sort(v.begin(), v.end());
+  return v[static_cast<std::size_t>(0.95 * static_cast<double>(v.size() - 1))];
+}
+
+}  // namespace
+
+// 6b. On the worst radio of docs/QOS.md (20 % frame loss, 200 ms each way, 256 kbit/s per process)
+// three robots each send more cloud bytes than the link delivers. Their pose parts still arrive
+// in time and do not fall further behind as the mission goes on; the clouds give way (queued to
+// fit the link, too old ones dropped and counted) instead of queueing without bound.
+TEST_F(Mission, PosesStayInTimeOnABadRadioWhileCloudsGiveWay) {
+  constexpr int kRobotKeyframes = 45;
+  const std::string link = "loss=0.2,delay=200ms,rate=256kbit/s,mtu=1500B,seed=";
+  auto server = start_server("server", {"--link", link + "11"});
+  std::vector<std::unique_ptr<Process>> robots;
+  for (int r = 0; r < 3; ++r) {
+    // 1000 raw points (16 kB) at 2 Hz: 32 kB/s of clouds, more than the link's 32 kB/s less its losses.
+    const std::string name = "robot" + std::to_string(r);
+    robots.push_back(std::make_unique<Process>(
+        std::vector<std::string>{ROBOT_NODE, "--robot-id", std::to_string(r), "--domain", std::to_string(domain_),
+                                 "--keyframes", std::to_string(kRobotKeyframes), "--rate", "2", "--robots", "3",
+                                 "--points", "1000", "--out", dir_ + "/" + name, "--link",
+                                 link + std::to_string(r + 1)},
+        dir_ + "/" + name + ".log"));
+  }
+  ASSERT_TRUE(wait_until([&] { return read_journal(journal("server")).lines >= 3 * kRobotKeyframes; }, 60s))
+      << read_journal(journal("server")).lines << " keyframes\n" << log("server");
+  // The clouds still queued go, or age out (UplinkOptions::max_wait_s, 10 s), before the count.
+  std::this_thread::sleep_for(12s);
+  const auto summary = stop_server(*server, "server");
+  const Journal j = read_journal(journal("server"));
+  expect_every_keyframe_once_in_order(j, 3, kRobotKeyframes);
+
+  const std::vector<double> transit = csv_column(journal("server"), 5);  // pose parts, arrival order
+  ASSERT_EQ(transit.size(), 3u * kRobotKeyframes);
+  const std::size_t third = transit.size() / 3;
+  const std::vector<double> first(transit.begin(), transit.begin() + third), last(transit.end() - third, transit.end());
+  // The first third holds the start: keyframes written before discovery, and the window finding
+  // the link from two clouds' worth.
+  const std::vector<double> settled(transit.begin() + third, transit.end());
+  const std::vector<double> cloud_transit = csv_column(dir_ + "/server/clouds.csv", 5);
+  std::printf("bad radio: pose transit p95 %.0f ms (first third %.0f, after it %.0f, last third %.0f); %zu of %d "
+              "clouds arrived, p95 %.0f ms\n", p95(transit), p95(first), p95(settled), p95(last), cloud_transit.size(),
+              3 * kRobotKeyframes, p95(cloud_transit));
+  // The campus bench on this link reaches 1.8 s (docs/QOS.md); these clouds cannot be coarsened
+  // (raw points of a fixed count), so here only the window and the drops hold the radio's queue.
+  EXPECT_LT(p95(settled), 2500.0);
+  EXPECT_LT(p95(last), p95(first) + 500.0) << "the poses fall behind as the mission goes on";
+  // Every announced cloud came or is counted as never coming.
+  std::size_t clouds = 0;
+  for (int r = 0; r < 3; ++r) {
+    const auto& robot = summary["cloud_arrivals"][std::to_string(r)];
+    EXPECT_EQ(robot["clouds"].get<int>() + robot["missing"].get<int>(), kRobotKeyframes) << robot.dump();
+    clouds += robot["clouds"].get<std::size_t>();
+  }
+  EXPECT_EQ(clouds, cloud_transit.size());
+  EXPECT_GT(clouds, 0u);
 }
 
 // 6. Through lossy links (20% of every process's outgoing datagrams dropped inside the DDS stack,

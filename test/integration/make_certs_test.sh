@@ -100,22 +100,22 @@ ok "each permissions grant names its certificate's subject, covers domains 0..23
 r1="$dir/robot_1/permissions.xml"
 publish_of() { sed -n '/<publish>/,/<\/publish>/p' "$1"; }
 subscribe_of() { sed -n '/<subscribe>/,/<\/subscribe>/p' "$1"; }
-for t in colrio/keyframe colrio/range colrio/status colrio/world_pose/1; do
+for t in colrio/keyframe colrio/keyframe_cloud colrio/range colrio/status colrio/world_pose/1; do
   publish_of "$r1" | grep -q "<topic>$t</topic>" || fail "robot_1 may not publish $t"
 done
 publish_of "$r1" | grep -q "<partition>robot_1</partition>" || fail "robot_1 does not publish in partition robot_1"
 [ "$(grep -c '<partition>' "$r1")" = 1 ] || fail "robot_1's permissions name more than its own partition"
-[ "$(subscribe_of "$r1" | grep '<topic>' | tr -d ' ')" = "<topic>colrio/correction/1</topic>" ] ||
-  fail "robot_1 subscribes to more or other than colrio/correction/1: $(subscribe_of "$r1" | grep '<topic>')"
+[ "$(subscribe_of "$r1" | grep '<topic>' | tr -d ' ' | tr -d '\n')" = "<topic>colrio/correction/1</topic><topic>colrio/receipt/1</topic>" ] ||
+  fail "robot_1 subscribes to more or other than colrio/correction/1 and colrio/receipt/1: $(subscribe_of "$r1" | grep '<topic>')"
 subscribe_of "$r1" | grep -q "<partitions>" && fail "robot_1's corrections are not in the default partition"
 grep -Eq 'robot_0|/0<|/\*<|robot_\*' "$r1" && fail "robot_1's permissions mention robot_0 or a wildcard: $(grep -E 'robot_0|/0<|\*' "$r1")"
-ok "robot_1 publishes keyframe, range, status, world_pose/1 only in partition robot_1 and reads only colrio/correction/1"
+ok "robot_1 publishes keyframe, keyframe_cloud, range, status, world_pose/1 only in partition robot_1 and reads only colrio/correction/1 and colrio/receipt/1"
 s="$dir/server/permissions.xml"
-for t in 'colrio/correction/\*' colrio/status; do publish_of "$s" | grep -q "<topic>$t</topic>" || fail "server may not publish $t"; done
+for t in 'colrio/correction/\*' 'colrio/receipt/\*' colrio/status; do publish_of "$s" | grep -q "<topic>$t</topic>" || fail "server may not publish $t"; done
 publish_of "$s" | grep -q "<partitions>" && fail "server publishes outside the default partition"
-for t in colrio/keyframe colrio/range colrio/status; do subscribe_of "$s" | grep -q "<topic>$t</topic>" || fail "server may not read $t"; done
+for t in colrio/keyframe colrio/keyframe_cloud colrio/range colrio/status; do subscribe_of "$s" | grep -q "<topic>$t</topic>" || fail "server may not read $t"; done
 subscribe_of "$s" | grep -q '<partition>robot_\*</partition>' || fail "server does not read partition robot_*"
-ok "server publishes colrio/correction/* and colrio/status (default partition), reads keyframe, range, status in robot_*"
+ok "server publishes colrio/correction/*, colrio/receipt/* and colrio/status (default partition), reads keyframe, keyframe_cloud, range, status in robot_*"
 
 # ---- governance: element order matters (Fast DDS's GovernanceParser accepts only the XSD order)
 g="$dir/governance.xml"

@@ -95,10 +95,15 @@ void SwarmMapper::add_keyframe(MapperKeyframe kf) {
   if (with_cloud) t.add_cloud(t.indices.size() - 1, kf.cloud, coded(kf.cloud, std::move(kf.coded_cloud)));
   else ++counters_.keyframes_awaiting_cloud;
   if (config_.loops) {
-    // Its lateral augmentations need the cloud; a keyframe without a descriptor needs none.
-    if (kf.descriptor && !with_cloud) descriptors_awaiting_cloud_.emplace(key, std::move(*kf.descriptor));
-    else if (loops_.insert(t, kf.index, kf.stamp, kf.descriptor, kf.cloud)) pending_queries_.push_back(key);
-    else ++counters_.keyframes_without_descriptor;
+    // Place recognition waits for the cloud (its lateral augmentations need it, and its
+    // descriptor may come with it).
+    if (!with_cloud) {
+      if (kf.descriptor) descriptors_awaiting_cloud_.emplace(key, std::move(*kf.descriptor));
+    } else if (loops_.insert(t, kf.index, kf.stamp, kf.descriptor, kf.cloud)) {
+      pending_queries_.push_back(key);
+    } else {
+      ++counters_.keyframes_without_descriptor;
+    }
   }
   ++counters_.keyframes;
   graph_changed_ = true;
@@ -120,11 +125,16 @@ void SwarmMapper::add_cloud(MapperCloud c) {
   t->add_cloud(i, c.cloud, coded(c.cloud, std::move(c.coded_cloud)));
   --counters_.keyframes_awaiting_cloud;
   ++counters_.clouds_late;
+  if (!config_.loops) return;
   const Key key = t->key_at(i);
-  const auto descriptor = descriptors_awaiting_cloud_.find(key);
-  if (descriptor == descriptors_awaiting_cloud_.end()) return;
-  if (loops_.insert(*t, c.index, t->stamps[i], descriptor->second, c.cloud)) pending_queries_.push_back(key);
-  descriptors_awaiting_cloud_.erase(descriptor);
+  const auto awaiting = descriptors_awaiting_cloud_.find(key);
+  std::optional<place::ScanContext> descriptor = std::move(c.descriptor);
+  if (awaiting != descriptors_awaiting_cloud_.end()) {
+    descriptor = std::move(awaiting->second);
+    descriptors_awaiting_cloud_.erase(awaiting);
+  }
+  if (loops_.insert(*t, c.index, t->stamps[i], descriptor, c.cloud)) pending_queries_.push_back(key);
+  else ++counters_.keyframes_without_descriptor;
 }
 
 void SwarmMapper::add_range(const MapperRange& range) {

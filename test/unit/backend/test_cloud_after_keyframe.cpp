@@ -87,7 +87,7 @@ struct CloudTiming {
 
 /// A keyframe's cloud as add_cloud takes it.
 MapperCloud cloud_of(const MapperKeyframe& kf) {
-  return MapperCloud{kf.robot, kf.session, kf.index, kf.cloud, kf.coded_cloud};
+  return MapperCloud{kf.robot, kf.session, kf.index, kf.cloud, kf.coded_cloud, std::nullopt};
 }
 
 /// Every second, as the server: the keyframes that arrived, each followed by the clouds due by
@@ -238,7 +238,7 @@ geometry::PointCloud ground_grid(double height) {
 TEST(CloudAfterKeyframe, AddCloudRefusesUnknownKeyframesSecondCloudsEmptyCloudsAndOlderOnesAndChangesNothing) {
   SwarmMapper mapper;
   for (std::uint32_t i = 0; i < 4; ++i) mapper.add_keyframe(grid_keyframe(i));
-  mapper.add_cloud(MapperCloud{3, 1, 2, ground_grid(0.5), {}});
+  mapper.add_cloud(MapperCloud{3, 1, 2, ground_grid(0.5), {}, std::nullopt});
   mapper.update();
   const MapperCounters before = mapper.counters();
   const std::vector<TrajectoryEstimate> estimates = mapper.estimates();
@@ -251,12 +251,12 @@ TEST(CloudAfterKeyframe, AddCloudRefusesUnknownKeyframesSecondCloudsEmptyCloudsA
     }
     return std::string("accepted");
   };
-  const std::string unknown_robot = refusal({4, 1, 0, ground_grid(0.5), {}});
-  const std::string unknown_session = refusal({3, 2, 0, ground_grid(0.5), {}});
-  const std::string unknown_index = refusal({3, 1, 9, ground_grid(0.5), {}});
-  const std::string second = refusal({3, 1, 2, ground_grid(0.5), {}});
-  const std::string empty = refusal({3, 1, 3, {}, {}});
-  const std::string older = refusal({3, 1, 1, ground_grid(0.5), {}});
+  const std::string unknown_robot = refusal({4, 1, 0, ground_grid(0.5), {}, std::nullopt});
+  const std::string unknown_session = refusal({3, 2, 0, ground_grid(0.5), {}, std::nullopt});
+  const std::string unknown_index = refusal({3, 1, 9, ground_grid(0.5), {}, std::nullopt});
+  const std::string second = refusal({3, 1, 2, ground_grid(0.5), {}, std::nullopt});
+  const std::string empty = refusal({3, 1, 3, {}, {}, std::nullopt});
+  const std::string older = refusal({3, 1, 1, ground_grid(0.5), {}, std::nullopt});
   EXPECT_NE(unknown_robot.find("robot 4 session 1 keyframe 0: unknown keyframe"), std::string::npos) << unknown_robot;
   EXPECT_NE(unknown_session.find("robot 3 session 2 keyframe 0: unknown keyframe"), std::string::npos) << unknown_session;
   EXPECT_NE(unknown_index.find("keyframe 9: unknown keyframe"), std::string::npos) << unknown_index;
@@ -273,7 +273,7 @@ TEST(CloudAfterKeyframe, AddCloudRefusesUnknownKeyframesSecondCloudsEmptyCloudsA
   EXPECT_EQ(largest_difference(mapper.estimates(), estimates), 0.0);
   EXPECT_EQ(mapper.merged_map(0.5).size(), map.size());
   // Still open for the next cloud in order.
-  EXPECT_NO_THROW(mapper.add_cloud(MapperCloud{3, 1, 3, ground_grid(0.5), {}}));
+  EXPECT_NO_THROW(mapper.add_cloud(MapperCloud{3, 1, 3, ground_grid(0.5), {}, std::nullopt}));
   EXPECT_EQ(mapper.counters().keyframes_awaiting_cloud, 2u);
   EXPECT_EQ(mapper.counters().clouds_late, 2u);
 }
@@ -283,7 +283,7 @@ TEST(CloudAfterKeyframe, TheMergedMapHoldsOnlyTheKeyframesThatHaveTheirClouds) {
   for (std::uint32_t i = 0; i < 3; ++i) mapper.add_keyframe(grid_keyframe(i));
   mapper.update();
   EXPECT_TRUE(mapper.merged_map(0.5).empty());
-  mapper.add_cloud(MapperCloud{3, 1, 1, ground_grid(0.5), {}});
+  mapper.add_cloud(MapperCloud{3, 1, 1, ground_grid(0.5), {}, std::nullopt});
   // Keyframe 1's grid, from x = -9 to 11 (keyframe 0's would reach -10, keyframe 2's 12).
   const geometry::PointCloud map = mapper.merged_map(0.5);
   ASSERT_FALSE(map.empty());

@@ -48,8 +48,10 @@ TEST(SwarmMapper, OdometryChainIsKeptAndTheFirstRobotDefinesTheWorld) {
   ASSERT_EQ(e[0].world_T_body.size(), 5u);
   for (std::uint32_t i = 0; i < 5; ++i) EXPECT_NEAR(e[0].world_T_body[i].translation().x(), 1.0 * i, 1e-9);
   EXPECT_EQ(mapper.counters().keyframes, 5u);
-  // No descriptor was sent: every keyframe is kept aside from place recognition, none is lost.
-  EXPECT_EQ(mapper.counters().keyframes_without_descriptor, 5u);
+  // No cloud was sent: every keyframe waits for one before place recognition (its descriptor may
+  // come with it), and none is lost.
+  EXPECT_EQ(mapper.counters().keyframes_awaiting_cloud, 5u);
+  EXPECT_EQ(mapper.counters().keyframes_without_descriptor, 0u);
 }
 
 // The frame a correction goes back to the robot in: fitted over every keyframe, so that the

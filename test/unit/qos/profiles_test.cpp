@@ -39,6 +39,19 @@ TEST(QosProfiles, EveryEndpointProfileLoads) {
   EXPECT_GE(keyframe_writer.history().depth, 2 * keyframe_reader.resource_limits().max_samples_per_instance);
   const auto range_writer = writer_qos(publisher, profile::kRangeWriter);
   EXPECT_EQ(range_writer.history().depth, keyframe_writer.history().depth);
+  // A keyframe's cloud is recovered with its pose part: the same history and durability.
+  const auto cloud_writer = writer_qos(publisher, profile::kKeyframeCloudWriter);
+  EXPECT_EQ(cloud_writer.history().depth, keyframe_writer.history().depth);
+  EXPECT_EQ(cloud_writer.durability().kind, fdds::TRANSIENT_LOCAL_DURABILITY_QOS);
+  EXPECT_EQ(cloud_writer.reliability().kind, fdds::RELIABLE_RELIABILITY_QOS);
+  const auto cloud_reader = reader_qos(subscriber, profile::kKeyframeCloudReader);
+  EXPECT_EQ(cloud_reader.history().kind, fdds::KEEP_ALL_HISTORY_QOS);
+  EXPECT_GE(cloud_writer.history().depth, 2 * cloud_reader.resource_limits().max_samples_per_instance);
+  // Receipts are cumulative: only the newest matters.
+  const auto receipt_writer = writer_qos(publisher, profile::kReceiptWriter);
+  EXPECT_EQ(receipt_writer.reliability().kind, fdds::BEST_EFFORT_RELIABILITY_QOS);
+  EXPECT_EQ(receipt_writer.history().depth, 1);
+  EXPECT_EQ(reader_qos(subscriber, profile::kReceiptReader).history().depth, 1);
 
   const auto correction_writer = writer_qos(publisher, profile::kCorrectionWriter);
   EXPECT_EQ(correction_writer.history().depth, 1);
@@ -74,8 +87,8 @@ TEST(QosProfiles, FlowControllerRegisteredWhenRateLimited) {
   // A writer can use it.
   auto* publisher = participant()->create_publisher(fdds::PUBLISHER_QOS_DEFAULT);
   Traffic traffic;
-  Writer<colrio::msgs::Keyframe, colrio::msgs::KeyframePubSubType> writer(
-      participant(), publisher, topic::kKeyframe, profile::kKeyframeWriter, traffic, kKeyframeFlowController);
+  Writer<colrio::msgs::KeyframeCloud, colrio::msgs::KeyframeCloudPubSubType> writer(
+      participant(), publisher, topic::kKeyframeCloud, profile::kKeyframeCloudWriter, traffic, kKeyframeFlowController);
   EXPECT_STREQ(writer.raw()->get_qos().publish_mode().flow_controller_name, kKeyframeFlowController);
 }
 
@@ -125,10 +138,10 @@ TEST(Traffic, CountsPerTopic) {
 }
 
 TEST(Traffic, SerializedSizeMatchesTheWire) {
-  colrio::msgs::Keyframe kf;
+  colrio::msgs::KeyframeCloud kf;
   kf.cloud().resize(1000);
-  const std::uint32_t size = serialized_size<colrio::msgs::KeyframePubSubType>(kf);
-  colrio::msgs::KeyframePubSubType type;
+  const std::uint32_t size = serialized_size<colrio::msgs::KeyframeCloudPubSubType>(kf);
+  colrio::msgs::KeyframeCloudPubSubType type;
   eprosima::fastrtps::rtps::SerializedPayload_t payload(size);
   ASSERT_TRUE(type.serialize(&kf, &payload));
   EXPECT_EQ(payload.length, size);

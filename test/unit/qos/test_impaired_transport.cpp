@@ -463,8 +463,9 @@ struct Delivery {
 void deliver_every_keyframe(const std::string& spec, std::uint32_t count, std::size_t cloud_bytes, double budget_kBps,
                             Delivery& out) {
   const auto start = Clock::now();
-  Link<colrio::msgs::KeyframePubSubType> link("colrio/test/impaired_keyframe", impairment(spec),
-                                              profile::kKeyframeWriter, profile::kKeyframeReader, false, budget_kBps);
+  Link<colrio::msgs::KeyframeCloudPubSubType> link("colrio/test/impaired_keyframe", impairment(spec),
+                                                   profile::kKeyframeCloudWriter, profile::kKeyframeCloudReader, false,
+                                                   budget_kBps);
   ASSERT_NE(link.writer, nullptr);
   ASSERT_NE(link.reader, nullptr);
   ASSERT_EQ(link.reader->get_qos().history().kind, fdds::KEEP_ALL_HISTORY_QOS);
@@ -475,11 +476,11 @@ void deliver_every_keyframe(const std::string& spec, std::uint32_t count, std::s
   const auto before = participant_link(link.sender)->counters();
   const auto first_write = Clock::now();
   for (std::uint32_t i = 0; i < count; ++i) {
-    colrio::msgs::Keyframe keyframe;
+    colrio::msgs::KeyframeCloud keyframe;
     keyframe.robot_id(1);
     keyframe.index(i);
     keyframe.cloud().resize(cloud_bytes, static_cast<std::uint8_t>(i));
-    out.bytes_written += serialized_size<colrio::msgs::KeyframePubSubType>(keyframe);
+    out.bytes_written += serialized_size<colrio::msgs::KeyframeCloudPubSubType>(keyframe);
     ASSERT_TRUE(link.writer->write(&keyframe)) << i;
     std::this_thread::sleep_for(std::chrono::milliseconds(1));
   }
@@ -487,7 +488,7 @@ void deliver_every_keyframe(const std::string& spec, std::uint32_t count, std::s
   const auto deadline = start + std::chrono::milliseconds(20000);  // generous: CI machines are shared
   while (received.size() < count && Clock::now() < deadline) {
     link.reader->wait_for_unread_message(eprosima::fastrtps::Duration_t(0, 100000000));
-    colrio::msgs::Keyframe keyframe;
+    colrio::msgs::KeyframeCloud keyframe;
     fdds::SampleInfo info;
     while (link.reader->take_next_sample(&keyframe, &info) == ReturnCode_t::RETCODE_OK)
       if (info.valid_data) received.push_back(keyframe.index());

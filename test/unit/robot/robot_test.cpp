@@ -33,7 +33,7 @@ TEST(RobotConfig, ReadsEveryKey) {
   const auto c = robot::load_robot_config(write_temp(
       "robot_id: 2\ndds: {domain: 9}\nsource: generator\n"
       "generator: {keyframes: 5, points: 100, rate_hz: 2.5, robots: 4}\nout_dir: o\nstatus_period_s: 2\n"
-      "uplink_kBps: 32\nworld_pose_imu_rate_hz: 50\n"));
+      "world_pose_imu_rate_hz: 50\n"));
   EXPECT_EQ(c.robot_id, 2);
   EXPECT_EQ(c.dds.domain_id, 9);
   EXPECT_EQ(c.generator.keyframes, 5u);
@@ -42,7 +42,6 @@ TEST(RobotConfig, ReadsEveryKey) {
   EXPECT_EQ(c.generator.robots, 4);
   EXPECT_EQ(c.out_dir, "o");
   EXPECT_DOUBLE_EQ(c.status_period_s, 2.0);
-  EXPECT_DOUBLE_EQ(c.uplink_kBps, 32.0);
   EXPECT_DOUBLE_EQ(c.world_pose_imu_rate_hz, 50.0);
 }
 
@@ -50,7 +49,8 @@ TEST(RobotConfig, ErrorsNameTheKey) {
   EXPECT_NE(error_of("robot_id: -1\n").find("key 'robot_id'"), std::string::npos) << error_of("robot_id: -1\n");
   EXPECT_NE(error_of("robot_id: 65535\n").find("reserved for the server"), std::string::npos);
   EXPECT_NE(error_of("source: lidar\n").find("key 'source'"), std::string::npos);
-  EXPECT_NE(error_of("uplink_kBps: -1\n").find("key 'uplink_kBps'"), std::string::npos);
+  // The radio's rate is measured now (uplink_control.hpp), no longer told: an old file says so.
+  EXPECT_NE(error_of("uplink_kBps: 32\n").find("uplink_kBps"), std::string::npos) << error_of("uplink_kBps: 32\n");
   EXPECT_NE(error_of("world_pose_imu_rate_hz: -5\n").find("key 'world_pose_imu_rate_hz'"), std::string::npos);
   EXPECT_NE(error_of("generator: {rate_hz: 0}\n").find("generator.rate_hz"), std::string::npos);
   EXPECT_NE(error_of("generator: {points: 0}\n").find("generator.points"), std::string::npos);
@@ -142,42 +142,39 @@ std::size_t cloud_bytes_at(double voxel) { return static_cast<std::size_t>(16000
 
 TEST(CloudRateControl, WithinBudgetTheCloudIsSentAsIs) {
   robot::CloudRateOptions o;
-  o.budget_bytes_per_s = 60000.0;
   robot::CloudRateControl c(o);
   for (int i = 0; i < 100; ++i) {
-    c.sent(0.8 * i, cloud_bytes_at(c.voxel()), 1500, 1.25);  // 21.9 kB/s x 1.25 < 0.8 x 60 kB/s
+    c.sent(0.8 * i, cloud_bytes_at(c.voxel()), i % 2 ? 30000.0 : HUGE_VAL);  // 20 kB/s of clouds
     EXPECT_DOUBLE_EQ(c.voxel(), o.base_voxel);
   }
 }
 
 TEST(CloudRateControl, OverBudgetTheStreamSettlesAtTheBudgetAndRecovers) {
   robot::CloudRateOptions o;
-  o.budget_bytes_per_s = 28000.0;
   robot::CloudRateControl c(o);
-  const double overhead = 1.8, interval = 0.8;
+  const double budget = 12000.0, interval = 0.8;
   double t = 0.0;
-  for (int i = 0; i < 200; ++i, t += interval) c.sent(t, cloud_bytes_at(c.voxel()), 1500, overhead);
-  // Payload x overhead fills `fill` of the budget: the voxel that solves it for this stream.
-  const double allowed = o.fill * o.budget_bytes_per_s * interval / overhead;
-  EXPECT_NEAR(c.voxel(), 0.5 * std::sqrt(16000.0 / (allowed - 1500.0)), 1e-3);
+  for (int i = 0; i < 200; ++i, t += interval) c.sent(t, cloud_bytes_at(c.voxel()), budget);
+  // The voxel that solves cloud(voxel) = budget x interval for this stream.
+  EXPECT_NEAR(c.voxel(), 0.5 * std::sqrt(16000.0 / (budget * interval)), 1e-3);
   EXPECT_GT(c.voxel(), 0.6);
-  EXPECT_LE((cloud_bytes_at(c.voxel()) + 1500) * overhead / interval, o.fill * o.budget_bytes_per_s * 1.001);
-  // A faster link (overhead back to clean): the base cloud again.
-  for (int i = 0; i < 200; ++i, t += interval) c.sent(t, cloud_bytes_at(c.voxel()), 1500, 1.0);
+  EXPECT_LE(cloud_bytes_at(c.voxel()) / interval, budget * 1.001);
+  // No limit any more: the base cloud again.
+  c.sent(t, cloud_bytes_at(c.voxel()), HUGE_VAL);
   EXPECT_DOUBLE_EQ(c.voxel(), o.base_voxel);
 }
 
-TEST(CloudRateControl, ABudgetBelowTheRestOfTheKeyframeGivesTheCoarsestCloudAndBadOptionsThrow) {
+TEST(CloudRateControl, ABudgetOfNothingGivesTheCoarsestCloudAndBadOptionsThrow) {
   robot::CloudRateOptions o;
-  o.budget_bytes_per_s = 1000.0;
   robot::CloudRateControl c(o);
-  for (int i = 0; i < 10; ++i) c.sent(0.8 * i, cloud_bytes_at(c.voxel()), 1500, 1.0);
+  for (int i = 0; i < 10; ++i) c.sent(0.8 * i, cloud_bytes_at(c.voxel()), 0.0);
   EXPECT_DOUBLE_EQ(c.voxel(), o.max_voxel);
-  c.sent(std::nan(""), 1, 1, 1.0);  // ignored
+  c.sent(std::nan(""), 1, 1.0);  // ignored
+  c.sent(9.0, 1, std::nan(""));  // ignored
   EXPECT_DOUBLE_EQ(c.voxel(), o.max_voxel);
-  o.fill = 0.0;
+  o.smoothing = 0.0;
   EXPECT_THROW(robot::CloudRateControl{o}, std::invalid_argument);
-  o.fill = 0.8;
+  o.smoothing = 0.1;
   o.max_voxel = 0.1;
   EXPECT_THROW(robot::CloudRateControl{o}, std::invalid_argument);
 }

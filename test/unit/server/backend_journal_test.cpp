@@ -54,11 +54,6 @@ using server::RecordType;
 namespace {
 
 msgs::Keyframe keyframe(std::uint16_t robot, std::uint32_t index) {
-  geometry::PointCloud cloud;
-  for (int i = 0; i < 300; ++i) {
-    cloud.xyz.emplace_back(0.1f * i, std::sin(0.1f * i) + robot, 1.0f + 0.01f * index);
-    cloud.intensity.push_back(static_cast<float>(i % 100));
-  }
   msgs::Keyframe kf;
   kf.schema_version(msgs::KEYFRAME_SCHEMA_VERSION);
   kf.robot_id(robot);
@@ -71,12 +66,27 @@ msgs::Keyframe keyframe(std::uint16_t robot, std::uint32_t index) {
   kf.prev_T_body(msgs::to_msg(Eigen::Isometry3d::Identity()));
   kf.relative_covariance(msgs::to_msg((Eigen::Matrix<double, 6, 6>::Identity() * 1e-4).eval()));
   kf.gravity_body({0.0, 0.0, -1.0});
-  codec::EncodeOptions options;
-  kf.cloud(codec::encode_cloud(cloud, options));
-  kf.cloud_codec(static_cast<std::uint8_t>(options.codec));
-  kf.cloud_step_m(options.step_m);
-  kf.cloud_point_count(static_cast<std::uint32_t>(cloud.size()));
+  kf.cloud_follows(true);
   return kf;
+}
+
+msgs::KeyframeCloud cloud(std::uint16_t robot, std::uint32_t index) {
+  geometry::PointCloud points;
+  for (int i = 0; i < 300; ++i) {
+    points.xyz.emplace_back(0.1f * i, std::sin(0.1f * i) + robot, 1.0f + 0.01f * index);
+    points.intensity.push_back(static_cast<float>(i % 100));
+  }
+  msgs::KeyframeCloud kc;
+  kc.schema_version(msgs::KEYFRAME_CLOUD_SCHEMA_VERSION);
+  kc.robot_id(robot);
+  kc.session_id(7);
+  kc.index(index);
+  codec::EncodeOptions options;
+  kc.cloud(codec::encode_cloud(points, options));
+  kc.cloud_codec(static_cast<std::uint8_t>(options.codec));
+  kc.cloud_step_m(options.step_m);
+  kc.cloud_point_count(static_cast<std::uint32_t>(points.size()));
+  return kc;
 }
 
 msgs::RangeBatch batch(std::uint16_t robot, std::uint16_t peer, std::uint32_t index) {
@@ -118,14 +128,16 @@ std::string fresh_dir(const std::string& name) {
   return dir.string();
 }
 
-/// Two robots' keyframes and ranges with update markers, as a server journals them; ends with
-/// the finish marker when `finish`.
+/// Two robots' keyframes (pose part, then cloud) and ranges with update markers, as a server
+/// journals them: 7 records per round, 4 rounds; ends with the finish marker when `finish`.
 std::string write_mission(const std::string& dir, bool finish = true) {
   JournalWriter w(dir, settings());
   for (std::uint32_t i = 0; i < 4; ++i) {
     w.keyframe(keyframe(0, i));
+    w.cloud(cloud(0, i));
     w.ranges(batch(0, 1, i));
     w.keyframe(keyframe(1, i));
+    w.cloud(cloud(1, i));
     w.ranges(batch(1, 0, i));
     w.update_marker();
   }
@@ -165,10 +177,12 @@ std::string error_of(const std::string& path) {
 TEST(BackendJournal, RecordsAndSettingsRoundTrip) {
   const std::string dir = fresh_dir("round_trip");
   const msgs::Keyframe kf = keyframe(1, 3);
+  const msgs::KeyframeCloud kc = cloud(1, 3);
   const msgs::RangeBatch rb = batch(1, 0, 9);
   {
     JournalWriter w(dir, settings());
     w.keyframe(kf);
+    w.cloud(kc);
     w.ranges(rb);
     w.update_marker();
     w.finish_marker();
@@ -181,6 +195,9 @@ TEST(BackendJournal, RecordsAndSettingsRoundTrip) {
   EXPECT_EQ(r.type, RecordType::kKeyframe);
   EXPECT_EQ(r.number, 1u);
   EXPECT_TRUE(reader.keyframe(r) == kf);
+  ASSERT_TRUE(reader.next(r));
+  EXPECT_EQ(r.type, RecordType::kKeyframeCloud);
+  EXPECT_TRUE(reader.cloud(r) == kc);
   ASSERT_TRUE(reader.next(r));
   EXPECT_EQ(r.type, RecordType::kRangeBatch);
   EXPECT_TRUE(reader.range_batch(r) == rb);
@@ -203,7 +220,7 @@ TEST(BackendJournal, ARestartedServerMovesTheOldJournalAside) {
   { JournalWriter w(dir, settings()); }
   EXPECT_EQ(bytes_of(dir + "/backend_journal.1.bin"), first);
   EXPECT_TRUE(fs::exists(dir + "/backend_journal.2.bin"));
-  EXPECT_EQ(read_all(dir + "/backend_journal.1.bin").size(), 21u);
+  EXPECT_EQ(read_all(dir + "/backend_journal.1.bin").size(), 29u);
   EXPECT_TRUE(read_all(dir + "/backend_journal.bin").empty());
 }
 
@@ -211,23 +228,23 @@ TEST(BackendJournal, ACutShortTailGivesEveryCompleteRecordAndAWarning) {
   const std::string dir = fresh_dir("truncated");
   const std::string path = write_mission(dir, false);
   const auto intact = read_all(path);
-  ASSERT_EQ(intact.size(), 20u);
+  ASSERT_EQ(intact.size(), 28u);
   const auto bytes = bytes_of(path);
-  // Cut inside the last keyframe (record 18), inside a record's head, and right after a record.
-  const std::size_t keyframe_offset = intact[17].offset;
-  for (const std::size_t cut : {keyframe_offset + 100, keyframe_offset + 3, static_cast<std::size_t>(intact[18].offset)}) {
+  // Cut inside the last cloud (record 26), inside a record's head, and right after a record.
+  const std::size_t cloud_offset = intact[25].offset;
+  for (const std::size_t cut : {cloud_offset + 100, cloud_offset + 3, static_cast<std::size_t>(intact[26].offset)}) {
     write_bytes(path, std::vector<char>(bytes.begin(), bytes.begin() + static_cast<long>(cut)));
     std::string truncation;
     const auto records = read_all(path, &truncation);
-    const std::size_t complete = cut == intact[18].offset ? 18 : 17;
+    const std::size_t complete = cut == intact[26].offset ? 26 : 25;
     ASSERT_EQ(records.size(), complete) << "cut at " << cut;
     for (std::size_t i = 0; i < complete; ++i) {
       EXPECT_EQ(records[i].payload, intact[i].payload);
       EXPECT_EQ(records[i].type, intact[i].type);
     }
-    if (complete == 17) {
-      EXPECT_NE(truncation.find("record 18 "), std::string::npos) << truncation;
-      EXPECT_NE(truncation.find("offset " + std::to_string(keyframe_offset)), std::string::npos) << truncation;
+    if (complete == 25) {
+      EXPECT_NE(truncation.find("record 26 "), std::string::npos) << truncation;
+      EXPECT_NE(truncation.find("offset " + std::to_string(cloud_offset)), std::string::npos) << truncation;
     } else {
       EXPECT_TRUE(truncation.empty()) << truncation;
     }
@@ -239,12 +256,12 @@ TEST(BackendJournal, AFlippedByteIsAnErrorNamingTheRecordAndItsOffset) {
   const std::string path = write_mission(dir);
   const auto intact = read_all(path);
   auto bytes = bytes_of(path);
-  const std::size_t offset = intact[5].offset;  // record 6: robot 0's second keyframe
+  const std::size_t offset = intact[4].offset;  // record 5: robot 1's first cloud
   bytes[offset + 5 + 200] ^= 0x10;
   write_bytes(path, bytes);
   const std::string error = error_of(path);
   EXPECT_NE(error.find(path), std::string::npos) << error;
-  EXPECT_NE(error.find("record 6 at offset " + std::to_string(offset)), std::string::npos) << error;
+  EXPECT_NE(error.find("record 5 at offset " + std::to_string(offset)), std::string::npos) << error;
   EXPECT_NE(error.find("CRC mismatch"), std::string::npos) << error;
 
   bytes = bytes_of(write_mission(fresh_dir("flipped_type")));
@@ -262,9 +279,9 @@ TEST(BackendJournal, BadHeadersAreErrors) {
   write_bytes(path, bytes);
   EXPECT_NE(error_of(path).find("bad magic"), std::string::npos) << error_of(path);
   bytes = intact;
-  bytes[8] = 2;  // format version 2
+  bytes[8] = 1;  // format version 1: keyframes in one part
   write_bytes(path, bytes);
-  EXPECT_NE(error_of(path).find("unknown format version 2"), std::string::npos) << error_of(path);
+  EXPECT_NE(error_of(path).find("unknown format version 1"), std::string::npos) << error_of(path);
   bytes = intact;
   bytes[20] ^= 0x01;  // inside the settings
   write_bytes(path, bytes);
@@ -279,7 +296,7 @@ TEST(BackendJournal, AHugeLengthIsAnErrorBeforeAnyAllocation) {
   const std::string path = write_mission(fresh_dir("huge"));
   const auto intact = read_all(path);
   auto bytes = bytes_of(path);
-  const std::size_t offset = intact[1].offset;  // record 2: a range batch
+  const std::size_t offset = intact[1].offset;  // record 2: a cloud
   for (int i = 0; i < 4; ++i) bytes[offset + 1 + i] = static_cast<char>(0xF0);
   write_bytes(path, bytes);
   g_largest = 0;
@@ -305,6 +322,7 @@ TEST(BackendJournal, ReplayWritesTheMapperOutputsAndTheSameTwice) {
   std::ifstream summary(dir + "/a/summary.json");
   const auto json = nlohmann::json::parse(summary);
   EXPECT_EQ(json["keyframes"], 8);
+  EXPECT_EQ(json["clouds"], 8);
   EXPECT_EQ(json["range_batches"], 8);
   EXPECT_EQ(json["backend"]["updates"], 4);
   EXPECT_EQ(json["robots"]["1"]["keyframes"], 4);
@@ -319,12 +337,13 @@ TEST(BackendJournal, ReplayOfACutShortJournalEndsAtItsLastCompleteRecord) {
   const std::string path = write_mission(dir, false);
   const auto intact = read_all(path);
   const auto bytes = bytes_of(path);
-  write_bytes(path, std::vector<char>(bytes.begin(), bytes.begin() + static_cast<long>(intact[17].offset + 50)));
+  write_bytes(path, std::vector<char>(bytes.begin(), bytes.begin() + static_cast<long>(intact[24].offset + 50)));
   server::replay_journal(dir, dir + "/out");
   std::ifstream summary(dir + "/out/summary.json");
   const auto json = nlohmann::json::parse(summary);
-  EXPECT_EQ(json["keyframes"], 7);  // record 18, robot 1's fourth keyframe, is cut short
-  EXPECT_EQ(json["replay"]["records"], 17);
+  EXPECT_EQ(json["keyframes"], 7);  // record 25, robot 1's fourth keyframe, is cut short
+  EXPECT_EQ(json["clouds"], 7);
+  EXPECT_EQ(json["replay"]["records"], 24);
   EXPECT_FALSE(json["replay"]["complete"].get<bool>());
-  EXPECT_NE(json["replay"]["truncation"].get<std::string>().find("record 18"), std::string::npos);
+  EXPECT_NE(json["replay"]["truncation"].get<std::string>().find("record 25"), std::string::npos);
 }

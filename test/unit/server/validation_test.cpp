@@ -18,8 +18,8 @@ namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
-msgs::Keyframe good(std::uint16_t robot = 1, std::uint32_t index = 0,
-                    codec::Codec kind = codec::Codec::kQuantized) {
+msgs::KeyframeCloud good_cloud(std::uint16_t robot = 1, std::uint32_t index = 0,
+                               codec::Codec kind = codec::Codec::kQuantized) {
   geometry::PointCloud cloud;
   for (int i = 0; i < 500; ++i) {
     cloud.xyz.emplace_back(0.1f * i, std::sin(0.1f * i), 1.0f);
@@ -27,6 +27,23 @@ msgs::Keyframe good(std::uint16_t robot = 1, std::uint32_t index = 0,
   }
   codec::EncodeOptions options;
   options.codec = kind;
+  msgs::KeyframeCloud kc;
+  kc.schema_version(msgs::KEYFRAME_CLOUD_SCHEMA_VERSION);
+  kc.robot_id(robot);
+  kc.session_id(5);
+  kc.index(index);
+  kc.cloud(codec::encode_cloud(cloud, options));
+  kc.cloud_codec(static_cast<std::uint8_t>(kind));
+  kc.cloud_step_m(kind == codec::Codec::kQuantized ? options.step_m : 0.0f);
+  kc.cloud_point_count(static_cast<std::uint32_t>(cloud.size()));
+  kc.descriptor_rows(2);
+  kc.descriptor_cols(3);
+  kc.descriptor_scale(0.5f);
+  kc.descriptor({1, 2, 3, 4, 5, 6});
+  return kc;
+}
+
+msgs::Keyframe good(std::uint16_t robot = 1, std::uint32_t index = 0) {
   msgs::Keyframe kf;
   kf.schema_version(msgs::KEYFRAME_SCHEMA_VERSION);
   kf.robot_id(robot);
@@ -37,29 +54,26 @@ msgs::Keyframe good(std::uint16_t robot = 1, std::uint32_t index = 0,
   kf.prev_T_body(msgs::to_msg(Eigen::Isometry3d::Identity()));
   kf.relative_covariance(msgs::to_msg(Eigen::Matrix<double, 6, 6>::Identity().eval()));
   kf.gravity_body({0.0, 0.0, -1.0});
-  kf.cloud(codec::encode_cloud(cloud, options));
-  kf.cloud_codec(static_cast<std::uint8_t>(kind));
-  kf.cloud_step_m(kind == codec::Codec::kQuantized ? options.step_m : 0.0f);
-  kf.cloud_point_count(static_cast<std::uint32_t>(cloud.size()));
-  kf.descriptor_rows(2);
-  kf.descriptor_cols(3);
-  kf.descriptor_scale(0.5f);
-  kf.descriptor({1, 2, 3, 4, 5, 6});
+  kf.cloud_follows(true);
   return kf;
 }
 
-Rejection reason(const msgs::Keyframe& kf) {
-  const auto problem = server::validate(kf, server::ValidationLimits{});
+template <class Message>
+Rejection reason(const Message& m) {
+  const auto problem = server::validate(m, server::ValidationLimits{});
   EXPECT_TRUE(problem.has_value());
   return problem ? problem->reason : Rejection::kCount;
 }
 
 }  // namespace
 
-TEST(Validation, GoodKeyframesPassForEveryCodec) {
+TEST(Validation, GoodKeyframesAndCloudsPassForEveryCodec) {
+  EXPECT_FALSE(server::validate(good(), server::ValidationLimits{}));
   for (auto kind : {codec::Codec::kRawFloat32, codec::Codec::kLossless, codec::Codec::kQuantized}) {
-    const auto problem = server::validate(good(1, 0, kind), server::ValidationLimits{});
+    geometry::PointCloud decoded;
+    const auto problem = server::validate(good_cloud(1, 0, kind), server::ValidationLimits{}, &decoded);
     EXPECT_FALSE(problem) << problem->detail;
+    EXPECT_EQ(decoded.size(), 500u);
   }
 }
 
@@ -86,9 +100,6 @@ TEST(Validation, EveryRejectionReason) {
   kf = good();
   kf.gravity_body()[0] = kNaN;
   EXPECT_EQ(reason(kf), Rejection::kNonFinite);
-  kf = good();
-  kf.descriptor_scale(std::nanf(""));
-  EXPECT_EQ(reason(kf), Rejection::kNonFinite);
 
   kf = good();
   kf.odom_T_body().orientation() = {0.0, 0.0, 0.0, 2.0};
@@ -105,41 +116,47 @@ TEST(Validation, EveryRejectionReason) {
   kf.gravity_body({0.0, 0.0, -9.8});
   EXPECT_EQ(reason(kf), Rejection::kBadGravity);
 
-  kf = good();
-  kf.cloud_codec(9);
-  EXPECT_EQ(reason(kf), Rejection::kUnknownCodec);
+  auto kc = good_cloud();
+  kc.descriptor().pop_back();
+  EXPECT_EQ(reason(kc), Rejection::kDescriptorSize);
+  kc = good_cloud();
+  kc.descriptor_scale(std::nanf(""));
+  EXPECT_EQ(reason(kc), Rejection::kNonFinite);
+  kc = good_cloud();
+  kc.schema_version(0);
+  EXPECT_EQ(reason(kc), Rejection::kSchemaVersion);
+  EXPECT_EQ(reason(good_cloud(64)), Rejection::kRobotId);
+  kc = good_cloud();
+  kc.cloud_codec(9);
+  EXPECT_EQ(reason(kc), Rejection::kUnknownCodec);
 
-  kf = good();
-  kf.cloud_point_count(kf.cloud_point_count() + 1);
-  EXPECT_EQ(reason(kf), Rejection::kCloudSize);
-  kf = good();
-  kf.cloud_codec(static_cast<std::uint8_t>(codec::Codec::kLossless));  // blob says quantized
-  EXPECT_EQ(reason(kf), Rejection::kCloudSize);
+  kc = good_cloud();
+  kc.cloud_point_count(kc.cloud_point_count() + 1);
+  EXPECT_EQ(reason(kc), Rejection::kCloudSize);
+  kc = good_cloud();
+  kc.cloud_codec(static_cast<std::uint8_t>(codec::Codec::kLossless));  // blob says quantized
+  EXPECT_EQ(reason(kc), Rejection::kCloudSize);
 
-  kf = good();
-  kf.cloud().resize(kf.cloud().size() - 10);
-  EXPECT_EQ(reason(kf), Rejection::kCloudCorrupt);
-  kf = good();
-  kf.cloud()[kf.cloud().size() - 3] ^= 0x5a;
-  EXPECT_EQ(reason(kf), Rejection::kCloudCorrupt);
+  kc = good_cloud();
+  kc.cloud().resize(kc.cloud().size() - 10);
+  EXPECT_EQ(reason(kc), Rejection::kCloudCorrupt);
+  kc = good_cloud();
+  kc.cloud()[kc.cloud().size() - 3] ^= 0x5a;
+  EXPECT_EQ(reason(kc), Rejection::kCloudCorrupt);
 
   server::ValidationLimits small;
   small.max_cloud_points = 100;
-  const auto problem = server::validate(good(), small);
+  const auto problem = server::validate(good_cloud(), small);
   ASSERT_TRUE(problem);
   EXPECT_EQ(problem->reason, Rejection::kCloudTooLarge);
-
-  kf = good();
-  kf.descriptor().pop_back();
-  EXPECT_EQ(reason(kf), Rejection::kDescriptorSize);
 }
 
-TEST(Validation, KeyframeWithoutDescriptorIsAccepted) {
-  auto kf = good();
-  kf.descriptor_rows(0);
-  kf.descriptor_cols(0);
-  kf.descriptor().clear();
-  EXPECT_FALSE(server::validate(kf, server::ValidationLimits{}));
+TEST(Validation, CloudWithoutDescriptorIsAccepted) {
+  auto kc = good_cloud();
+  kc.descriptor_rows(0);
+  kc.descriptor_cols(0);
+  kc.descriptor().clear();
+  EXPECT_FALSE(server::validate(kc, server::ValidationLimits{}));
 }
 
 TEST(Validation, RangeBatches) {
@@ -203,4 +220,37 @@ TEST(KeyframeLedger, OrderAndDuplicatesPerSession) {
   EXPECT_EQ(ledger.sessions(1)[1].session_id, 6u);
   EXPECT_EQ(ledger.total_keyframes(), 5u);
   EXPECT_TRUE(ledger.sessions(9).empty());
+}
+
+TEST(KeyframeLedger, PairsEachCloudWithItsKeyframeAndCountsTheOnesThatNeverCame) {
+  server::KeyframeLedger ledger;
+  // A cloud that overtook its pose part has to wait for it.
+  ledger.received(good_cloud(1, 0));
+  EXPECT_FALSE(ledger.keyframe_passed(good_cloud(1, 0)));
+  EXPECT_EQ(ledger.insert(good_cloud(1, 0))->reason, Rejection::kOutOfOrder);
+  EXPECT_FALSE(ledger.insert(good(1, 0)));
+  EXPECT_TRUE(ledger.keyframe_passed(good_cloud(1, 0)));
+  EXPECT_FALSE(ledger.insert(good_cloud(1, 0)));
+  EXPECT_EQ(ledger.insert(good_cloud(1, 0))->reason, Rejection::kNoKeyframe);  // it has its cloud
+
+  // Keyframes 1..3 announce clouds, 2 announces none; the robot dropped 1's and sends 3's.
+  EXPECT_FALSE(ledger.insert(good(1, 1)));
+  auto without = good(1, 2);
+  without.cloud_follows(false);
+  EXPECT_FALSE(ledger.insert(without));
+  EXPECT_FALSE(ledger.insert(good(1, 3)));
+  EXPECT_EQ(ledger.insert(good_cloud(1, 2))->reason, Rejection::kNoKeyframe);
+  ledger.received(good_cloud(1, 3));
+  EXPECT_FALSE(ledger.insert(good_cloud(1, 3)));
+  EXPECT_EQ(ledger.insert(good_cloud(1, 1))->reason, Rejection::kNoKeyframe);  // passed: it never comes
+
+  const server::SessionKeyframes* s = ledger.session(1, 5);
+  ASSERT_TRUE(s);
+  EXPECT_EQ(s->clouds, 2u);
+  EXPECT_EQ(s->clouds_received, 2u);
+  EXPECT_EQ(s->next_cloud_index, 4u);
+  EXPECT_EQ(s->clouds_missing, 1u);
+  EXPECT_TRUE(s->awaiting.empty());
+  EXPECT_EQ(ledger.total_clouds(), 2u);
+  EXPECT_EQ(ledger.session(1, 6), nullptr);
 }

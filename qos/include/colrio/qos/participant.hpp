@@ -28,6 +28,10 @@ struct QosError : std::runtime_error {
 namespace profile {
 inline constexpr const char* kKeyframeWriter = "colrio.keyframe.writer";
 inline constexpr const char* kKeyframeReader = "colrio.keyframe.reader";
+inline constexpr const char* kKeyframeCloudWriter = "colrio.keyframe_cloud.writer";
+inline constexpr const char* kKeyframeCloudReader = "colrio.keyframe_cloud.reader";
+inline constexpr const char* kReceiptWriter = "colrio.receipt.writer";
+inline constexpr const char* kReceiptReader = "colrio.receipt.reader";
 inline constexpr const char* kRangeWriter = "colrio.range.writer";
 inline constexpr const char* kRangeReader = "colrio.range.reader";
 inline constexpr const char* kCorrectionWriter = "colrio.correction.writer";
@@ -43,13 +47,15 @@ inline constexpr const char* kRos2ViewWriter = "colrio.ros2.view.writer";
 inline constexpr const char* kRos2ViewReader = "colrio.ros2.view.reader";
 }  // namespace profile
 
-/// Topic names. Corrections use one topic per robot so that each robot receives only its own; each
-/// robot publishes its live world pose on a topic of its own.
+/// Topic names. Corrections and receipts use one topic per robot so that each robot receives only
+/// its own; each robot publishes its live world pose on a topic of its own.
 namespace topic {
 inline constexpr const char* kKeyframe = "colrio/keyframe";
+inline constexpr const char* kKeyframeCloud = "colrio/keyframe_cloud";
 inline constexpr const char* kRange = "colrio/range";
 inline constexpr const char* kStatus = "colrio/status";
 std::string correction(std::uint16_t robot_id);
+std::string receipt(std::uint16_t robot_id);
 std::string world_pose(std::uint16_t robot_id);
 }  // namespace topic
 
@@ -70,7 +76,7 @@ struct ParticipantConfig {
   std::string profiles_file;                    ///< empty: the default (see default_profiles_file)
   std::string transport = "udp";                ///< udp | shm_udp | discovery_client
   std::string discovery_server = "127.0.0.1:11811";  ///< host:port, for discovery_client
-  /// Flow-controller budget of the keyframe writer in kB/s, 0 = unlimited. On by default at the
+  /// Flow-controller budget of the keyframe cloud writer in kB/s, 0 = unlimited. On by default at the
   /// per-robot uplink budget: without it a reliable writer on a link slower than its bursts
   /// resends faster than the link drains and delivery collapses (docs/QOS.md).
   double keyframe_rate_kBps = 60.0;
@@ -106,7 +112,7 @@ std::string default_profiles_file();
 /// Loads the XML profiles once per process; throws QosError naming the file.
 void load_profiles(const std::string& file);
 
-/// Name of the flow controller registered for the keyframe writer (when the rate is limited).
+/// Name of the flow controller registered for the keyframe cloud writer (when the rate is limited).
 inline constexpr const char* kKeyframeFlowController = "colrio.keyframe.flow";
 
 /// Creates the process's one participant from the profile for config.transport, with the

@@ -37,6 +37,9 @@ struct MapperCloud {
   std::uint32_t index = 0;
   geometry::PointCloud cloud;
   std::vector<std::uint8_t> coded_cloud;
+  /// The keyframe's place descriptor, when it comes with the cloud (the robot sends it so: it finds
+  /// candidates only the cloud can verify); one the keyframe brought is used first.
+  std::optional<place::ScanContext> descriptor;
 };
 
 struct MapperRange {
