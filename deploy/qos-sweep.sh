@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Missions on impaired links, one per (link, QoS variant), run in real time with deploy/bench.sh
-# and tabulated (sweep.md, sweep.json): keyframes delivered, keyframe transit (median, p95, max),
+# and tabulated (sweep.md, sweep.json): keyframes delivered, keyframe pose transit (median, p95,
+# max, and the p95 of the first and last 60 s), cloud transit and clouds dropped and coarsened,
 # bytes on the wire, losses, swarm ATE and its ratio to the clean run. Every link impairs every
 # process's outgoing datagrams inside Fast DDS (robot_node --help, --link), with loss per
 # 1500-byte radio frame. docs/QOS.md reads the results.
@@ -19,7 +20,7 @@
 #   --duration S seconds of data per run (0 = all)
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-usage() { sed -n '2,19p' "$0" | sed 's/^# \{0,1\}//'; }
+usage() { sed -n '2,20p' "$0" | sed 's/^# \{0,1\}//'; }
 
 # The grid of the issue: each impairment alone, then all the worst together.
 GRID="clean.shipped,loss5.shipped,loss20.shipped,burst20.shipped,delay50.shipped,delay200.shipped,\

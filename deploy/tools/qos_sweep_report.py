@@ -27,6 +27,11 @@ def row(sweep, name, link, variant, setting):
         "transit_ms_median": report["keyframe_transit_ms_median"],
         "transit_ms_p95": report["keyframe_transit_ms_p95"],
         "transit_ms_max": report["keyframe_transit_ms_max"],
+        # Whether the pose parts fall behind as the run goes on (bench_report: first and last 60 s).
+        "transit_trend": report.get("keyframe_transit_trend") or {},
+        "cloud_transit_ms_p95": report.get("cloud_transit_ms_p95"),
+        "clouds_dropped": report.get("clouds_dropped"),
+        "clouds_coarsened": report.get("clouds_coarsened"),
         "robot_wire_overhead": report.get("robot_wire_overhead"),
         # Mean over the robots, and the server, over each process's life.
         "robot_wire_kBps": (sum(r["wire_kBps"] for r in robots) / len(robots)
@@ -62,15 +67,18 @@ def main(argv):
         r["swarm_ate_vs_clean"] = r["swarm_ate_m"] / clean if clean and r["swarm_ate_m"] is not None else None
     json.dump(rows, open(os.path.join(sweep, "sweep.json"), "w"), indent=2)
     md = ["| run | link (every process) | QoS | keyframes sent / received | transit ms median / p95 / max | "
+          "p95 ms first / last | cloud transit p95 ms | clouds dropped / coarsened | "
           "wire / payload | robot wire kB/s | server wire kB/s | datagrams lost | robots seen leaving | "
           "swarm ATE m (vs clean) |",
-          "|---|---|---|---|---|---|---|---|---|---|---|"]
+          "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         ate = "-" if r["swarm_ate_m"] is None else f"{r['swarm_ate_m']:.3f}"
         if r["swarm_ate_vs_clean"] is not None:
             ate += f" ({r['swarm_ate_vs_clean']:.2f})"
         md.append(f"| {r['run']} | `{r['link']}` | {r['qos_setting']} | {r['keyframes_sent']} / {r['keyframes_received']} | "
                   f"{fmt(r['transit_ms_median'])} / {fmt(r['transit_ms_p95'])} / {fmt(r['transit_ms_max'])} | "
+                  f"{fmt(r['transit_trend'].get('first_p95_ms'), 0)} / {fmt(r['transit_trend'].get('last_p95_ms'), 0)} | "
+                  f"{fmt(r['cloud_transit_ms_p95'], 0)} | {r['clouds_dropped']} / {r['clouds_coarsened']} | "
                   f"{fmt(r['robot_wire_overhead'], 2)} | {fmt(r['robot_wire_kBps'])} | {fmt(r['server_wire_kBps'])} | "
                   f"{r['datagrams_lost']} | {r['robot_left_events']} | {ate} |")
     open(os.path.join(sweep, "sweep.md"), "w").write("\n".join(md) + "\n")
