@@ -138,12 +138,12 @@
       </rtps>
     </participant>
 
-    <!-- colrio/keyframe, robot to server: the pose part of each keyframe (about 1.7 kB). A
+    <!-- colrio/keyframe, robot to server: the pose part of each keyframe (about 450 B). A
          restarted server resumes its own journal and gets what it missed from this
          transient-local history: 512 keyframes (6.5 min at 1.3 per second) hold the keyframes in
          flight and the server's backlog with room to spare, and bound the robot's memory however
          long the mission. A server that starts late, or restarts without its journal, gets the
-         last 512 back. Asynchronous without the flow controller: its 2 kB/s never wait behind the
+         last 512 back. Asynchronous without the flow controller: its 0.6 kB/s never wait behind the
          clouds there (docs/QOS.md). -->
     <data_writer profile_name="colrio.keyframe.writer">
       <topic>

@@ -181,7 +181,7 @@ RobotNode::RobotNode(RobotConfig config)
   publisher_ = qos::create_publisher(participant_, qos::partition::robot(config_.robot_id));
   subscriber_ = qos::create_subscriber(participant_);
   if (config_.source == "ros2") open_ros2_input();
-  // The pose parts never wait behind the clouds in the flow controller: 2 kB/s, paced by nothing.
+  // The pose parts never wait behind the clouds in the flow controller: under 1 kB/s, paced by nothing.
   keyframes_ = std::make_unique<qos::Writer<msgs::Keyframe, msgs::KeyframePubSubType>>(
       participant_, publisher_, qos::topic::kKeyframe, qos::profile::kKeyframeWriter, traffic_);
   clouds_ = std::make_unique<qos::Writer<msgs::KeyframeCloud, msgs::KeyframeCloudPubSubType>>(
@@ -684,7 +684,7 @@ void RobotNode::receipt_worker() {
                    "flight, {:.1f} kB waiting), the radio's queue {:.2f} s, {} clouds dropped",
                    config_.robot_id, 1e-3 * uplink_.delivered_rate(now),
                    std::isinf(budget) ? std::string("unlimited") : fmt::format("{:.1f} kB/s", 1e-3 * budget),
-                   1e-3 * uplink_.window_bytes(now), 1e-3 * static_cast<double>(uplink_.backlog_bytes()),
+                   1e-3 * uplink_.window_bytes(), 1e-3 * static_cast<double>(uplink_.backlog_bytes()),
                    1e-3 * static_cast<double>(uplink_.queued_bytes()), uplink_.queue_s(), clouds_dropped_.load());
       next_log = now + 10.0;
     }

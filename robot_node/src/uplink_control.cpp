@@ -26,11 +26,13 @@ UplinkControl::UplinkControl(UplinkOptions options)
       !finite_positive(o.pipe_window_s) || !finite_positive(o.window_s) || !finite_positive(o.min_window_bytes) ||
       !(std::isfinite(o.initial_window_bytes) && o.initial_window_bytes >= o.min_window_bytes) ||
       !finite_positive(o.window_growth_bytes_per_s) || !(finite_positive(o.window_cut) && o.window_cut < 1.0) ||
-      !(finite_positive(o.headroom) && o.headroom < 1.0) || !finite_positive(o.min_budget_bytes_per_s) || !finite_positive(o.wait_target_s) ||
+      !(finite_positive(o.headroom) && o.headroom < 1.0) || !finite_positive(o.min_budget_bytes_per_s) ||
+      !finite_positive(o.wait_target_s) ||
       !(std::isfinite(o.unlimited_above) && o.unlimited_above > 1.0) || !(o.max_wait_s > 0.0))
     throw std::invalid_argument(
         "uplink control: queue_target_s, gain, rate_window_s, pipe_window_s, window_s, min_window_bytes, "
-        "window_growth_bytes_per_s, min_budget_bytes_per_s and wait_target_s finite and > 0, window_cut in (0, 1), initial_window_bytes >= min_window_bytes, headroom in (0, 1), unlimited_above finite and > 1, max_wait_s > 0");
+        "window_growth_bytes_per_s, min_budget_bytes_per_s and wait_target_s finite and > 0, window_cut in (0, 1), "
+        "initial_window_bytes >= min_window_bytes, headroom in (0, 1), unlimited_above finite and > 1, max_wait_s > 0");
 }
 
 bool UplinkControl::accept(double& t) {
@@ -78,7 +80,7 @@ bool UplinkControl::enqueue(double t, std::uint32_t index, std::size_t bytes) {
 std::optional<std::uint32_t> UplinkControl::next(double t) {
   if (!accept(t)) return std::nullopt;
   drop_stale(t);
-  if (queue_.empty() || blocked(t)) return std::nullopt;
+  if (queue_.empty() || blocked()) return std::nullopt;
   return queue_.front().index;
 }
 
@@ -142,7 +144,7 @@ double UplinkControl::queue_s() const {
     if (s.t > now_ - options_.rate_window_s) recent.push_back(s.value);
   }
   if (recent.empty()) return 0.0;
-  // The lower quartile: the parts no repair held back (64 % of two-frame parts at 20 % frame loss;
+  // The lower quartile: the parts no repair held back (80 % of one-frame parts at 20 % frame loss;
   // a repaired part waits a round more whatever the queue, and holds the ones after it back).
   const auto quartile = recent.begin() + static_cast<std::ptrdiff_t>(recent.size() / 4);
   std::nth_element(recent.begin(), quartile, recent.end());
@@ -159,9 +161,9 @@ void UplinkControl::steer(double t) {
   // a stream of fixed size) it is what keeps the radio's queue near its target. Additive increase
   // while the queue is below the target, a multiplicative cut at most once a second while it is
   // above twice the target (the queue answers a cut within a round trip and a receipt): the
-  // classic stable law, where a multiplicative growth swung from the least window to the most in
-  // ten seconds. It never grows past window_s of the best rate lately, so an idle link does not
-  // leave it open for a burst.
+  // classic stable law (a multiplicative growth, tried first, swung from the least window to the
+  // most in ten seconds). It never grows past window_s of the best rate lately, so an idle link
+  // does not leave it open for a burst.
   double best = 0.0;
   for (const Sample& r : rates_) best = std::max(best, r.value);
   if (error < -1.0) {
@@ -188,10 +190,8 @@ void UplinkControl::steer(double t) {
   if (error > 0.0 && !waiting && !binding()) budget_ = kUnlimited;
 }
 
-double UplinkControl::window_bytes(double) const { return window_; }
-
-bool UplinkControl::blocked(double t) const {
-  return !queue_.empty() && !backlog_.empty() && static_cast<double>(backlog_bytes_) >= window_bytes(t);
+bool UplinkControl::blocked() const {
+  return !queue_.empty() && !backlog_.empty() && static_cast<double>(backlog_bytes_) >= window_;
 }
 
 bool UplinkControl::binding() const {

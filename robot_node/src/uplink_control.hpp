@@ -6,15 +6,16 @@
 // that pose parts do not wait on the radio behind clouds. So the controller watches the pose
 // parts' own time from write to the server's receipt: its least value over a while is the link's
 // pipe (one way, the receipt's way back), and its lower quartile above that is the queue the radio
-// holds (the quartile, since on a lossy link a third of the parts wait a repair round more).
+// holds (the quartile, since on a lossy link a fifth of the one-frame parts wait a repair round
+// more).
 // The budget for the next clouds (the robot coarsens them to it: CloudRateControl) is what the
 // link delivered (acknowledged cloud bytes per second, repairs included: no assumed overhead),
 // less while that queue is above queue_target_s and more while it is below; once the stream no
 // longer needs all of it (full clouds fit) it is unlimited. The window on the cloud bytes written
 // and not yet acknowledged follows the same queue (additive increase while it is below its
-// target, multiplicative decrease while it is above twice it), up to a few seconds of the rate, so the radio's queue
-// stays bounded even when the clouds cannot get smaller (their coarsest, or a stream of fixed
-// size); they then wait here, and the oldest are dropped.
+// target, multiplicative decrease while it is above twice it), up to a few seconds of the rate,
+// so the radio's queue stays bounded even when the clouds cannot get smaller (their coarsest, or
+// a stream of fixed size); they then wait here, and the oldest are dropped.
 //
 // No DDS, no threads, no clock: every call takes the time t, seconds of a steady clock. A call with
 // a non-finite t is ignored; a t earlier than one seen before counts as that latest time. Receipts
@@ -62,8 +63,8 @@ struct UplinkOptions {
   /// target (0.7). Between the target and twice it the window holds and the budget works.
   double window_cut = 0.7;
   /// Seconds a cloud may wait here before the budget takes the wait as a sign that the clouds are
-  /// too large for the window (1): a cloud then comes off the budget per second it waits longer,
-  /// a tenth of max_wait_s, so the queue drains before clouds age out.
+  /// too large for the window (1): beyond it the budget falls by the excess over max_wait_s (a
+  /// tenth per second, at most headroom), so the queue drains before clouds age out.
   double wait_target_s = 1.0;
   /// How far the budget may go above or below the rate the link delivers (0.25).
   double headroom = 0.25;
@@ -124,7 +125,7 @@ class UplinkControl {
   /// the least over pipe_window_s (0 before any).
   double queue_s() const;
   /// Bytes of backlog below which the next cloud is written (initial_window_bytes before any receipt).
-  double window_bytes(double t) const;
+  double window_bytes() const { return window_; }
   std::size_t backlog_bytes() const { return backlog_bytes_; }  ///< written, not acknowledged
   std::size_t queued_bytes() const { return queued_bytes_; }    ///< waiting in the queue
   const UplinkCounts& counts() const { return counts_; }
@@ -145,7 +146,7 @@ class UplinkControl {
   bool accept(double& t);  // false for a non-finite t; otherwise advances the time and forgets old samples
   void drop_stale(double t);
   void steer(double t);    // the budget, after a receipt
-  bool blocked(double t) const;  // the backlog fills the window
+  bool blocked() const;  // the backlog fills the window
   bool binding() const;          // the recent clouds used (nearly) all the budget allowed them
 
   UplinkOptions options_;
