@@ -172,8 +172,11 @@
         </liveliness>
         <publishMode><kind>ASYNCHRONOUS</kind></publishMode>
       </qos>
+      <!-- 100 ms: a lost pose part is repaired a heartbeat sooner, and the ones behind it wait
+           less (one run each of the whole campus on the worst link of docs/QOS.md: pose transit
+           p95 1.81 against 2.04 s at 200 ms); the heartbeats cost about 0.6 kB/s. -->
       <times>
-        <heartbeatPeriod><nanosec>200000000</nanosec></heartbeatPeriod>
+        <heartbeatPeriod><nanosec>100000000</nanosec></heartbeatPeriod>
       </times>
       <historyMemoryPolicy>DYNAMIC_REUSABLE</historyMemoryPolicy>
     </data_writer>
@@ -227,8 +230,8 @@
       <!-- A heartbeat and NACK suppression above the round trip of a slow radio: at 200 ms a way
            the reader asked again for fragments still on their way (or still waiting in the flow
            controller), and they went twice. On the worst link of docs/QOS.md the robots' bytes on
-           the wire per payload byte fell from 1.97 to 1.58. The pose parts keep 200 ms: their
-           repairs are what their transit waits for, and they are small. -->
+           the wire per payload byte fell from 1.97 to 1.58. The pose parts' writer has 100 ms:
+           their repairs are what their transit waits for, and they are small. -->
       <times>
         <heartbeatPeriod><nanosec>500000000</nanosec></heartbeatPeriod>
         <nackSupressionDuration><nanosec>400000000</nanosec></nackSupressionDuration>
