@@ -20,7 +20,7 @@ struct ServerConfig {
   /// Milliseconds a robot's clock may be off the server's before a warning (clock_offsets.hpp):
   /// 20 ms is 2 cm of a robot at 1 m/s, what a range or keyframe stamp may be wrong by unnoticed.
   double clock_warn_ms = 20.0;
-  std::size_t queue_capacity = 64;      ///< keyframes held between the DDS listener and the worker
+  std::size_t queue_capacity = 64;      ///< pose parts, clouds and range batches (each) held between the DDS listener and the worker
   // Back-end (core/backend/swarm_mapper.hpp).
   bool loops = true;                    ///< place recognition and loop closures
   bool ranges = true;                   ///< UWB range factors

@@ -6,18 +6,18 @@ dds:
   discovery_server: 127.0.0.1:11811
   # security: /etc/colrio/security  # DDS-Security (deploy/security/make-certs.sh, docs/DEPLOY.md); needs udp or shm_udp
   # initial_peers: [10.0.0.1, 10.0.0.2]  # unicast discovery where the radio drops multicast (replaces multicast)
-  keyframe_rate_kBps: 60            # flow-controller budget for keyframes (this robot's share of the radio); 0 = unlimited
-source: generator                   # generator (synthetic keyframes) | dataset (colrio_sim's) | bag (a recording)
+  keyframe_rate_kBps: 60            # flow-controller budget for keyframe clouds (this robot's share of the radio); 0 = unlimited
+source: generator                   # generator (synthetic keyframes) | dataset (colrio_sim's) | bag (a recording) | ros2 | sensors
 generator:
   keyframes: 100
   points: 16384                     # 16384 raw points = 262 kB per keyframe
   rate_hz: 10
   robots: 3                         # swarm size, for ranges to peers
-# dataset:                          # for source dataset or bag (flags: --dataset, --bag, --setup, --robot)
+# dataset:                          # for source dataset, bag, ros2 or sensors (flags: --dataset, --bag, --setup, --robot)
 #   dir: out/data/ugv3_campus        # source dataset: the dataset directory
 #   bag: /data/S3E/S3E_Square_1      # source bag: rosbag2 directory, .db3, .mcap or ROS 1 .bag
-#   setup: deploy/datasets/s3e.yaml  # source bag: robot table, topics, extrinsics, IMU noise
-#   robot: Alpha                     # source bag: this robot's name in the setup (its id comes from there)
+#   setup: deploy/datasets/s3e.yaml  # source bag, ros2, sensors: robot table, topics, extrinsics, IMU noise
+#   robot: Alpha                     # source bag, ros2, sensors: this robot's name in the setup (its id comes from there)
 #   rate_factor: 0                   # 0 = as fast as the server acknowledges, 1 = real time
 #   duration: 0                      # seconds of data, 0 = all
 status_period_s: 1.0

@@ -9,7 +9,7 @@ dds:
 out_dir: server_out                 # robot_<id>.tum, graph.g2o, summary.json, backend_journal.bin, ...
 status_period_s: 1.0                # NodeStatus and status.csv cadence
 clock_warn_ms: 20                   # warn when a robot's clock is this far off the server's (chrony: docs/DEPLOY.md)
-queue_capacity: 64                  # keyframes between the DDS listener and the worker
+queue_capacity: 64                  # pose parts, clouds and range batches (each) between the DDS listener and the worker
 backend:
   loops: true                       # place recognition and loop closures
   ranges: true                      # UWB range factors
@@ -20,6 +20,7 @@ backend:
                                     # metre), the cadence the mapper's solve budget is set for
   map_voxel_m: 0.2                  # resolution of the merged map written on shutdown
   map_format: pcd                   # its file: pcd (binary), pcd-compressed or ply (through pcl::io)
+  cloud_wait_s: 1.0                 # a due update waits this long for the clouds its keyframes announced
   restart_root_wait_s: 10           # restarted without a journal to resume (world_root.json in out_dir):
                                     # wait this long for the last run's world robot, so the world
                                     # frame stays the same (with one, the journal brings it back)

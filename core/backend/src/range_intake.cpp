@@ -12,6 +12,11 @@ namespace {
 constexpr double kStaleRangeS = 60.0;
 }  // namespace
 
+bool range_passes_gate(double residual_m, const SwarmMapperConfig& config) {
+  const double variance = config.range_sigma * config.range_sigma + config.range_gate_sigma * config.range_gate_sigma;
+  return residual_m * residual_m / variance <= chi_square_quantile(config.range_gate_probability, 1);
+}
+
 void RangeIntake::receive(const MapperRange& range, TrajectoryBook& book, MapperCounters& counters) {
   if (!std::isfinite(range.stamp) || !std::isfinite(range.distance) || !range.keyframe_T_body.matrix().allFinite()) {
     ++counters.ranges_invalid;
@@ -96,9 +101,7 @@ RangeIntake::Placement RangeIntake::place_one(const MapperRange& r, const Trajec
   const auto pair = std::minmax(r.robot, r.peer);
   const auto bias_key = bias_keys_.find(pair);
   const double bias = bias_key != bias_keys_.end() ? graph.scalar(bias_key->second) : 0.0;
-  const double e = f.error(graph.pose(f.from), graph.pose(f.to), bias);
-  const double gate = chi_square_quantile(config_.range_gate_probability, 1);
-  if (e * e / (f.variance + config_.range_gate_sigma * config_.range_gate_sigma) > gate) return Placement::gated;
+  if (!range_passes_gate(f.error(graph.pose(f.from), graph.pose(f.to), bias), config_)) return Placement::gated;
   if (config_.range_bias_sigma > 0.0) {
     if (bias_key == bias_keys_.end()) {  // the pair's first range: its bias, with its prior
       const Key key = bias_keys_.size();

@@ -52,7 +52,8 @@ namespace colrio::backend {
 
 struct LoopVerifierSettings {
   /// Metres. Query and submap are voxelised at this size (again, if the robot already did): equal
-  /// densities keep the fitness comparable between places. 0.25 matches the keyframe clouds'.
+  /// densities keep the fitness comparable between places. A robot's cloud at a coarser voxel
+  /// (robot_node's scan_voxel, 0.5 m by default) passes nearly unchanged; a finer one is evened out.
   double voxel_size = 0.25;
   /// Correspondence distances of the coarse-to-fine stages, metres, decreasing. 2 m captures a
   /// 1 m / 10 degree start error for the ground and walls within about 6 m, which pull the rest

@@ -19,6 +19,12 @@
 
 namespace colrio::backend {
 
+/// The chi-square gate of one range against the current estimate: `residual_m` is the measured
+/// distance minus the predicted one and the pair's estimated bias. The range's own variance
+/// (range_sigma) and the estimate's uncertainty (range_gate_sigma) make the tolerance, at
+/// range_gate_probability.
+bool range_passes_gate(double residual_m, const SwarmMapperConfig& config);
+
 class RangeIntake {
  public:
   explicit RangeIntake(const SwarmMapperConfig& config) : config_(config) {}
