@@ -12,6 +12,7 @@
 #include <nlohmann/json.hpp>
 
 #include "bench_command.hpp"
+#include "colrio/backend/range_intake.hpp"
 #include "colrio/io/murp.hpp"
 #include "ranging/murp_ranges.hpp"
 
@@ -167,7 +168,7 @@ void print_gate(const std::vector<bench::MurpPairStats>& pairs, const bench::Gat
                "| robot pair | bias subtracted m | ranges | off | rejected | rejected and off | precision | recall |\n"
                "|---|---|---|---|---|---|---|---|\n",
                config.range_sigma, config.range_gate_sigma, config.range_gate_probability,
-               bench::range_gate_tolerance_m(config), kResidual, outlier_m);
+               backend::range_gate_tolerance_m(config), kResidual, outlier_m);
   for (const bench::MurpPairStats& s : pairs) {
     print_gate_row(robot_pair(s), "0", s.gate_without_bias);
     print_gate_row(robot_pair(s), number_or_na(s.median_error_m, "%+.3f (median)"), s.gate_with_median_bias);
@@ -209,7 +210,7 @@ int run_uwb(int argc, char** argv) {
     out["gate"] = {{"range_sigma_m", config.range_sigma},
                    {"range_gate_sigma_m", config.range_gate_sigma},
                    {"range_gate_probability", config.range_gate_probability},
-                   {"tolerance_m", bench::range_gate_tolerance_m(config)},
+                   {"tolerance_m", backend::range_gate_tolerance_m(config)},
                    {"residual", kResidual},
                    {"without_bias", gate_json(without_bias)},
                    {"with_median_bias", gate_json(with_median_bias)}};

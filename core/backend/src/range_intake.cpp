@@ -12,9 +12,13 @@ namespace {
 constexpr double kStaleRangeS = 60.0;
 }  // namespace
 
-bool range_passes_gate(double residual_m, const SwarmMapperConfig& config) {
+double range_gate_tolerance_m(const SwarmMapperConfig& config) {
   const double variance = config.range_sigma * config.range_sigma + config.range_gate_sigma * config.range_gate_sigma;
-  return residual_m * residual_m / variance <= chi_square_quantile(config.range_gate_probability, 1);
+  return std::sqrt(variance * chi_square_quantile(config.range_gate_probability, 1));
+}
+
+bool range_passes_gate(double residual_m, const SwarmMapperConfig& config) {
+  return std::abs(residual_m) <= range_gate_tolerance_m(config);
 }
 
 void RangeIntake::receive(const MapperRange& range, TrajectoryBook& book, MapperCounters& counters) {

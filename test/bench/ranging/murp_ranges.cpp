@@ -86,20 +86,5 @@ MurpPairStats murp_pair_stats(const io::MurpPairRecording& recording, double out
   return s;
 }
 
-double range_gate_tolerance_m(const backend::SwarmMapperConfig& config) {
-  // Found by bisection on the gate itself, so that it is the gate's tolerance, not a second copy
-  // of its formula.
-  double passes = 0.0, fails = 1.0;
-  while (backend::range_passes_gate(fails, config)) {
-    passes = fails;
-    fails *= 2.0;
-    if (fails > 1e9) throw std::invalid_argument("range_gate_tolerance_m: the gate passes every residual");
-  }
-  for (int k = 0; k < 60; ++k) {
-    const double mid = 0.5 * (passes + fails);
-    (backend::range_passes_gate(mid, config) ? passes : fails) = mid;
-  }
-  return passes;
-}
 
 }  // namespace colrio::bench

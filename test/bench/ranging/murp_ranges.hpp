@@ -52,7 +52,4 @@ struct MurpPairStats {
 MurpPairStats murp_pair_stats(const io::MurpPairRecording& recording, double outlier_m,
                               const backend::SwarmMapperConfig& config = {});
 
-/// Metres: the largest |residual| range_passes_gate lets through with `config`.
-double range_gate_tolerance_m(const backend::SwarmMapperConfig& config);
-
 }  // namespace colrio::bench

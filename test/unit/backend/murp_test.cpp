@@ -14,7 +14,9 @@
 #include <utility>
 #include <vector>
 
+#include "../../temp_dir.hpp"
 #include "colrio/backend/chi_square.hpp"
+#include "colrio/backend/range_intake.hpp"
 #include "colrio/backend/swarm_mapper_config.hpp"
 #include "colrio/io/murp.hpp"
 #include "ranging/murp_ranges.hpp"
@@ -93,12 +95,6 @@ Table good_table(std::size_t rows = 3) {
 
 class MurpReader : public ::testing::Test {
  protected:
-  void SetUp() override {
-    std::string pattern = (fs::temp_directory_path() / "colrio_murp_XXXXXX").string();
-    ASSERT_NE(mkdtemp(pattern.data()), nullptr);
-    dir_ = pattern;
-  }
-  void TearDown() override { fs::remove_all(dir_); }
 
   // The message read_murp_csv throws for `table` written as `name`, or "" if it reads.
   std::string error_of(const Table& table, const std::string& name = kName) const {
@@ -112,7 +108,8 @@ class MurpReader : public ::testing::Test {
   }
   std::string file(const std::string& name = kName) const { return (dir_ / name).string(); }
 
-  fs::path dir_;
+  const test::TempDir tmp_{"colrio_murp"};
+  const fs::path dir_ = tmp_.path();
 };
 
 }  // namespace
@@ -218,7 +215,7 @@ TEST(MurpTrial01, PooledBiasAndNoiseAsStatedAndTheGateRejectsWhatItShould) {
   const double tolerance = std::sqrt(backend::chi_square_quantile(config.range_gate_probability, 1) *
                                      (config.range_sigma * config.range_sigma +
                                       config.range_gate_sigma * config.range_gate_sigma));
-  EXPECT_NEAR(bench::range_gate_tolerance_m(config), tolerance, 1e-9);
+  EXPECT_NEAR(backend::range_gate_tolerance_m(config), tolerance, 1e-9);
 
   std::size_t beyond_tolerance = 0;
   for (const io::MurpPairRecording& recording : recordings) {

@@ -12,6 +12,7 @@
 #include <tuple>
 #include <vector>
 
+#include "../../temp_dir.hpp"
 #include "colrio/bag/bag_error.hpp"
 #include "colrio/bag/bag_reader.hpp"
 #include "colrio/bag/rosbag2_directory.hpp"
@@ -73,12 +74,6 @@ void write_db3(const fs::path& file, const std::vector<std::pair<std::string, st
 
 class Rosbag2Directory : public ::testing::Test {
  protected:
-  void SetUp() override {
-    std::string pattern = (fs::temp_directory_path() / "colrio_rosbag2_directory_XXXXXX").string();
-    ASSERT_NE(mkdtemp(pattern.data()), nullptr);
-    dir_ = pattern;
-  }
-  void TearDown() override { fs::remove_all(dir_); }
 
   void write_metadata(const std::string& text) const { std::ofstream(dir_ / "metadata.yaml") << text; }
 
@@ -111,7 +106,8 @@ class Rosbag2Directory : public ::testing::Test {
     write_metadata(metadata(5, "sqlite3", {"split_0.db3", "split_1.db3"}));
   }
 
-  fs::path dir_;
+  const test::TempDir tmp_{"colrio_rosbag2_directory"};
+  const fs::path dir_ = tmp_.path();
 };
 
 // The directory and its .db3 read alone give the same topics and the same stream.

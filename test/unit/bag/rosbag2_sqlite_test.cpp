@@ -15,6 +15,7 @@
 #include <tuple>
 #include <vector>
 
+#include "../../temp_dir.hpp"
 #include "colrio/bag/bag_error.hpp"
 #include "colrio/bag/rosbag2_sqlite.hpp"
 
@@ -120,12 +121,6 @@ std::vector<Seen> drain(BagReader& reader) {
 
 class Rosbag2Sqlite : public ::testing::Test {
  protected:
-  void SetUp() override {
-    std::string pattern = (fs::temp_directory_path() / "colrio_rosbag2_sqlite_XXXXXX").string();
-    ASSERT_NE(mkdtemp(pattern.data()), nullptr);
-    dir_ = pattern;
-  }
-  void TearDown() override { fs::remove_all(dir_); }
 
   // Opening and reading `file` to the end throws a BagError naming it; returns its text.
   static std::string error_reading(const fs::path& file) {
@@ -141,7 +136,8 @@ class Rosbag2Sqlite : public ::testing::Test {
     return {};
   }
 
-  fs::path dir_;
+  const test::TempDir tmp_{"colrio_rosbag2_sqlite"};
+  const fs::path dir_ = tmp_.path();
 };
 
 TEST_F(Rosbag2Sqlite, S3eTopicsInIdOrderWithTypesAndCounts) {

@@ -21,6 +21,7 @@
 #include <nlohmann/json.hpp>
 #include <sqlite3.h>
 
+#include "../../temp_dir.hpp"
 #include "colrio/bag/bag_error.hpp"
 #include "colrio/bag/bag_reader.hpp"
 #include "colrio/bag/cdr.hpp"
@@ -52,21 +53,8 @@ using Bytes = std::vector<std::uint8_t>;
 const fs::path kS3eBag = COLRIO_SHARED_DATA "/rosbag2/s3e_layout";
 
 /// A fresh directory under the system temp dir, removed with the test.
-class TempDir {
- public:
-  TempDir() {
-    std::string pattern = (fs::temp_directory_path() / "colrio_writers_XXXXXX").string();
-    if (!mkdtemp(pattern.data())) throw std::runtime_error("mkdtemp failed");
-    path_ = pattern;
-  }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(path_, ec);
-  }
-  const fs::path& path() const { return path_; }
-
- private:
-  fs::path path_;
+struct TempDir : test::TempDir {
+  TempDir() : test::TempDir("colrio_writers") {}
 };
 
 std::string read_text(const fs::path& path) {

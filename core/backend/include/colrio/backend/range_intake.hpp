@@ -19,10 +19,12 @@
 
 namespace colrio::backend {
 
-/// The chi-square gate of one range against the current estimate: `residual_m` is the measured
-/// distance minus the predicted one and the pair's estimated bias. The range's own variance
-/// (range_sigma) and the estimate's uncertainty (range_gate_sigma) make the tolerance, at
-/// range_gate_probability.
+/// Metres: the chi-square gate's tolerance on one range's residual against the current estimate.
+/// The range's own variance (range_sigma) and the estimate's uncertainty (range_gate_sigma) make
+/// it, at range_gate_probability.
+double range_gate_tolerance_m(const SwarmMapperConfig& config);
+/// The gate: `residual_m` is the measured distance minus the predicted one and the pair's
+/// estimated bias.
 bool range_passes_gate(double residual_m, const SwarmMapperConfig& config);
 
 class RangeIntake {
