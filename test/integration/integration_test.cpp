@@ -441,7 +441,7 @@ double p95(std::vector<double> v) {
 // in time and do not fall further behind as the mission goes on; the clouds give way (queued to
 // fit the link, too old ones dropped and counted) instead of queueing without bound.
 TEST_F(Mission, PosesStayInTimeOnABadRadioWhileCloudsGiveWay) {
-  constexpr int kRobotKeyframes = 45;
+  constexpr int kRobotKeyframes = 60;
   const std::string link = "loss=0.2,delay=200ms,rate=256kbit/s,mtu=1500B,seed=";
   auto server = start_server("server", {"--link", link + "11"});
   std::vector<std::unique_ptr<Process>> robots;
@@ -463,15 +463,20 @@ TEST_F(Mission, PosesStayInTimeOnABadRadioWhileCloudsGiveWay) {
   const Journal j = read_journal(journal("server"));
   expect_every_keyframe_once_in_order(j, 3, kRobotKeyframes);
 
-  const std::vector<double> transit = csv_column(journal("server"), 5);  // pose parts, arrival order
+  // Each pose part's transit by the index of its keyframe, written at 2 Hz from the robot's start.
+  const std::vector<double> index = csv_column(journal("server"), 2), transit = csv_column(journal("server"), 5);
   ASSERT_EQ(transit.size(), 3u * kRobotKeyframes);
-  const std::size_t third = transit.size() / 3;
-  const std::vector<double> first(transit.begin(), transit.begin() + third), last(transit.end() - third, transit.end());
-  // The first third holds the start: keyframes written before discovery, and the window finding
-  // the link from two clouds' worth.
-  const std::vector<double> settled(transit.begin() + third, transit.end());
+  ASSERT_EQ(index.size(), transit.size());
+  std::vector<double> first, settled, last;
+  for (std::size_t i = 0; i < transit.size(); ++i) {
+    if (index[i] < kRobotKeyframes / 3) first.push_back(transit[i]);
+    if (index[i] >= 2 * kRobotKeyframes / 3) last.push_back(transit[i]);
+    // The start lasts until the clouds queued before discovery have gone or aged out
+    // (UplinkOptions::max_wait_s, 10 s) and the window has found the link: 12 s, 24 keyframes.
+    if (index[i] >= 24) settled.push_back(transit[i]);
+  }
   const std::vector<double> cloud_transit = csv_column(dir_ + "/server/clouds.csv", 5);
-  std::printf("bad radio: pose transit p95 %.0f ms (first third %.0f, after it %.0f, last third %.0f); %zu of %d "
+  std::printf("bad radio: pose transit p95 %.0f ms (first third %.0f, after the start %.0f, last third %.0f); %zu of %d "
               "clouds arrived, p95 %.0f ms\n", p95(transit), p95(first), p95(settled), p95(last), cloud_transit.size(),
               3 * kRobotKeyframes, p95(cloud_transit));
   // The campus bench on this link reaches 1.8 s (docs/QOS.md); these clouds cannot be coarsened
