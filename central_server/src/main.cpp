@@ -2,6 +2,8 @@
 // robot its corrections; or, with --replay, reruns the back end on a live run's journal without DDS.
 // `central_server --help` lists the flags; a YAML file gives the rest.
 #include <atomic>
+#include <malloc.h>
+
 #include <csignal>
 #include <cstdio>
 #include <vector>
@@ -83,6 +85,14 @@ colrio::server::ServerConfig live_config(const Flags& f) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  // Each back-end solve allocates and frees its scratch (Ceres, SuiteSparse) from several threads.
+  // By glibc's defaults that memory stays resident after the solve: an arena per thread (up to 8 per
+  // core) and an mmap threshold that rises after each large free, so later large blocks come from
+  // the arenas and are kept there. Two arenas and a fixed threshold give large blocks back when
+  // freed: server RSS at the end of uav10_rings 120 s 261 -> 177 MB, 150 -> 85 kB per keyframe,
+  // CPU per keyframe the same (docs/BENCHMARKS.md, "Memory"). Set before any thread starts.
+  mallopt(M_ARENA_MAX, 2);
+  mallopt(M_MMAP_THRESHOLD, 256 * 1024);
   CLI::App app{"CoLRIO-DDS central server: validates every robot's keyframes and ranges, detects and\n"
                "verifies loop closures, adds UWB range factors, solves one robust pose graph (PCM, GNC),\n"
                "publishes one correction topic per robot, and on shutdown (SIGINT/SIGTERM) writes\n"
