@@ -89,8 +89,8 @@ int main(int argc, char** argv) {
   // By glibc's defaults that memory stays resident after the solve: an arena per thread (up to 8 per
   // core) and an mmap threshold that rises after each large free, so later large blocks come from
   // the arenas and are kept there. Two arenas and a fixed threshold give large blocks back when
-  // freed: server RSS at the end of uav10_rings 120 s 261 -> 177 MB, 150 -> 85 kB per keyframe,
-  // CPU per keyframe the same (docs/BENCHMARKS.md, "Memory"). Set before any thread starts.
+  // freed: server RSS at the end of uav10_rings 120 s 261 -> 177 MB, 150 -> 85-108 kB per
+  // keyframe, CPU per keyframe no higher (docs/BENCHMARKS.md, "Memory"). Set before any thread starts.
   mallopt(M_ARENA_MAX, 2);
   mallopt(M_MMAP_THRESHOLD, 256 * 1024);
   CLI::App app{"CoLRIO-DDS central server: validates every robot's keyframes and ranges, detects and\n"
