@@ -1,9 +1,9 @@
 // central_server: receives keyframes and ranges from any number of robots over DDS, and sends each
 // robot its corrections; or, with --replay, reruns the back end on a live run's journal without DDS.
 // `central_server --help` lists the flags; a YAML file gives the rest.
-#include <atomic>
 #include <malloc.h>
 
+#include <atomic>
 #include <csignal>
 #include <cstdio>
 #include <vector>
