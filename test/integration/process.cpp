@@ -72,13 +72,6 @@ std::string read_file(const std::string& path) {
   return ss.str();
 }
 
-std::string make_temp_dir(const std::string& prefix) {
-  std::string pattern = (std::getenv("TMPDIR") ? std::string(std::getenv("TMPDIR")) : std::string("/tmp")) + "/" +
-                        prefix + "XXXXXX";
-  if (!::mkdtemp(pattern.data())) throw std::runtime_error("mkdtemp failed");
-  return pattern;
-}
-
 int random_domain() { return reserve_dds_domain(); }
 
 }  // namespace colrio::test

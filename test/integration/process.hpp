@@ -8,6 +8,8 @@
 
 #include <sys/types.h>
 
+#include "../temp_dir.hpp"
+
 namespace colrio::test {
 
 class Process {
@@ -33,9 +35,6 @@ class Process {
 bool wait_until(const std::function<bool()>& predicate, std::chrono::milliseconds timeout);
 
 std::string read_file(const std::string& path);
-
-/// A fresh directory under the system temp dir.
-std::string make_temp_dir(const std::string& prefix);
 
 /// A DDS domain id in 10..229 that no concurrently running test holds (reserve_dds_domain).
 int random_domain();

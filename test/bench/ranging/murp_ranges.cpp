@@ -86,5 +86,4 @@ MurpPairStats murp_pair_stats(const io::MurpPairRecording& recording, double out
   return s;
 }
 
-
 }  // namespace colrio::bench

@@ -95,7 +95,6 @@ Table good_table(std::size_t rows = 3) {
 
 class MurpReader : public ::testing::Test {
  protected:
-
   // The message read_murp_csv throws for `table` written as `name`, or "" if it reads.
   std::string error_of(const Table& table, const std::string& name = kName) const {
     table.write(dir_ / name);
