@@ -8,7 +8,7 @@
 # Usage: deploy/bench.sh SCENARIO [--no-uwb] [--no-loops] [--robots N] [--duration S]
 #                        [--profile udp|shm_udp] [--link SPEC] [--rate-factor F] [--ablation]
 #                        [--profiles XML] [--keyframe-rate KBPS] [--cloud-step M] [--netns PREFIX]
-#                        [--security] [--feedback] [--data DIR] [--out DIR]
+#                        [--security] [--feedback] [--realism hard] [--data DIR] [--out DIR]
 #   SCENARIO      name under deploy/scenarios (ugv3_campus, uav10_rings, tunnel3, archway3) or a YAML path
 #   --robots N    only the first N robots of the scenario
 #   --duration S  only the first S seconds of data (the dataset is simulated for that long if missing)
@@ -18,15 +18,18 @@
 #   --netns P     run the server in network namespace Psrv and robot i in Pr<i> (deploy/netns/run.sh)
 #   --security    DDS-Security on every process, with certificates made once in DATA/security (docs/SECURITY.md)
 #   --feedback    the server's corrections go back into the robots' odometry (robot_node --feedback)
+#   --realism P   simulate the scenario with the realism preset P (hard: clock offset, extrinsic and
+#                 IMU errors, people and vehicles, porous crowns, vibration; docs/DATASET.md), into
+#                 its own dataset NAME_P
 #   --data DIR    where datasets live (default: $COLRIO_DATA or <repo>/out/data)
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-usage() { sed -n '2,22p' "$0" | sed 's/^# \{0,1\}//'; }
+usage() { sed -n '2,24p' "$0" | sed 's/^# \{0,1\}//'; }
 
 [ $# -ge 1 ] || { usage >&2; exit 2; }
 case "$1" in -h|--help) usage; exit 0 ;; esac
 SCENARIO="$1"; shift
-LOOPS=1 UWB=1 ROBOTS=0 DURATION=0 PROFILE=udp LINK="" RATE=0 ABLATION=0 PROFILES="" KF_RATE="" STEP="" NETNS="" SECURITY=0 FEEDBACK=0
+LOOPS=1 UWB=1 ROBOTS=0 DURATION=0 PROFILE=udp LINK="" RATE=0 ABLATION=0 PROFILES="" KF_RATE="" STEP="" NETNS="" SECURITY=0 FEEDBACK=0 REALISM=""
 DATA="${COLRIO_DATA:-$ROOT/out/data}" OUT=""
 while [ $# -gt 0 ]; do
   case "$1" in
@@ -44,6 +47,7 @@ while [ $# -gt 0 ]; do
     --netns) NETNS="$2"; shift 2 ;;
     --security) SECURITY=1; shift ;;
     --feedback) FEEDBACK=1; shift ;;
+    --realism) REALISM="$2"; shift 2 ;;
     --data) DATA="$2"; shift 2 ;;
     --out) OUT="$2"; shift 2 ;;
     -h|--help) usage; exit 0 ;;
@@ -53,6 +57,8 @@ done
 if [ -f "$SCENARIO" ]; then SCENARIO_FILE="$SCENARIO"; NAME="$(basename "$SCENARIO" .yaml)"
 else SCENARIO_FILE="$ROOT/deploy/scenarios/$SCENARIO.yaml"; NAME="$SCENARIO"; fi
 [ -f "$SCENARIO_FILE" ] || { echo "bench: no scenario '$SCENARIO' (looked for $SCENARIO_FILE)" >&2; exit 2; }
+case "$REALISM" in ""|hard|none) ;; *) echo "bench: unknown realism preset '$REALISM' (hard, none)" >&2; exit 2 ;; esac
+[ -n "$REALISM" ] && NAME="${NAME}_$REALISM"
 OUT="${OUT:-$ROOT/out/bench/$NAME}"
 
 BUILD="${BUILD_DIR:-$ROOT/build}"
@@ -65,6 +71,7 @@ if [ ! -f "$DATASET/dataset.yaml" ]; then
   echo "bench: simulating $NAME into $DATASET" >&2
   sim_args=(--scenario "$SCENARIO_FILE" --out "$DATASET")
   [ "$DURATION" != 0 ] && sim_args+=(--duration "$DURATION")
+  [ -n "$REALISM" ] && sim_args+=(--realism "$REALISM")
   "$BUILD/deploy/tools/colrio_sim" "${sim_args[@]}" || { echo "bench: simulation failed" >&2; exit 1; }
 fi
 ALL_ROBOTS=$(grep -c '^  - id:' "$DATASET/dataset.yaml" || true)

@@ -6,6 +6,7 @@
 #include <exception>
 #include <filesystem>
 #include <functional>
+#include <optional>
 #include <string>
 #include <thread>
 
@@ -70,8 +71,13 @@ int main(int argc, char** argv) {
   double duration = 0.0;
   int threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   bool quiet = false;
-  std::string rosbag2_dir, rosbag1_file;
+  std::string rosbag2_dir, rosbag1_file, realism;
   app.add_option("--scenario", scenario_path, "scenario YAML file (deploy/scenarios/NAME.yaml)")->required();
+  auto* realism_opt = app.add_option("--realism", realism,
+                                     "replaces the scenario's realism key with a preset: hard (clock offset, extrinsic "
+                                     "and IMU errors, people and vehicles, porous crowns, vibration; docs/DATASET.md) "
+                                     "or none")
+                          ->check(CLI::IsMember({"hard", "none"}));
   app.add_option("--out", out_dir, "output dataset directory (created if missing; files are overwritten)")->required();
   auto* seed_opt = app.add_option("--seed", seed, "noise seed (default: the scenario's seed)");
   auto* duration_opt =
@@ -90,7 +96,8 @@ int main(int argc, char** argv) {
 
   try {
     const auto start = std::chrono::steady_clock::now();
-    colrio::sim::Simulation sim(colrio::sim::load_scenario(scenario_path));
+    colrio::sim::Simulation sim(colrio::sim::load_scenario(
+        scenario_path, *realism_opt ? std::optional<std::string>(realism) : std::nullopt));
     colrio::sim::SimulationOptions options;
     if (*seed_opt) options.seed = seed;
     if (*duration_opt) options.duration = duration;
@@ -100,6 +107,12 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "colrio_sim: scenario '%s': %zu robots, %zu primitives, %.1f s of data -> %s\n",
                    sim.scenario().name.c_str(), sim.robot_count(), sim.world().primitives().size(), total,
                    out_dir.c_str());
+      if (sim.scenario().movers_wanted > 0)
+        std::fprintf(stderr, "colrio_sim: %zu of %zu moving people and vehicles placed%s\n", sim.movers().specs().size(),
+                     sim.scenario().movers_wanted,
+                     sim.movers().specs().size() < sim.scenario().movers_wanted
+                         ? " (the others found no path clear of the robots' paths and the solids)"
+                         : "");
       // A live line on a terminal, a line per 10% in a log.
       const bool tty = isatty(fileno(stderr));
       options.progress = [&, tty, last = -1](double fraction) mutable {

@@ -13,8 +13,8 @@ io::ImuSample ideal_imu(const MotionState& s, double gravity) {
   return m;
 }
 
-ImuSimulator::ImuSimulator(const io::ImuInfo& info, double gravity, Rng rng)
-    : info_(info), gravity_(gravity), rng_(rng) {
+ImuSimulator::ImuSimulator(const io::ImuInfo& info, double gravity, Rng rng, std::optional<ImuAxisErrors> axis_errors)
+    : info_(info), gravity_(gravity), rng_(rng), axis_errors_(axis_errors) {
   if (!(info.rate_hz > 0.0)) throw std::invalid_argument("imu: rate must be positive");
   for (int i = 0; i < 3; ++i) gyro_bias_[i] = rng_.normal(info.gyro_bias_initial_sigma);
   for (int i = 0; i < 3; ++i) accel_bias_[i] = rng_.normal(info.accel_bias_initial_sigma);
@@ -22,6 +22,10 @@ ImuSimulator::ImuSimulator(const io::ImuInfo& info, double gravity, Rng rng)
 
 io::ImuSample ImuSimulator::measure(const MotionState& state) {
   io::ImuSample m = ideal_imu(state, gravity_);
+  if (axis_errors_) {
+    m.gyro = axis_errors_->gyro * m.gyro;
+    m.accel = axis_errors_->accel * m.accel;
+  }
   const double sqrt_rate = std::sqrt(info_.rate_hz), sqrt_dt = 1.0 / sqrt_rate;
   for (int i = 0; i < 3; ++i) m.gyro[i] += gyro_bias_[i] + rng_.normal(info_.gyro_noise_density * sqrt_rate);
   for (int i = 0; i < 3; ++i) m.accel[i] += accel_bias_[i] + rng_.normal(info_.accel_noise_density * sqrt_rate);

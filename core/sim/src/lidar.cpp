@@ -29,8 +29,36 @@ LidarSimulator::LidarSimulator(const LidarConfig& config, const Eigen::Isometry3
   }
 }
 
+namespace {
+// Follows a ray through porous primitives: each one it enters returns it after an exponential
+// depth (mean free path), or lets it out the far side to go on. Distances in the result are
+// from `o`, as for any hit.
+std::optional<Hit> through_foliage(const World& world, std::optional<Hit> hit, const Eigen::Vector3d& o,
+                                   const Eigen::Vector3d& d, double t_max, Rng& rng) {
+  constexpr double kStep = 1e-4;  // m past the far side, so the next cast does not start inside
+  double base = 0.0;  // where the current cast started, along the ray
+  while (hit && hit->primitive >= 0) {
+    const double mean_free_path = world.primitives()[hit->primitive].mean_free_path;
+    if (mean_free_path <= 0.0) break;
+    const double entry = base + hit->t;
+    const double depth = -mean_free_path * std::log(1.0 - rng.uniform());
+    const double chord = world.exit_distance(hit->primitive, o + entry * d, d);
+    if (depth < chord) {
+      hit->t += depth;
+      hit->normal = -d;  // leaves face every way: the return is as bright as head-on
+      break;
+    }
+    base = entry + chord + kStep;
+    if (base >= t_max) return std::nullopt;
+    hit = world.cast(o + base * d, d, t_max - base);
+  }
+  if (hit) hit->t += base;
+  return hit;
+}
+}  // namespace
+
 void LidarSimulator::render(const World& world, const Trajectory& trajectory, double stamp, Rng& rng,
-                            io::LidarFrame& frame) const {
+                            io::LidarFrame& frame, const Movers* movers) const {
   const auto& in = config_.info;
   const double column_period = period() / in.columns;
   frame.stamp = stamp;
@@ -42,6 +70,7 @@ void LidarSimulator::render(const World& world, const Trajectory& trajectory, do
   const Eigen::Vector3d t_bl = body_T_lidar_.translation();
   // Coherence: neighbouring columns of a ring mostly hit the same thing, tested first.
   std::vector<int> previous_hit(in.rings, Hit::kNothing);
+  std::vector<Primitive> near_movers;
 
   for (int c = 0; c < in.columns; ++c) {
     const double t_column = c * column_period;
@@ -52,18 +81,22 @@ void LidarSimulator::render(const World& world, const Trajectory& trajectory, do
     // microseconds) the first-order motion model is exact to well below a micrometre.
     const Eigen::Vector3d origin = s.position + R_wb * t_bl;
     const Eigen::Vector3d origin_velocity = s.velocity + R_wb * w.cross(t_bl);
+    if (movers) movers->near(origin, in.max_range, s.t, near_movers);
     for (int r = 0; r < in.rings; ++r) {
       const double dt = r * config_.firing_interval;
       const Eigen::Vector3d& d_lidar = direction(r, c);
       const Eigen::Vector3d d_body = R_bl * d_lidar;
       const Eigen::Vector3d d_world = (R_wb * (d_body + dt * w.cross(d_body))).normalized();
       const Eigen::Vector3d o_world = origin + dt * origin_velocity;
-      const auto hit = world.cast(o_world, d_world, in.max_range, previous_hit[r]);
-      if (!hit) {
-        previous_hit[r] = Hit::kNothing;
-        continue;
+      std::optional<Hit> hit = world.cast(o_world, d_world, in.max_range, previous_hit[r]);
+      previous_hit[r] = hit ? hit->primitive : Hit::kNothing;
+      hit = through_foliage(world, hit, o_world, d_world, in.max_range, rng);
+      if (!near_movers.empty()) {
+        Hit nearest;
+        nearest.t = hit ? hit->t : in.max_range;
+        if (nearest_mover_hit(near_movers, o_world, d_world, nearest)) hit = nearest;
       }
-      previous_hit[r] = hit->primitive;
+      if (!hit) continue;
       if (hit->t < in.min_range || rng.uniform() < in.dropout) continue;
       const double range = hit->t + in.range_noise * rng.normal();
       if (range < in.min_range || range > in.max_range) continue;

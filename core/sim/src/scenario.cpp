@@ -4,6 +4,7 @@
 #include <cmath>
 #include <fstream>
 #include <initializer_list>
+#include <limits>
 #include <optional>
 #include <sstream>
 
@@ -216,6 +217,39 @@ void parse_uwb(const Field& f, UwbConfig& c) {
   c.rssi_gap_noise_db = f.non_negative("rssi_gap_noise_db", c.rssi_gap_noise_db);
 }
 
+// `realism: hard` or `none`, or a map of its keys (`preset` first, the others override it).
+Realism parse_realism(const Field& f) {
+  auto preset = [](const Field& p) {
+    const std::string name = p.text();
+    if (name == "hard") return hard_realism();
+    if (name == "none") return Realism{};
+    p.fail("unknown preset '" + name + "' (hard, none)");
+  };
+  if (!f.is_map()) return preset(f);
+  f.allow({"preset", "lidar_time_offset", "extrinsic_error", "imu_scale_error", "imu_misalignment_deg",
+           "pedestrians_per_ha", "vehicles_per_ha", "mover_margin", "mover_clearance", "foliage_mean_free_path",
+           "ground_tilt_deg", "ground_heave_m"});
+  Realism r = f.has("preset") ? preset(f["preset"]) : Realism{};
+  if (f.has("lidar_time_offset")) r.lidar_time_offset = f["lidar_time_offset"].number_in(-0.1, 0.1);
+  if (f.has("extrinsic_error")) {
+    const auto e = f["extrinsic_error"].numbers({2});
+    if (e[0] < 0.0 || e[0] > 1.0 || e[1] < 0.0 || e[1] > 30.0)
+      f["extrinsic_error"].fail("expected [metres, degrees] within [0, 1] and [0, 30]");
+    r.extrinsic_error_m = e[0];
+    r.extrinsic_error_deg = e[1];
+  }
+  if (f.has("imu_scale_error")) r.imu_scale_error = f["imu_scale_error"].number_in(0.0, 0.1);
+  if (f.has("imu_misalignment_deg")) r.imu_misalignment_deg = f["imu_misalignment_deg"].number_in(0.0, 5.0);
+  if (f.has("pedestrians_per_ha")) r.movers.pedestrians_per_ha = f["pedestrians_per_ha"].number_in(0.0, 200.0);
+  if (f.has("vehicles_per_ha")) r.movers.vehicles_per_ha = f["vehicles_per_ha"].number_in(0.0, 50.0);
+  r.movers.margin = f.non_negative("mover_margin", r.movers.margin);
+  r.movers.clearance = f.non_negative("mover_clearance", r.movers.clearance);
+  r.foliage_mean_free_path = f.non_negative("foliage_mean_free_path", r.foliage_mean_free_path);
+  if (f.has("ground_tilt_deg")) r.ground_tilt_deg = f["ground_tilt_deg"].number_in(0.0, 10.0);
+  if (f.has("ground_heave_m")) r.ground_heave_m = f["ground_heave_m"].number_in(0.0, 0.2);
+  return r;
+}
+
 Eigen::Vector3d vector3(const Field& f) {
   const auto v = f.numbers({3});
   return {v[0], v[1], v[2]};
@@ -278,6 +312,7 @@ void parse_ground(const Field& f, TerrainSpec& t) {
 struct WorldBuilder {
   const Terrain& terrain;
   std::vector<Primitive>& out;
+  double foliage_mean_free_path = 0.0;  ///< given to every tree crown (Realism)
   int counter = 0;
 
   std::string name_of(const Field& f, const std::string& kind) {
@@ -341,6 +376,7 @@ struct WorldBuilder {
     add_pole(name + ".trunk", c, trunk_radius, trunk_height, reflectance);
     add_sphere(name + ".crown", {c.x(), c.y(), terrain.height(c.x(), c.y()) + height - crown_radius}, crown_radius,
                crown_reflectance);
+    out.back().mean_free_path = foliage_mean_free_path;
   }
   // Horizontal distance from an object's centre within which it occupies space.
   static double footprint_radius(const Primitive& p) { return World::bounds(p).sizes().head<2>().norm() / 2.0; }
@@ -600,6 +636,165 @@ void check_path(const Field& f, const RobotSpec& robot, const Trajectory& trajec
   }
 }
 
+// ---- realism ---------------------------------------------------------------------------------
+constexpr std::uint64_t kRealismStream = 0x5245414C49534D31ull;  // "REALISM1"
+// One generator per robot and kind of draw, so turning one imperfection on does not move another.
+enum RealismDraw : std::uint64_t { kExtrinsicDraw = 1, kImuDraw = 2, kVibrationDraw = 3, kMoverDraw = 4 };
+
+Eigen::Vector3d random_unit(Rng& rng) {
+  Eigen::Vector3d v;
+  do v = Eigen::Vector3d(rng.normal(), rng.normal(), rng.normal());
+  while (v.norm() < 1e-9);
+  return v.normalized();
+}
+
+// The robot's own imperfections: a stated extrinsic that is off, IMU axis errors, vibration.
+void apply_robot_realism(const Realism& r, std::uint64_t world_seed, RobotSpec& robot) {
+  robot.stated_body_T_lidar = robot.body_T_lidar;
+  if (r.extrinsic_error_m > 0.0 || r.extrinsic_error_deg > 0.0) {
+    Rng rng(world_seed, kRealismStream, robot.id, kExtrinsicDraw);
+    Eigen::Isometry3d error = Eigen::Isometry3d::Identity();
+    error.linear() = Eigen::AngleAxisd(r.extrinsic_error_deg * kDeg, random_unit(rng)).toRotationMatrix();
+    error.translation() = r.extrinsic_error_m * random_unit(rng);
+    robot.stated_body_T_lidar = robot.body_T_lidar * error;
+  }
+  if (r.imu_scale_error > 0.0 || r.imu_misalignment_deg > 0.0) {
+    Rng rng(world_seed, kRealismStream, robot.id, kImuDraw);
+    auto triad = [&] {
+      Eigen::Matrix3d M = Eigen::Matrix3d::Identity();
+      for (int i = 0; i < 3; ++i)
+        for (int j = 0; j < 3; ++j) M(i, j) += rng.normal(i == j ? r.imu_scale_error : r.imu_misalignment_deg * kDeg);
+      return M;
+    };
+    ImuAxisErrors errors;
+    errors.gyro = triad();
+    errors.accel = triad();
+    robot.imu_axis_errors = errors;
+  }
+  if (robot.trajectory.kind == VehicleKind::Ground && (r.ground_tilt_deg > 0.0 || r.ground_heave_m > 0.0)) {
+    Rng rng(world_seed, kRealismStream, robot.id, kVibrationDraw);
+    GroundVibration& v = robot.trajectory.vibration;
+    v.tilt = r.ground_tilt_deg * kDeg;
+    v.heave = r.ground_heave_m;
+    for (int axis = 0; axis < 3; ++axis)
+      for (int k = 0; k < 3; ++k) {
+        v.omega(axis, k) = 2.0 * M_PI * rng.uniform(2.0, 10.0);
+        v.phase(axis, k) = rng.uniform(0.0, 2.0 * M_PI);
+      }
+  }
+}
+
+double distance_to_segment(const Eigen::Vector2d& p, const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
+  const Eigen::Vector2d ab = b - a;
+  const double s = std::clamp((p - a).dot(ab) / ab.squaredNorm(), 0.0, 1.0);
+  return (p - (a + s * ab)).norm();
+}
+
+// Distance between the segment a-b and the box (0 if they meet): attained at an end of the
+// segment or at a corner of the box.
+double segment_box_distance(const Eigen::Vector2d& a, const Eigen::Vector2d& b, const Eigen::AlignedBox2d& box) {
+  double t0 = 0.0, t1 = 1.0;  // Liang-Barsky: the part of the segment inside the box
+  const Eigen::Vector2d d = b - a;
+  bool meets = true;
+  for (int axis = 0; axis < 2 && meets; ++axis) {
+    if (std::fabs(d[axis]) < 1e-15) {
+      meets = a[axis] >= box.min()[axis] && a[axis] <= box.max()[axis];
+      continue;
+    }
+    double ta = (box.min()[axis] - a[axis]) / d[axis], tb = (box.max()[axis] - a[axis]) / d[axis];
+    if (ta > tb) std::swap(ta, tb);
+    t0 = std::max(t0, ta), t1 = std::min(t1, tb);
+    meets = t0 <= t1;
+  }
+  if (meets) return 0.0;
+  double best = std::min(box.exteriorDistance(a), box.exteriorDistance(b));
+  for (int corner = 0; corner < 4; ++corner)
+    best = std::min(best, distance_to_segment(box.corner(static_cast<Eigen::AlignedBox2d::CornerType>(corner)), a, b));
+  return best;
+}
+
+// People and vehicles at the densities asked for, in the box around the robots' paths, each on a
+// straight path that keeps clear of the robots' paths (they give way to robots, which are not
+// modelled as obstacles) and of every solid of the world. A crowded world fits fewer than asked
+// for (`wanted` tells how many were).
+std::vector<MoverSpec> place_movers(const Realism& realism, const Terrain& terrain, const World& world,
+                                    const std::vector<Trajectory>& trajectories, std::uint64_t world_seed,
+                                    std::size_t& wanted) {
+  const MoverDensity& density = realism.movers;
+  wanted = 0;
+  std::vector<MoverSpec> movers;
+  if (density.pedestrians_per_ha <= 0.0 && density.vehicles_per_ha <= 0.0) return movers;
+  struct Kind {
+    const char* name;
+    double per_ha;
+    Eigen::Vector3d size;
+    double speed_lo, speed_hi, length_lo, length_hi;
+  };
+  const Kind kinds[] = {{"pedestrian", density.pedestrians_per_ha, {0.5, 0.5, 1.75}, 0.8, 1.6, 10.0, 40.0},
+                        {"vehicle", density.vehicles_per_ha, {4.5, 1.8, 1.5}, 2.0, 6.0, 20.0, 80.0}};
+  constexpr double kMeetHeight = 3.0;  // m above the ground: a robot lower than this can meet a mover
+  std::vector<Eigen::Vector2d> low_path;
+  Eigen::AlignedBox2d region;
+  for (const auto& t : trajectories)
+    for (double s = t.start_time(); s <= t.end_time(); s += 0.25) {
+      const Eigen::Vector3d p = t.state(s).position;
+      region.extend(p.head<2>());
+      if (p.z() - terrain.height(p.x(), p.y()) < kMeetHeight) low_path.push_back(p.head<2>());
+    }
+  const Eigen::AlignedBox2d ground(terrain.spec().min + Eigen::Vector2d::Constant(1.0),
+                                   terrain.spec().max - Eigen::Vector2d::Constant(1.0));
+  region = Eigen::AlignedBox2d(region.min() - Eigen::Vector2d::Constant(density.margin),
+                               region.max() + Eigen::Vector2d::Constant(density.margin))
+               .intersection(ground);
+  if (region.isEmpty()) return movers;
+  const double area_ha = region.sizes().prod() / 1e4;
+  std::vector<Eigen::AlignedBox3d> solids;
+  for (const auto& p : world.primitives()) solids.push_back(World::bounds(p));
+  Rng rng(world_seed, kRealismStream, 0, kMoverDraw);
+  for (const Kind& kind : kinds) {
+    const auto count = static_cast<std::size_t>(std::lround(kind.per_ha * area_ha));
+    wanted += count;
+    const double radius = 0.5 * kind.size.head<2>().norm();
+    std::size_t placed = 0;
+    for (std::size_t attempt = 0; placed < count && attempt < 200 * count; ++attempt) {
+      const Eigen::Vector2d a(rng.uniform(region.min().x(), region.max().x()),
+                              rng.uniform(region.min().y(), region.max().y()));
+      const double heading = rng.uniform(0.0, 2.0 * M_PI), length = rng.uniform(kind.length_lo, kind.length_hi);
+      const Eigen::Vector2d b = a + length * Eigen::Vector2d(std::cos(heading), std::sin(heading));
+      const double speed = rng.uniform(kind.speed_lo, kind.speed_hi), phase = rng.uniform(0.0, 2.0 * length);
+      const double reflectance = rng.uniform(0.2, 0.6);
+      if (!region.contains(b)) continue;
+      bool clear = std::none_of(low_path.begin(), low_path.end(), [&](const Eigen::Vector2d& p) {
+        return distance_to_segment(p, a, b) < radius + density.clearance;
+      });
+      // Solids whose height range meets the mover's and whose footprint comes within its reach.
+      double z_lo = std::numeric_limits<double>::infinity(), z_hi = -z_lo;
+      const int steps = static_cast<int>(std::ceil(length / 0.5));
+      for (int k = 0; clear && k <= steps; ++k) {
+        const Eigen::Vector2d p = a + (b - a) * (static_cast<double>(k) / steps);
+        const double h = terrain.height(p.x(), p.y());
+        z_lo = std::min(z_lo, h), z_hi = std::max(z_hi, h + kind.size.z());
+      }
+      for (std::size_t i = 0; clear && i < solids.size(); ++i) {
+        const auto& box = solids[i];
+        if (box.max().z() < z_lo || box.min().z() > z_hi) continue;
+        clear = segment_box_distance(a, b, Eigen::AlignedBox2d(box.min().head<2>(), box.max().head<2>())) >= radius;
+      }
+      if (!clear) continue;
+      MoverSpec m;
+      m.name = std::string(kind.name) + "_" + std::to_string(placed++);
+      m.from = a;
+      m.to = b;
+      m.speed = speed;
+      m.phase = phase;
+      m.size = kind.size;
+      m.reflectance = reflectance;
+      movers.push_back(m);
+    }
+  }
+  return movers;
+}
+
 }  // namespace
 
 Scenario parse_scenario(const std::string& yaml, const std::string& name) {
@@ -610,13 +805,14 @@ Scenario parse_scenario(const std::string& yaml, const std::string& name) {
     throw ScenarioError(name + ":" + std::to_string(e.mark.line + 1) + ": not valid YAML: " + e.msg);
   }
   const Field top(root, "", &name);
-  top.allow({"name", "seed", "world_seed", "gravity", "duration", "sensors", "world", "robots"});
+  top.allow({"name", "seed", "world_seed", "gravity", "duration", "realism", "sensors", "world", "robots"});
   Scenario sc;
   sc.name = top["name"].text();
   sc.seed = static_cast<std::uint64_t>(top.has("seed") ? top["seed"].integer(0, (1ll << 62)) : 1);
   sc.world_seed = static_cast<std::uint64_t>(top.has("world_seed") ? top["world_seed"].integer(0, (1ll << 62)) : 1);
   sc.gravity = top.has("gravity") ? top["gravity"].number_in(1.0, 20.0) : 9.80;
   sc.duration = top.non_negative("duration", 0.0);
+  if (top.has("realism")) sc.realism = parse_realism(top["realism"]);
 
   LidarConfig lidar;
   io::ImuInfo imu;
@@ -645,6 +841,7 @@ Scenario parse_scenario(const std::string& yaml, const std::string& name) {
   std::vector<Trajectory> trajectories;
   for (std::size_t i = 0; i < robots.size(); ++i) {
     RobotSpec r = parse_robot(robots.at(i), i, lidar, imu, body_T_lidar, antenna, sc.gravity, terrain);
+    apply_robot_realism(sc.realism, sc.world_seed, r);
     for (const auto& other : sc.robots)
       if (other.id == r.id) robots.at(i)["id"].fail("duplicate robot id " + std::to_string(r.id));
     try {
@@ -656,7 +853,7 @@ Scenario parse_scenario(const std::string& yaml, const std::string& name) {
     sc.robots.push_back(std::move(r));
   }
 
-  WorldBuilder builder{terrain, sc.primitives};
+  WorldBuilder builder{terrain, sc.primitives, sc.realism.foliage_mean_free_path};
   if (world.has("objects")) {
     const Field list = world["objects"];
     if (!list.is_sequence()) list.fail("expected a list");
@@ -676,6 +873,7 @@ Scenario parse_scenario(const std::string& yaml, const std::string& name) {
 
   const World check(terrain, sc.primitives);
   for (std::size_t i = 0; i < sc.robots.size(); ++i) check_path(robots.at(i), sc.robots[i], trajectories[i], check);
+  sc.movers = place_movers(sc.realism, terrain, check, trajectories, sc.world_seed, sc.movers_wanted);
   return sc;
 }
 
@@ -719,8 +917,23 @@ std::string with_base(const std::filesystem::path& path, const std::string& text
 
 }  // namespace
 
-Scenario load_scenario(const std::filesystem::path& path) {
-  Scenario sc = parse_scenario(with_base(path, read_text(path)), path.string());
+Scenario load_scenario(const std::filesystem::path& path, const std::optional<std::string>& realism) {
+  std::string text = with_base(path, read_text(path));
+  if (realism) {
+    YAML::Node root;
+    try {
+      root = YAML::Load(text);
+    } catch (const YAML::Exception&) {
+      root = YAML::Node();  // parse_scenario names the syntax error with its line
+    }
+    if (root.IsMap()) {
+      root["realism"] = *realism;
+      YAML::Emitter out;
+      out << root;
+      text = out.c_str();
+    }
+  }
+  Scenario sc = parse_scenario(text, path.string());
   sc.file = path;
   return sc;
 }

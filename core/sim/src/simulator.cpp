@@ -13,7 +13,6 @@
 #include "colrio/io/trajectory.hpp"
 #include "colrio/sim/imu.hpp"
 #include "colrio/sim/random.hpp"
-#include "colrio/sim/uwb.hpp"
 
 namespace colrio::sim {
 namespace {
@@ -27,7 +26,9 @@ std::uint64_t samples_within(double duration, double rate) {
 }  // namespace
 
 Simulation::Simulation(Scenario scenario)
-    : scenario_(std::move(scenario)), world_(Terrain(scenario_.terrain), scenario_.primitives) {
+    : scenario_(std::move(scenario)),
+      world_(Terrain(scenario_.terrain), scenario_.primitives),
+      movers_(&world_.terrain(), scenario_.movers) {
   trajectories_.reserve(scenario_.robots.size());
   for (const auto& r : scenario_.robots) {
     trajectories_.emplace_back(r.trajectory, &world_.terrain());
@@ -45,7 +46,17 @@ double Simulation::default_duration() const {
 void Simulation::render_frame(std::size_t robot, std::uint64_t k, std::uint64_t seed, io::LidarFrame& frame) const {
   Rng rng(seed, kLidarStream, scenario_.robots[robot].id, k);
   const auto& lidar = lidars_[robot];
-  lidar.render(world_, trajectories_[robot], static_cast<double>(k) * lidar.period(), rng, frame);
+  const double stamp = static_cast<double>(k) * lidar.period();
+  lidar.render(world_, trajectories_[robot], stamp + scenario_.realism.lidar_time_offset, rng, frame,
+               movers_.empty() ? nullptr : &movers_);
+  frame.stamp = stamp;
+}
+
+UwbSimulator Simulation::uwb(std::uint64_t seed) const {
+  std::vector<UwbRadio> radios;
+  for (std::size_t i = 0; i < trajectories_.size(); ++i)
+    radios.push_back({scenario_.robots[i].id, &trajectories_[i], scenario_.robots[i].antenna});
+  return UwbSimulator(scenario_.uwb, world_, std::move(radios), seed, movers_.empty() ? nullptr : &movers_);
 }
 
 io::DatasetMetadata Simulation::metadata(std::uint64_t seed, double duration) const {
@@ -60,7 +71,7 @@ io::DatasetMetadata Simulation::metadata(std::uint64_t seed, double duration) co
     info.id = r.id;
     info.name = r.name;
     info.kind = r.trajectory.kind == VehicleKind::Ground ? "ground" : "aerial";
-    info.body_T_lidar = r.body_T_lidar;
+    info.body_T_lidar = r.stated_body_T_lidar;
     info.antenna = r.antenna;
     info.lidar = r.lidar.info;
     info.imu = r.imu;
@@ -151,7 +162,7 @@ DatasetSummary Simulation::write_dataset(const std::filesystem::path& dir, const
       const auto& r = scenario_.robots[i];
       io::ImuWriter imu(dir / meta.robots[i].imu_file, r.id, r.imu.rate_hz);
       io::Trajectory truth;  // world_T_body at every IMU stamp
-      ImuSimulator model(r.imu, scenario_.gravity, Rng(seed, kImuStream, r.id));
+      ImuSimulator model(r.imu, scenario_.gravity, Rng(seed, kImuStream, r.id), r.imu_axis_errors);
       const std::uint64_t count = samples_within(duration, r.imu.rate_hz);
       truth.stamps.reserve(count);
       truth.poses.reserve(count);
@@ -173,14 +184,10 @@ DatasetSummary Simulation::write_dataset(const std::filesystem::path& dir, const
 
     // UWB: one pass over all pairs, each range appended to the measuring robot's file.
     {
-      std::vector<UwbRadio> radios;
       std::vector<std::unique_ptr<io::UwbWriter>> writers;
-      for (std::size_t i = 0; i < n; ++i) {
-        radios.push_back({scenario_.robots[i].id, &trajectories_[i], scenario_.robots[i].antenna});
+      for (std::size_t i = 0; i < n; ++i)
         writers.push_back(std::make_unique<io::UwbWriter>(dir / meta.robots[i].uwb_file, scenario_.robots[i].id));
-      }
-      UwbSimulator uwb(scenario_.uwb, world_, radios, seed);
-      uwb.run(0.0, duration + 1e-9, [&](const UwbMeasurement& m) {
+      uwb(seed).run(0.0, duration + 1e-9, [&](const UwbMeasurement& m) {
         writers[m.measurer]->write(m.range);
         ++summary.uwb_ranges;
         if (!m.range.true_los) ++summary.nlos_ranges;

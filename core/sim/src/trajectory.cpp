@@ -172,12 +172,32 @@ MotionState Trajectory::state(double t) const {
   const double uf_dot = c * up_dot.x() + sn * up_dot.y() + ul * psi_dot;
   const double ul_dot = -sn * up_dot.x() + c * up_dot.y() - uf * psi_dot;
   const double uz_dot = up_dot.z();
-  const double theta = std::atan2(uf, uz);
-  const double theta_dot = (uz * uf_dot - uf * uz_dot) / (uf * uf + uz * uz);
+  const double theta_terrain = std::atan2(uf, uz);
+  const double theta_terrain_dot = (uz * uf_dot - uf * uz_dot) / (uf * uf + uz * uz);
   const double q = std::hypot(uf, uz);
   const double q_dot = (uf * uf_dot + uz * uz_dot) / q;
-  const double phi = std::atan2(-ul, q);
-  const double phi_dot = (-q * ul_dot + ul * q_dot) / (ul * ul + q * q);
+  const double phi_terrain = std::atan2(-ul, q);
+  const double phi_terrain_dot = (-q * ul_dot + ul * q_dot) / (ul * ul + q * q);
+  double theta = theta_terrain, theta_dot = theta_terrain_dot, phi = phi_terrain, phi_dot = phi_terrain_dot;
+  const GroundVibration& vib = spec_.vibration;
+  if (spec_.kind == VehicleKind::Ground && (vib.tilt > 0.0 || vib.heave > 0.0)) {
+    // f = A s1 g(t): its derivatives by the product rule, s1..s3 being the warp's.
+    double f[3], f1[3], f2[3];
+    for (int axis = 0; axis < 3; ++axis) {
+      double g = 0.0, g1 = 0.0, g2 = 0.0;
+      for (int k = 0; k < 3; ++k) {
+        const double w = vib.omega(axis, k), x = w * t + vib.phase(axis, k);
+        g += std::sin(x), g1 += w * std::cos(x), g2 -= w * w * std::sin(x);
+      }
+      const double A = (axis < 2 ? vib.tilt : vib.heave) / std::sqrt(3.0);
+      f[axis] = A * s1 * g;
+      f1[axis] = A * (s2 * g + s1 * g1);
+      f2[axis] = A * (s3 * g + 2.0 * s2 * g1 + s1 * g2);
+    }
+    phi += f[0], phi_dot += f1[0];
+    theta += f[1], theta_dot += f1[1];
+    m.position.z() += f[2], m.velocity.z() += f1[2], m.acceleration.z() += f2[2];
+  }
 
   m.orientation = Eigen::AngleAxisd(psi, Eigen::Vector3d::UnitZ()) * Eigen::AngleAxisd(theta, Eigen::Vector3d::UnitY()) *
                   Eigen::AngleAxisd(phi, Eigen::Vector3d::UnitX());

@@ -13,8 +13,8 @@ constexpr std::uint64_t kNoiseStream = 0x55574232;  // "UWB2"
 }  // namespace
 
 UwbSimulator::UwbSimulator(const UwbConfig& config, const World& world, std::vector<UwbRadio> radios,
-                           std::uint64_t seed)
-    : config_(config), world_(world), radios_(std::move(radios)), seed_(seed) {
+                           std::uint64_t seed, const Movers* movers)
+    : config_(config), world_(world), radios_(std::move(radios)), seed_(seed), movers_(movers) {
   if (!(config.info.rate_hz > 0.0)) throw std::invalid_argument("uwb: rate must be positive");
 }
 
@@ -52,7 +52,7 @@ void UwbSimulator::run(double t0, double t1, const std::function<void(const UwbM
       const double u_drop = pair.rng.uniform(), u_nlos = pair.rng.uniform();
       const double n_range = pair.rng.normal(), n_gap = pair.rng.normal();
       if (distance > config_.info.max_range || u_drop < config_.dropout) continue;
-      const bool los = !world_.blocked(pa, pb);
+      const bool los = !world_.blocked(pa, pb) && !(movers_ && movers_->blocked(pa, pb, t));
       UwbMeasurement m;
       m.measurer = (k % 2 == 0) ? pair.a : pair.b;
       m.range.t = t;

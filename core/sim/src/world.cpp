@@ -162,6 +162,9 @@ World::World(Terrain terrain, std::vector<Primitive> primitives)
   for (const auto& p : primitives_) {
     if (!p.pose.matrix().allFinite() || !p.size.allFinite() || (p.size.array() <= 0.0).any())
       throw std::invalid_argument("primitive '" + p.name + "': sizes must be positive and finite");
+    if (!(p.mean_free_path >= 0.0) || !std::isfinite(p.mean_free_path) ||
+        (p.mean_free_path > 0.0 && p.shape != Shape::Sphere))
+      throw std::invalid_argument("primitive '" + p.name + "': only a sphere may be porous, with a finite mean free path");
     local_.push_back({p.pose.linear().transpose(), -(p.pose.linear().transpose() * p.pose.translation())});
   }
   build_grid();
@@ -219,12 +222,11 @@ Eigen::AlignedBox3d World::bounds(const Primitive& p) {
   return Eigen::AlignedBox3d(p.pose.translation() - e, p.pose.translation() + e);
 }
 
-bool World::intersect_primitive(int index, const Eigen::Vector3d& o, const Eigen::Vector3d& d, double t_max,
-                                Hit& hit) const {
-  const Primitive& p = primitives_[index];
-  const Local& L = local_[index];
-  const Eigen::Vector3d ol = L.R_lw * o + L.t_lw;
-  const Eigen::Vector3d dl = L.R_lw * d;
+namespace {
+bool intersect_local(const Primitive& p, const Eigen::Matrix3d& R_lw, const Eigen::Vector3d& t_lw,
+                     const Eigen::Vector3d& o, const Eigen::Vector3d& d, double t_max, Hit& hit) {
+  const Eigen::Vector3d ol = R_lw * o + t_lw;
+  const Eigen::Vector3d dl = R_lw * d;
   double t;
   Eigen::Vector3d n;
   bool found = false;
@@ -238,8 +240,30 @@ bool World::intersect_primitive(int index, const Eigen::Vector3d& o, const Eigen
   hit.t = t;
   hit.normal = p.pose.linear() * n;
   hit.reflectance = p.reflectance;
+  return true;
+}
+}  // namespace
+
+bool World::intersect(const Primitive& p, const Eigen::Vector3d& o, const Eigen::Vector3d& d, double t_max,
+                      Hit& hit) {
+  const Eigen::Matrix3d R_lw = p.pose.linear().transpose();
+  return intersect_local(p, R_lw, -(R_lw * p.pose.translation()), o, d, t_max, hit);
+}
+
+bool World::intersect_primitive(int index, const Eigen::Vector3d& o, const Eigen::Vector3d& d, double t_max,
+                                Hit& hit) const {
+  const Local& L = local_[index];
+  if (!intersect_local(primitives_[index], L.R_lw, L.t_lw, o, d, t_max, hit)) return false;
   hit.primitive = index;
   return true;
+}
+
+double World::exit_distance(int index, const Eigen::Vector3d& o, const Eigen::Vector3d& d) const {
+  const Primitive& p = primitives_.at(static_cast<std::size_t>(index));
+  if (p.shape != Shape::Sphere) throw std::invalid_argument("exit_distance: '" + p.name + "' is not a sphere");
+  const Eigen::Vector3d oc = o - p.pose.translation();
+  const double b = oc.dot(d), c = oc.squaredNorm() - p.size.x() * p.size.x();
+  return -b + std::sqrt(std::max(b * b - c, 0.0));
 }
 
 bool World::intersect_ground(const GridRay& ray, Hit& hit) const {

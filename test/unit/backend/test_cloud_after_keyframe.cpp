@@ -41,7 +41,7 @@ const Revisit& revisit() {
     const sim::Simulation sim(sim::load_scenario(std::string(COLRIO_SOURCE_DIR) + "/deploy/scenarios/ugv3_campus.yaml"));
     Revisit out;
     out.config.ranges = false;
-    out.config.verification.sensor_origin = sim.scenario().robots.front().body_T_lidar.translation();
+    out.config.verification.sensor_origin = sim.scenario().robots.front().stated_body_T_lidar.translation();
     const double end = sim.trajectory(0).end_time();
     std::mt19937 rng(5);
     std::normal_distribution<double> unit(0.0, 1.0);

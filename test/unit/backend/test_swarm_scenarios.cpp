@@ -33,6 +33,7 @@
 #include <ctime>
 #include <map>
 #include <memory>
+#include <optional>
 #include <random>
 #include <stdexcept>
 #include <string>
@@ -132,10 +133,11 @@ class Mission {
  public:
   /// `first`: the robot whose first keyframe reaches the server first (the robots start together,
   /// the order among them is the network's) and so gives the world frame.
-  /// `signal`: whether the radios report their signal fields (io::UwbSignal).
+  /// `signal`: whether the radios report their signal fields (io::UwbSignal). `realism`: a
+  /// preset in place of the scenario's (sim::load_scenario).
   Mission(const std::string& scenario, double duration, std::uint16_t first = 0, const OdometryNoise& noise = {},
-          std::uint32_t seed = 5, bool signal = true)
-      : sim_(sim::load_scenario(std::string(COLRIO_SOURCE_DIR) + "/deploy/scenarios/" + scenario)),
+          std::uint32_t seed = 5, bool signal = true, const std::optional<std::string>& realism = {})
+      : sim_(sim::load_scenario(std::string(COLRIO_SOURCE_DIR) + "/deploy/scenarios/" + scenario, realism)),
         duration_(duration),
         signal_(signal) {
     const auto t0 = std::chrono::steady_clock::now();
@@ -153,7 +155,7 @@ class Mission {
   SwarmMapperConfig server_config() const {
     SwarmMapperConfig c;  // CentralServer's: defaults, calibration from the dataset
     for (const auto& robot : sim_.scenario().robots) c.antennas[static_cast<std::uint16_t>(robot.id)] = robot.antenna;
-    c.verification.sensor_origin = sim_.scenario().robots.front().body_T_lidar.translation();
+    c.verification.sensor_origin = sim_.scenario().robots.front().stated_body_T_lidar.translation();
     return c;
   }
 
@@ -260,11 +262,7 @@ class Mission {
   }
 
   void simulate_ranges() {
-    std::vector<sim::UwbRadio> radios;
-    for (std::size_t r = 0; r < sim_.robot_count(); ++r)
-      radios.push_back({sim_.scenario().robots[r].id, &sim_.trajectory(r), sim_.scenario().robots[r].antenna});
-    const sim::UwbSimulator uwb(sim_.scenario().uwb, sim_.world(), radios, sim_.scenario().seed);
-    uwb.run(0.0, duration_, [&](const sim::UwbMeasurement& u) {
+    sim_.uwb(sim_.scenario().seed).run(0.0, duration_, [&](const sim::UwbMeasurement& u) {
       const RobotRun& from = robots_[u.measurer];
       if (from.stamps.empty() || u.range.t < from.stamps.front()) return;  // before the first keyframe
       const std::size_t k =
@@ -508,9 +506,9 @@ struct Outcome {
 constexpr double kFalseLoopM = 0.5;
 
 Outcome run_mission(const char* name, const std::string& scenario, double duration, std::uint16_t first,
-                    bool signal = true) {
+                    bool signal = true, const std::optional<std::string>& realism = {}) {
   Outcome o;
-  o.mission = std::make_unique<Mission>(scenario, duration, first, OdometryNoise{}, 5, signal);
+  o.mission = std::make_unique<Mission>(scenario, duration, first, OdometryNoise{}, 5, signal, realism);
   o.mapper = std::make_unique<SwarmMapper>(o.mission->server_config());
   o.records = o.mission->run(*o.mapper);
   o.mission->print_summary(name);
@@ -606,6 +604,22 @@ TEST(SwarmScenarios, Campus3WithoutSignalFieldsTheBlockedRangesStayOut) {
   EXPECT_LT(o.error.max_m, kJointMaxM);
   EXPECT_GT(o.ranges.sent_bad, 100u);  // the buildings block most ranges: there is something to reject
   EXPECT_GT(o.ranges.rejection_recall(), 0.99);
+}
+
+// The same campus in its hard preset (sim::hard_realism()): people and vehicles on and between
+// the streets, in the clouds and blocking ranges, porous tree crowns, a stated LiDAR extrinsic
+// that is off, ground vibration. (The odometry is modelled here, so the LiDAR clock offset and the
+// IMU errors reach only the missions that run the front end.)
+TEST(SwarmScenarios, HardCampus3EveryRobotJoinsAndNoFalseLoopIsAccepted) {
+  const Outcome o = run_mission("ugv3_campus, realism hard", "ugv3_campus.yaml", 140.0, 0, true, "hard");
+  const MapperCounters& c = o.mapper->counters();
+  for (const std::uint16_t robot : {0, 1, 2}) EXPECT_TRUE(aligned(*o.mapper, robot)) << "robot " << robot;
+  EXPECT_EQ(o.error.keyframes, c.keyframes);
+  EXPECT_GT(o.loops.inter, 0u);
+  EXPECT_EQ(o.loops.inter_false, 0u);
+  EXPECT_EQ(o.loops.intra_false, 0u);
+  EXPECT_LT(o.error.rmse_m, kJointRmseM);
+  EXPECT_LT(o.error.max_m, kJointMaxM);
 }
 
 // archway3, first 145 s: the robots drive nearly straight across open ground, out of each other's

@@ -1,7 +1,8 @@
 #pragma once
 // Keyframes from the simulator for place-recognition tests and colrio_bench place: a robot's
 // LiDAR frames over a time span, one keyframe each time the true body position has moved
-// `spacing` metres, its cloud moved from the LiDAR frame into the body frame with body_T_lidar.
+// `spacing` metres, its cloud moved from the LiDAR frame into the body frame with the stated
+// body_T_lidar (what a robot is told).
 // Ground truth picks the keyframes (a test shortcut for the odometry's keyframe selection); the
 // clouds are not deskewed (at 1.5 m/s a sweep moves the sensor 15 cm, far below a 4 m bin).
 #include <algorithm>
@@ -56,7 +57,7 @@ void for_each_keyframe(const sim::Simulation& sim, std::size_t robot, double t_b
     kf.stamp = (k + 1) * period;
     kf.world_T_body.linear() = state.orientation.toRotationMatrix();
     kf.world_T_body.translation() = state.position;
-    kf.cloud = to_body_frame(frame.cloud, spec.body_T_lidar);
+    kf.cloud = to_body_frame(frame.cloud, spec.stated_body_T_lidar);  // what the robot is told
     on_keyframe(std::move(kf));
   }
 }

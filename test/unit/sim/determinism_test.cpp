@@ -1,5 +1,6 @@
 // Same scenario and seed give byte-identical datasets (whatever the thread count); a different
-// seed changes the noise but not the world (ground truth is identical).
+// seed changes the noise but not the world (ground truth is identical); `realism: none` gives the
+// bytes of a scenario without the key.
 #include <gtest/gtest.h>
 
 #include <filesystem>
@@ -55,4 +56,22 @@ TEST(Determinism, SameSeedSameBytesDifferentSeedDifferentNoise) {
   }
   EXPECT_EQ(files, 1u + 4u * sim.robot_count());
   for (const auto& d : {a, b, c}) fs::remove_all(d);
+}
+
+TEST(Determinism, RealismNoneGivesTheBytesOfAScenarioWithoutTheKey) {
+  const std::string campus = std::string(COLRIO_SOURCE_DIR) + "/deploy/scenarios/ugv3_campus.yaml";
+  SimulationOptions options;
+  options.duration = 0.4;
+  const fs::path a = temp_dir("plain"), b = temp_dir("none");
+  Simulation(load_scenario(campus)).write_dataset(a, options);
+  Simulation(load_scenario(campus, std::string("none"))).write_dataset(b, options);
+  std::size_t files = 0;
+  for (const auto& entry : fs::recursive_directory_iterator(a)) {
+    if (!entry.is_regular_file()) continue;
+    ++files;
+    EXPECT_EQ(slurp(entry.path()), slurp(b / fs::relative(entry.path(), a))) << entry.path();
+  }
+  EXPECT_EQ(files, 1u + 4u * 3u);
+  fs::remove_all(a);
+  fs::remove_all(b);
 }

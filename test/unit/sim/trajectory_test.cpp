@@ -116,3 +116,34 @@ TEST(Imu, NoiseStatisticsMatchDensities) {
   const auto m = ideal_imu(rest, 9.80);
   EXPECT_NEAR(m.accel.z(), 9.80, 1e-12);  // specific force reads +g at rest
 }
+
+// Ground that gives under the wheels (Realism::ground_tilt_deg / _heave_m): the vibration keeps
+// the derivatives exact, so noise-free IMU samples still integrate to the true pose; it shakes the
+// body while it moves and vanishes at rest.
+TEST(Trajectory, GroundVibrationKeepsTheDerivativesExactAndVanishesAtRest) {
+  const Terrain terrain(hilly_terrain());
+  TrajectorySpec spec = colrio::test::ground_path();
+  const Trajectory rigid(spec, &terrain);
+  spec.vibration.tilt = 0.3 * M_PI / 180.0;
+  spec.vibration.heave = 0.005;
+  for (int axis = 0; axis < 3; ++axis)
+    for (int k = 0; k < 3; ++k) {
+      spec.vibration.omega(axis, k) = 2.0 * M_PI * (2.0 + 3.0 * k + 0.7 * axis);
+      spec.vibration.phase(axis, k) = 0.4 * k + axis;
+    }
+  const Trajectory shaken(spec, &terrain);
+  compare_numeric_derivatives(shaken);
+  integrate_and_compare(shaken, 0.5, 10.0);
+  // At rest (before the start ramp) the pose is the rigid one.
+  EXPECT_LT(shaken.state(0.5).orientation.angularDistance(rigid.state(0.5).orientation), 1e-12);
+  EXPECT_NEAR(shaken.state(0.5).position.z(), rigid.state(0.5).position.z(), 1e-12);
+  // While cruising it tilts by up to about the amplitude and rocks at several rad/s.
+  double max_tilt = 0.0, max_rate = 0.0;
+  for (double t = 6.0; t < 12.0; t += 0.005) {
+    max_tilt = std::max(max_tilt, shaken.state(t).orientation.angularDistance(rigid.state(t).orientation));
+    max_rate = std::max(max_rate, (shaken.state(t).angular_velocity - rigid.state(t).angular_velocity).norm());
+  }
+  EXPECT_GT(max_tilt, 0.5 * spec.vibration.tilt);
+  EXPECT_LT(max_tilt, 3.0 * spec.vibration.tilt);
+  EXPECT_GT(max_rate, 0.05);
+}

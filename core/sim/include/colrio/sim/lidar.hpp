@@ -2,13 +2,16 @@
 // Spinning multi-beam LiDAR (VLP-16 by default). Column c of a sweep fires at
 // stamp + c / (rate * columns), laser r of that column another r * firing_interval later, and every
 // ray is cast from the sensor pose at its own firing time, so motion during the sweep distorts the
-// cloud exactly as on a real sensor.
+// cloud exactly as on a real sensor. A ray that enters a porous primitive (a tree's crown) returns
+// after an exponential distance with its mean free path, or passes through; moving objects are
+// seen where they are at the ray's time.
 #include <vector>
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 
 #include "colrio/io/dataset.hpp"
+#include "colrio/sim/movers.hpp"
 #include "colrio/sim/random.hpp"
 #include "colrio/sim/trajectory.hpp"
 #include "colrio/sim/world.hpp"
@@ -35,8 +38,9 @@ class LidarSimulator {
   }
 
   /// Renders the sweep whose first firing is at `stamp` into `frame` (buffers are reused).
-  /// Points are in the LiDAR frame at their own firing time.
-  void render(const World& world, const Trajectory& trajectory, double stamp, Rng& rng, io::LidarFrame& frame) const;
+  /// Points are in the LiDAR frame at their own firing time. `movers` may be null.
+  void render(const World& world, const Trajectory& trajectory, double stamp, Rng& rng, io::LidarFrame& frame,
+              const Movers* movers = nullptr) const;
 
  private:
   LidarConfig config_;

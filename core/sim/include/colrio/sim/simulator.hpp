@@ -11,8 +11,10 @@
 
 #include "colrio/io/dataset.hpp"
 #include "colrio/sim/lidar.hpp"
+#include "colrio/sim/movers.hpp"
 #include "colrio/sim/scenario.hpp"
 #include "colrio/sim/trajectory.hpp"
+#include "colrio/sim/uwb.hpp"
 #include "colrio/sim/world.hpp"
 
 namespace colrio::sim {
@@ -39,14 +41,18 @@ class Simulation {
 
   const Scenario& scenario() const { return scenario_; }
   const World& world() const { return world_; }
+  const Movers& movers() const { return movers_; }
   std::size_t robot_count() const { return trajectories_.size(); }
   const Trajectory& trajectory(std::size_t robot) const { return trajectories_[robot]; }
   const LidarSimulator& lidar(std::size_t robot) const { return lidars_[robot]; }
   /// Default end of the data: the scenario's duration, else when the last robot has stopped.
   double default_duration() const;
 
-  /// Renders LiDAR frame `k` of robot index `robot` (stamp k / rate) with its own noise stream.
+  /// Renders LiDAR frame `k` of robot index `robot` (stamp k / rate; the sweep itself starts
+  /// Realism::lidar_time_offset later) with its own noise stream.
   void render_frame(std::size_t robot, std::uint64_t k, std::uint64_t seed, io::LidarFrame& frame) const;
+  /// The UWB radios of every robot (index = robot index) in this world, movers included.
+  UwbSimulator uwb(std::uint64_t seed) const;
   io::DatasetMetadata metadata(std::uint64_t seed, double duration) const;
   /// Writes the whole dataset into `dir` (created if needed). Throws on any I/O or model error.
   DatasetSummary write_dataset(const std::filesystem::path& dir, const SimulationOptions& options) const;
@@ -54,6 +60,7 @@ class Simulation {
  private:
   Scenario scenario_;
   World world_;
+  Movers movers_;
   std::vector<Trajectory> trajectories_;
   std::vector<LidarSimulator> lidars_;
 };

@@ -41,6 +41,16 @@ struct MotionState {
 
 enum class VehicleKind { Ground, Aerial };
 
+/// Roll, pitch and heave of a ground vehicle on ground that gives under its wheels (soil, grass,
+/// gravel): each a sum of three sines, scaled by the speed as a fraction of cruise, so it vanishes
+/// at rest. Added to the terrain-following pose with its exact derivatives.
+struct GroundVibration {
+  double tilt = 0.0;   ///< rad, amplitude of roll and of pitch (0 = rigid ground)
+  double heave = 0.0;  ///< m, vertical amplitude
+  Eigen::Matrix3d omega = Eigen::Matrix3d::Zero();  ///< rad/s; rows roll, pitch, heave; a column per sine
+  Eigen::Matrix3d phase = Eigen::Matrix3d::Zero();  ///< rad, as omega
+};
+
 struct TrajectorySpec {
   VehicleKind kind = VehicleKind::Ground;
   std::vector<Eigen::Vector3d> waypoints;  ///< ground: z ignored (the terrain decides)
@@ -51,6 +61,7 @@ struct TrajectorySpec {
   double rest_after = 1.0;   ///< s standing still at the end
   double ride_height = 0.5;  ///< ground: body origin above the terrain, metres
   double gravity = 9.80;     ///< aerial: tilt follows a + g
+  GroundVibration vibration;  ///< ground only
 };
 
 class Trajectory {

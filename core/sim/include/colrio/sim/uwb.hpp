@@ -1,7 +1,7 @@
 #pragma once
 // UWB ranging between every pair of radios (Nooploop LinkTrack class). Each pair ranges at
 // rate_hz in its own time slot, the two radios taking turns as the measuring node. A range whose
-// antenna-to-antenna segment is blocked by the world is non-line-of-sight: it gets a positive
+// antenna-to-antenna segment is blocked by the world or a mover is non-line-of-sight: it gets a positive
 // bias and more noise, and the radio reports a weaker first path against the whole signal
 // (io::UwbSignal), unless it is set to report no signal at all.
 #include <cstdint>
@@ -11,6 +11,7 @@
 #include <Eigen/Core>
 
 #include "colrio/io/dataset.hpp"
+#include "colrio/sim/movers.hpp"
 #include "colrio/sim/trajectory.hpp"
 #include "colrio/sim/world.hpp"
 
@@ -48,7 +49,9 @@ struct UwbMeasurement {
 
 class UwbSimulator {
  public:
-  UwbSimulator(const UwbConfig& config, const World& world, std::vector<UwbRadio> radios, std::uint64_t seed);
+  /// `movers` (may be null) must outlive the simulator.
+  UwbSimulator(const UwbConfig& config, const World& world, std::vector<UwbRadio> radios, std::uint64_t seed,
+               const Movers* movers = nullptr);
   /// Every range with a stamp in [t0, t1), in time order.
   void run(double t0, double t1, const std::function<void(const UwbMeasurement&)>& sink) const;
 
@@ -57,6 +60,7 @@ class UwbSimulator {
   const World& world_;
   std::vector<UwbRadio> radios_;
   std::uint64_t seed_;
+  const Movers* movers_;
 };
 
 }  // namespace colrio::sim

@@ -27,7 +27,10 @@ struct Primitive {
   Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();  ///< world_T_local
   Eigen::Vector3d size = Eigen::Vector3d::Ones();
   double reflectance = 0.5;  ///< diffuse reflectance in [0, 1]
-  std::string name;          ///< for error messages ("building_3")
+  /// m; 0 = solid. A porous sphere (a tree's crown) is what cast() reports when a ray enters it;
+  /// the LiDAR then draws how deep the ray goes (LidarSimulator::render).
+  double mean_free_path = 0.0;
+  std::string name;  ///< for error messages ("building_3")
 };
 
 struct Hit {
@@ -58,8 +61,15 @@ class World {
   /// Index of the first primitive hit by the segment, -1 for ground, nullopt if clear.
   std::optional<int> first_blocker(const Eigen::Vector3d& a, const Eigen::Vector3d& b) const;
 
+  /// Distance along o + t d (|d| = 1) at which the ray leaves porous primitive `index` (a sphere).
+  double exit_distance(int index, const Eigen::Vector3d& o, const Eigen::Vector3d& d) const;
+
   /// Axis-aligned bounds of a primitive in the world frame.
   static Eigen::AlignedBox3d bounds(const Primitive& p);
+  /// Nearest hit of o + t d (|d| = 1) with `p` alone for t in (0, t_max], into `hit` (its
+  /// `primitive` left as it was): for primitives that are not part of a world (moving ones).
+  static bool intersect(const Primitive& p, const Eigen::Vector3d& o, const Eigen::Vector3d& d, double t_max,
+                        Hit& hit);
 
  private:
   struct Local {  // precomputed inverse pose of a primitive
