@@ -228,7 +228,7 @@ Realism parse_realism(const Field& f) {
   if (!f.is_map()) return preset(f);
   f.allow({"preset", "lidar_time_offset", "extrinsic_error", "imu_scale_error", "imu_misalignment_deg",
            "pedestrians_per_ha", "vehicles_per_ha", "mover_margin", "mover_clearance", "foliage_mean_free_path",
-           "ground_tilt_deg", "ground_heave_m"});
+           "ground_tilt_deg", "ground_heave_m", "uwb_nlos_hold_s", "uwb_nlos_hidden_fraction"});
   Realism r = f.has("preset") ? preset(f["preset"]) : Realism{};
   if (f.has("lidar_time_offset")) r.lidar_time_offset = f["lidar_time_offset"].number_in(-0.1, 0.1);
   if (f.has("extrinsic_error")) {
@@ -247,6 +247,8 @@ Realism parse_realism(const Field& f) {
   r.foliage_mean_free_path = f.non_negative("foliage_mean_free_path", r.foliage_mean_free_path);
   if (f.has("ground_tilt_deg")) r.ground_tilt_deg = f["ground_tilt_deg"].number_in(0.0, 10.0);
   if (f.has("ground_heave_m")) r.ground_heave_m = f["ground_heave_m"].number_in(0.0, 0.2);
+  r.uwb_nlos_hold_s = f.non_negative("uwb_nlos_hold_s", r.uwb_nlos_hold_s);
+  r.uwb_nlos_hidden_fraction = f.fraction("uwb_nlos_hidden_fraction", r.uwb_nlos_hidden_fraction);
   return r;
 }
 
@@ -830,6 +832,8 @@ Scenario parse_scenario(const std::string& yaml, const std::string& name) {
     if (s.has("body_T_lidar")) body_T_lidar = parse_extrinsic(s["body_T_lidar"]);
     if (s.has("uwb_antenna")) antenna = vector3(s["uwb_antenna"]);
   }
+  sc.uwb.nlos_hold_s = sc.realism.uwb_nlos_hold_s;
+  sc.uwb.nlos_hidden_fraction = sc.realism.uwb_nlos_hidden_fraction;
 
   const Field world = top["world"];
   world.allow({"ground", "objects", "scatter"});

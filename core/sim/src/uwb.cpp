@@ -23,6 +23,9 @@ void UwbSimulator::run(double t0, double t1, const std::function<void(const UwbM
     std::size_t a, b;
     double bias;
     Rng rng;
+    // The blocked stretch under way: its excess, whether it looks like line of sight, since when.
+    bool blocked = false, hidden = false;
+    double excess = 0.0, since = 0.0;
   };
   std::vector<Pair> pairs;
   for (std::size_t a = 0; a < radios_.size(); ++a)
@@ -51,8 +54,16 @@ void UwbSimulator::run(double t0, double t1, const std::function<void(const UwbM
       // Fixed draws per slot keep the noise of one pair independent of the others' geometry.
       const double u_drop = pair.rng.uniform(), u_nlos = pair.rng.uniform();
       const double n_range = pair.rng.normal(), n_gap = pair.rng.normal();
+      // Drawn only when asked for, so that the other draws stay as they were without it.
+      const double u_hidden = config_.nlos_hidden_fraction > 0.0 ? pair.rng.uniform() : 1.0;
       if (distance > config_.info.max_range || u_drop < config_.dropout) continue;
       const bool los = !world_.blocked(pa, pb) && !(movers_ && movers_->blocked(pa, pb, t));
+      if (!los && (!pair.blocked || t - pair.since >= config_.nlos_hold_s)) {
+        pair.excess = config_.nlos_bias_min + (config_.nlos_bias_max - config_.nlos_bias_min) * u_nlos;
+        pair.hidden = u_hidden < config_.nlos_hidden_fraction;
+        pair.since = t;
+      }
+      pair.blocked = !los;
       UwbMeasurement m;
       m.measurer = (k % 2 == 0) ? pair.a : pair.b;
       m.range.t = t;
@@ -61,11 +72,12 @@ void UwbSimulator::run(double t0, double t1, const std::function<void(const UwbM
       if (los) {
         m.range.range = distance + pair.bias + config_.info.noise * n_range;
       } else {
-        const double excess = config_.nlos_bias_min + (config_.nlos_bias_max - config_.nlos_bias_min) * u_nlos;
-        m.range.range = distance + pair.bias + excess + config_.nlos_noise * n_range;
+        m.range.range = distance + pair.bias + pair.excess + config_.nlos_noise * n_range;
       }
       if (config_.signal_reported) {
-        const double gap = (los ? config_.los_rssi_gap_db : config_.nlos_rssi_gap_db) - config_.rssi_gap_noise_db * n_gap;
+        const bool looks_los = los || pair.hidden;
+        const double gap =
+            (looks_los ? config_.los_rssi_gap_db : config_.nlos_rssi_gap_db) - config_.rssi_gap_noise_db * n_gap;
         io::UwbSignal signal;
         signal.rx_rssi_db = static_cast<float>(config_.rssi_at_1m_dbm - 20.0 * std::log10(std::max(distance, 1.0)));
         signal.fp_rssi_db = signal.rx_rssi_db - static_cast<float>(std::max(gap, 0.0));

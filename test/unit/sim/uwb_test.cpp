@@ -157,3 +157,60 @@ TEST(Uwb, TheRadioReportsItsSignalOrNothingAndTheRangesStayTheSame) {
   EXPECT_NEAR(mean, config.los_rssi_gap_db, 0.3);
   EXPECT_NEAR(sigma, config.rssi_gap_noise_db, 0.3);
 }
+
+namespace {
+/// The two radios with a wall between them: every range is blocked.
+struct TwoRadiosBehindAWall {
+  const World world{Terrain(open_ground()), {[] {
+                      Primitive wall;
+                      wall.pose.translation() = Eigen::Vector3d(5, 0, 0);
+                      wall.size = Eigen::Vector3d(0.2, 20, 5);
+                      wall.name = "wall";
+                      return wall;
+                    }()}};
+  const Trajectory a{resting_at(0.0), &world.terrain()}, b{resting_at(10.0), &world.terrain()};
+  std::vector<UwbRadio> radios() const { return {{0, &a, Eigen::Vector3d(0, 0, 1)}, {1, &b, Eigen::Vector3d(0, 0, 1)}}; }
+};
+}  // namespace
+
+// A held detour (UwbConfig::nlos_hold_s) keeps one excess over the blocked stretch, and a hidden
+// fraction of the stretches (nlos_hidden_fraction) reports a line-of-sight signal gap.
+TEST(Uwb, ABlockedStretchHoldsItsExcessAndSomeLookLikeLineOfSight) {
+  const TwoRadiosBehindAWall two;
+  UwbConfig config;
+  config.info.noise = config.nlos_noise = 0.0;  // the excess alone, plus the pair's bias
+  config.dropout = 0.0;
+  config.rssi_gap_noise_db = 0.0;  // each gap at its mean: line of sight or not, without overlap
+  auto excesses = [&](std::vector<io::UwbRange>& out) {
+    out.clear();
+    UwbSimulator(config, two.world, two.radios(), 9).run(0.0, 200.0, [&](const UwbMeasurement& m) {
+      EXPECT_FALSE(m.range.true_los);
+      out.push_back(m.range);
+    });
+  };
+  std::vector<io::UwbRange> fresh, held;
+  excesses(fresh);
+  config.nlos_hold_s = 2.0;
+  config.nlos_hidden_fraction = 0.5;
+  excesses(held);
+  ASSERT_EQ(fresh.size(), 4000u);
+  ASSERT_EQ(held.size(), fresh.size());
+  int fresh_changes = 0, held_changes = 0, hidden = 0, stretches = 0;
+  for (std::size_t i = 1; i < fresh.size(); ++i) {
+    fresh_changes += fresh[i].range != fresh[i - 1].range;
+    const bool change = held[i].range != held[i - 1].range;
+    held_changes += change;
+    // Within a stretch the excess and whether it looks like line of sight stay as they were.
+    if (!change) {
+      EXPECT_EQ(held[i].signal->gap_db() < 10.0, held[i - 1].signal->gap_db() < 10.0) << i;
+    }
+  }
+  for (std::size_t i = 0; i < held.size(); i += 41) {  // one range per stretch
+    ++stretches;
+    hidden += held[i].signal->gap_db() < 10.0;
+  }
+  EXPECT_GT(fresh_changes, 3900);               // a new excess every range
+  EXPECT_GE(held_changes, 90);                  // one per 2 s (or a slot later: 2.05 s)
+  EXPECT_LE(held_changes, 100);
+  EXPECT_NEAR(hidden, stretches / 2, stretches / 5);
+}

@@ -1,7 +1,8 @@
 #pragma once
 // What a real robot and a real world add to the ideal simulation: a LiDAR clock that runs ahead of
 // the IMU's, an extrinsic calibration that is slightly off, IMU scale and axis errors, people and
-// vehicles moving about, tree crowns that let rays through, ground that gives under the wheels.
+// vehicles moving about, tree crowns that let rays through, ground that gives under the wheels,
+// radio detours that hold for seconds and some that look like line of sight.
 // Each is off (zero) by default, so a scenario that does not ask for them gives the same bytes as
 // before; `realism: hard` (hard_realism()) turns them all on at values typical of field robots.
 namespace colrio::sim {
@@ -36,6 +37,12 @@ struct Realism {
   /// that give under the wheels); both scale with speed and vanish at rest.
   double ground_tilt_deg = 0.0;
   double ground_heave_m = 0.0;
+  /// s: a pair's blocked stretch keeps one excess delay this long (real detours hold for seconds,
+  /// MURP: docs/BENCHMARKS.md), instead of a new one per range (UwbConfig::nlos_hold_s).
+  double uwb_nlos_hold_s = 0.0;
+  /// Fraction of blocked stretches whose radio reports a line-of-sight signal gap
+  /// (UwbConfig::nlos_hidden_fraction).
+  double uwb_nlos_hidden_fraction = 0.0;
 };
 
 /// The preset `realism: hard`.
@@ -51,6 +58,8 @@ inline Realism hard_realism() {
   r.foliage_mean_free_path = 2.0;
   r.ground_tilt_deg = 0.3;
   r.ground_heave_m = 0.005;
+  r.uwb_nlos_hold_s = 2.0;
+  r.uwb_nlos_hidden_fraction = 0.2;
   return r;
 }
 

@@ -33,6 +33,13 @@ struct UwbConfig {
   double los_rssi_gap_db = 3.75;
   double nlos_rssi_gap_db = 16.25;
   double rssi_gap_noise_db = 2.0;
+  /// s: a blocked stretch of a pair keeps its excess delay (the same detour path) this long before
+  /// a new one is drawn; 0 = a new excess for every range. Set by Realism::uwb_nlos_hold_s.
+  double nlos_hold_s = 0.0;
+  /// Fraction of blocked stretches whose signal gap looks like line of sight (body shadowing, a
+  /// strong reflection that arrives first), drawn with each excess. Set by
+  /// Realism::uwb_nlos_hidden_fraction.
+  double nlos_hidden_fraction = 0.0;
 };
 
 struct UwbRadio {
