@@ -9,7 +9,7 @@
 #                        [--profile udp|shm_udp] [--link SPEC] [--rate-factor F] [--ablation]
 #                        [--profiles XML] [--keyframe-rate KBPS] [--cloud-step M] [--netns PREFIX]
 #                        [--security] [--feedback] [--realism hard] [--data DIR] [--out DIR]
-#   SCENARIO      name under deploy/scenarios (ugv3_campus, uav10_rings, tunnel3, archway3) or a YAML path
+#   SCENARIO      name under deploy/scenarios (ugv3_campus, uav10_rings, tunnel3, archway3, park4, ...) or a YAML path
 #   --robots N    only the first N robots of the scenario
 #   --duration S  only the first S seconds of data (the dataset is simulated for that long if missing)
 #   --link SPEC   link impairment for every process (robot_node --help lists the syntax)

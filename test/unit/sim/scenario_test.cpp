@@ -101,7 +101,7 @@ TEST(Scenario, MissingFileIsNamed) {
 }
 
 TEST(Scenario, ShippedScenariosLoad) {
-  for (const char* name : {"ugv3_campus", "uav10_rings", "tunnel3", "archway3", "ugv1_campus_patrol"}) {
+  for (const char* name : {"ugv3_campus", "uav10_rings", "tunnel3", "archway3", "ugv1_campus_patrol", "park4"}) {
     const std::string path = std::string(COLRIO_SOURCE_DIR) + "/deploy/scenarios/" + name + ".yaml";
     if (!std::ifstream(path)) {
       ADD_FAILURE() << path << " missing";
