@@ -15,6 +15,7 @@ MapperSettings mapper_settings(const ServerConfig& config) {
   MapperSettings s;
   s.loops = config.loops;
   s.ranges = config.ranges;
+  s.calibrate_noise = config.calibrate_noise;
   s.uwb_max_rssi_gap_db = config.uwb_max_rssi_gap_db;
   s.update_keyframes_per_robot = config.update_keyframes_per_robot;
   s.map_voxel_m = config.map_voxel_m;
@@ -37,6 +38,7 @@ backend::SwarmMapperConfig to_mapper_config(const MapperSettings& s) {
   backend::SwarmMapperConfig mapper;
   mapper.loops = s.loops;
   mapper.ranges = s.ranges;
+  mapper.calibrate_noise = s.calibrate_noise;
   if (s.uwb_max_rssi_gap_db) mapper.max_rssi_gap_db = static_cast<float>(*s.uwb_max_rssi_gap_db);
   if (s.sensor_origin) mapper.verification.sensor_origin = *s.sensor_origin;
   mapper.antennas = s.antennas;
@@ -88,6 +90,7 @@ nlohmann::json to_json(const MapperSettings& s) {
   for (const auto& [robot, lever] : s.antennas) antennas[std::to_string(robot)] = vector_json(lever);
   return {{"loops", s.loops},
           {"ranges", s.ranges},
+          {"calibrate_noise", s.calibrate_noise},
           {"uwb_max_rssi_gap_db", s.uwb_max_rssi_gap_db ? nlohmann::json(*s.uwb_max_rssi_gap_db) : nlohmann::json()},
           {"antennas", antennas},
           {"sensor_origin", s.sensor_origin ? vector_json(*s.sensor_origin) : nlohmann::json()},
@@ -106,6 +109,8 @@ MapperSettings mapper_settings_from_json(const nlohmann::json& j) {
   MapperSettings s;
   s.loops = get<bool>(j, "loops");
   s.ranges = get<bool>(j, "ranges");
+  // Absent from journals written before the key: their servers calibrated.
+  if (j.contains("calibrate_noise")) s.calibrate_noise = get<bool>(j, "calibrate_noise");
   if (!member(j, "uwb_max_rssi_gap_db", "").is_null()) s.uwb_max_rssi_gap_db = get<double>(j, "uwb_max_rssi_gap_db");
   const nlohmann::json& antennas = member(j, "antennas", "");
   if (!antennas.is_object()) throw std::runtime_error("settings: key 'antennas': not an object of robot ids");

@@ -23,6 +23,7 @@ ServerConfig load_server_config(const std::string& path) {
   auto backend = root.section("backend");
   backend.read("loops", config.loops);
   backend.read("ranges", config.ranges);
+  backend.read("calibrate_noise", config.calibrate_noise);
   backend.read("update_keyframes_per_robot", config.update_keyframes_per_robot);
   backend.read("dataset", config.dataset_dir);
   backend.read("setup", config.setup_file);

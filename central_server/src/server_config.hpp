@@ -24,6 +24,9 @@ struct ServerConfig {
   // Back-end (core/backend/swarm_mapper.hpp).
   bool loops = true;                    ///< place recognition and loop closures
   bool ranges = true;                   ///< UWB range factors
+  /// Re-estimate the odometry's and the loops' noise from the residuals
+  /// (backend::SwarmMapperConfig::calibrate_noise).
+  bool calibrate_noise = true;
   /// The back end updates (loops, ranges, robust solve) after every K keyframes it takes in, K =
   /// the robots that have sent a keyframe so far times this: by the input's order, not the clock,
   /// so a replay of the journal updates where the live server did. 1: about one update per
