@@ -110,7 +110,7 @@ MapperSettings mapper_settings_from_json(const nlohmann::json& j) {
   s.loops = get<bool>(j, "loops");
   s.ranges = get<bool>(j, "ranges");
   // Absent from journals written before the key: their servers calibrated.
-  if (j.contains("calibrate_noise")) s.calibrate_noise = get<bool>(j, "calibrate_noise");
+  s.calibrate_noise = j.contains("calibrate_noise") ? get<bool>(j, "calibrate_noise") : true;
   if (!member(j, "uwb_max_rssi_gap_db", "").is_null()) s.uwb_max_rssi_gap_db = get<double>(j, "uwb_max_rssi_gap_db");
   const nlohmann::json& antennas = member(j, "antennas", "");
   if (!antennas.is_object()) throw std::runtime_error("settings: key 'antennas': not an object of robot ids");

@@ -20,7 +20,7 @@ namespace colrio::server {
 struct MapperSettings {
   bool loops = true;
   bool ranges = true;
-  bool calibrate_noise = true;
+  bool calibrate_noise = false;
   std::optional<double> uwb_max_rssi_gap_db;               ///< unset: the mapper's default
   std::map<std::uint16_t, Eigen::Vector3d> antennas;       ///< robot id -> UWB lever arm, body frame
   std::optional<Eigen::Vector3d> sensor_origin;            ///< LiDAR origin in the body frame, if calibrated

@@ -26,7 +26,7 @@ struct ServerConfig {
   bool ranges = true;                   ///< UWB range factors
   /// Re-estimate the odometry's and the loops' noise from the residuals
   /// (backend::SwarmMapperConfig::calibrate_noise).
-  bool calibrate_noise = true;
+  bool calibrate_noise = false;
   /// The back end updates (loops, ranges, robust solve) after every K keyframes it takes in, K =
   /// the robots that have sent a keyframe so far times this: by the input's order, not the clock,
   /// so a replay of the journal updates where the live server did. 1: about one update per

@@ -13,8 +13,8 @@ queue_capacity: 64                  # pose parts, clouds and range batches (each
 backend:
   loops: true                       # place recognition and loop closures
   ranges: true                      # UWB range factors
-  calibrate_noise: true             # re-estimate the odometry's and the loops' noise from the
-                                    # residuals (docs/CONFIG.md)
+  calibrate_noise: false            # re-estimate the odometry's and the loops' noise from the
+                                    # residuals (docs/CONFIG.md: off, since shared errors fool it)
   update_keyframes_per_robot: 1     # back-end update (loops, ranges, robust solve) after every
                                     # K keyframes taken, K = robots so far x this: by the input, not
                                     # the clock, so a --replay updates where the live run did. 1:

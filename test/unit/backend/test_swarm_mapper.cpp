@@ -142,6 +142,7 @@ TEST(SwarmMapper, RefusesNonFinitePosesAndIndicesThatDoNotIncrease) {
 TEST(SwarmMapper, EachRobotsOdometryNoiseIsCalibratedOnItsOwn) {
   backend::SwarmMapperConfig config;
   config.ranges = false;
+  config.calibrate_noise = true;
   backend::SwarmMapper mapper(config);
   constexpr int kPerLap = 40, kLaps = 3;
   constexpr double kRadius = 10.0, kStatedM = 0.01, kStatedRad = 0.0005;

@@ -114,7 +114,7 @@ msgs::RangeBatch batch(std::uint16_t robot, std::uint16_t peer, std::uint32_t in
 server::MapperSettings settings() {
   server::MapperSettings s;
   s.loops = false;  // keeps the replay test fast; the journal does not care
-  s.calibrate_noise = false;
+  s.calibrate_noise = true;  // not the default, so the round trip shows it
   s.uwb_max_rssi_gap_db = 8.5;
   s.antennas[0] = Eigen::Vector3d(0.1, -0.2, 0.3);
   s.antennas[1] = Eigen::Vector3d(1.0 / 3.0, 0.0, 0.7);

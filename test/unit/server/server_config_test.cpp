@@ -28,7 +28,7 @@ TEST(ServerConfig, ReadsEveryKey) {
       "out_dir: /tmp/x\nstatus_period_s: 0.5\nclock_warn_ms: 5\nqueue_capacity: 8\n"
       "limits: {max_robots: 10, max_cloud_points: 1000, max_cloud_bytes: 2000, max_descriptor_bytes: 30,"
       " max_ranges_per_batch: 40}\n"
-      "backend: {uwb_max_rssi_gap_db: 7.5, map_format: ply, calibrate_noise: false}\n"));
+      "backend: {uwb_max_rssi_gap_db: 7.5, map_format: ply, calibrate_noise: true}\n"));
   EXPECT_EQ(c.dds.domain_id, 4);
   EXPECT_EQ(c.dds.transport, "discovery_client");
   EXPECT_EQ(c.dds.discovery_server, "10.0.0.2:11811");
@@ -43,7 +43,7 @@ TEST(ServerConfig, ReadsEveryKey) {
   EXPECT_EQ(c.limits.max_ranges_per_batch, 40u);
   EXPECT_DOUBLE_EQ(c.uwb_max_rssi_gap_db.value_or(0.0), 7.5);
   EXPECT_EQ(c.map_format, "ply");
-  EXPECT_FALSE(c.calibrate_noise);
+  EXPECT_TRUE(c.calibrate_noise);
   EXPECT_FALSE(colrio::server::load_server_config(write_temp("out_dir: x\n")).uwb_max_rssi_gap_db);
 }
 

@@ -161,7 +161,12 @@ struct SwarmMapperConfig {
   /// their errors are correlated along a pair's ranges (a bias that drifts, multipath), so their
   /// scatter understates them, and scaled to it they outweighed the rest (graph-check re-solves
   /// of a drone swarm and of ground robots on open ground: 0.092 -> 0.103 m and 0.33 -> 0.37 m).
-  bool calibrate_noise = true;
+  /// Off by default: the residuals show how a class agrees with the rest of the graph, not with
+  /// the world. An error a whole class shares (an extrinsic that is off biases every loop alike)
+  /// leaves small residuals, and the calibration made the loops of the hard campus 100x too
+  /// confident (normalised error at the truth 286 per dof against 3.2 uncalibrated); it helps
+  /// clean worlds' NEES but not their accuracy (docs/BENCHMARKS.md, "Noise calibration").
+  bool calibrate_noise = false;
   double min_noise_redundancy = 50.0;
 };
 
