@@ -239,6 +239,19 @@ def truth_position(truth, stamps, stamp):
     return tuple(a[1][k] + w * (b[1][k] - a[1][k]) for k in range(3))
 
 
+def poses_in_final_world(live, entries, times_left):
+    """The live poses of the robot's last stay in a world frame. `entries`: the stamp of the first
+    pose of each stay (done.json's world_entries); `times_left`: how often the server's world moved
+    to other robots and took this one out (corrections.csv, left_world). The poses before the last
+    entry were in a frame the final alignment does not describe; and when the robot left its last
+    recorded stay, it rejoined (if at all) after its last pose, so none is in the final world."""
+    if not entries:
+        return live
+    if times_left >= len(entries):
+        return []
+    return [p for p in live if p[0] >= entries[-1]]
+
+
 def online_world_errors(truth, live, alignment):
     """[(stamp, position error m)] of a robot's live world poses (world.tum: what it published at
     each LiDAR frame once aligned) against the truth, after the swarm's one SE(3) alignment of the
@@ -496,11 +509,13 @@ def write_mission_report(args, tmp):
         server_robot = summary["robots"].get(str(r), {})
         world_file = os.path.join(run, f"robot{r}", "world.tum")  # absent from runs before the live world pose
         live = read_tum(world_file) if os.path.exists(world_file) else []
-        # The poses since the robot last entered a world frame: when the server's world moved to
-        # other robots (a lone first robot's frame given up for a group's), the poses before were
-        # in a frame the final alignment does not describe.
         entries = done.get("world_entries", [])
-        final_world = [p for p in live if p[0] >= entries[-1]] if entries else live
+        corrections_file = os.path.join(run, f"robot{r}", "corrections.csv")
+        times_left = 0
+        if os.path.exists(corrections_file):
+            with open(corrections_file) as f:
+                times_left = sum(1 for row in csv.DictReader(f) if row.get("result") == "left_world")
+        final_world = poses_in_final_world(live, entries, times_left)
         errors = (online_world_errors(read_tum(truth(robot_ids)[f"robot_{r}.tum"]), final_world,
                                       swarm["joint_alignment"])
                   if final_world and "joint_alignment" in swarm else [])

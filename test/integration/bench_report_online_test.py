@@ -38,6 +38,14 @@ assert all(abs(e - (0.3 if k >= 25 else 0.0)) < 1e-9 for k, (_, e) in enumerate(
 rmse = bench_report.rmse_of(errors)
 assert abs(rmse - math.sqrt(0.5 * 0.09)) < 1e-9, rmse
 assert bench_report.rmse_of([]) is None
+
+# Which live poses are in the final world frame: those since the last entry, unless the robot left
+# that stay (the server's world moved to other robots) and published nothing after rejoining.
+stays = [(1.0, (0, 0, 0), (0, 0, 0, 1)), (2.0, (0, 0, 0), (0, 0, 0, 1)), (5.0, (0, 0, 0), (0, 0, 0, 1))]
+assert bench_report.poses_in_final_world(stays, [], 0) == stays
+assert bench_report.poses_in_final_world(stays, [1.0], 0) == stays
+assert bench_report.poses_in_final_world(stays, [1.0, 5.0], 1) == stays[2:]
+assert bench_report.poses_in_final_world(stays, [1.0], 1) == []
 # A gap of more than 1 s in the truth is not bridged.
 gapped = truth[:20] + truth[40:]
 assert bench_report.online_world_errors(gapped, [(3.05, in_world((3.05, 0, 0)), (0, 0, 0, 1))], alignment) == []
