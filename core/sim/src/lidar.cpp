@@ -71,6 +71,13 @@ void LidarSimulator::render(const World& world, const Trajectory& trajectory, do
   // Coherence: neighbouring columns of a ring mostly hit the same thing, tested first.
   std::vector<int> previous_hit(in.rings, Hit::kNothing);
   std::vector<Primitive> near_movers;
+  // Movers whose path comes within range of the sensor anywhere along this sweep (it moves a few
+  // tens of centimetres in it); only these are posed at each column's time.
+  std::vector<std::size_t> candidates;
+  if (movers) {
+    const Eigen::Vector3d start = trajectory.state(stamp).position, end = trajectory.state(stamp + period()).position;
+    movers->along_paths_near(0.5 * (start + end), in.max_range + 0.5 * (end - start).norm() + t_bl.norm(), candidates);
+  }
 
   for (int c = 0; c < in.columns; ++c) {
     const double t_column = c * column_period;
@@ -81,7 +88,7 @@ void LidarSimulator::render(const World& world, const Trajectory& trajectory, do
     // microseconds) the first-order motion model is exact to well below a micrometre.
     const Eigen::Vector3d origin = s.position + R_wb * t_bl;
     const Eigen::Vector3d origin_velocity = s.velocity + R_wb * w.cross(t_bl);
-    if (movers) movers->near(origin, in.max_range, s.t, near_movers);
+    if (!candidates.empty()) movers->near(origin, in.max_range, s.t, candidates, near_movers);
     for (int r = 0; r < in.rings; ++r) {
       const double dt = r * config_.firing_interval;
       const Eigen::Vector3d& d_lidar = direction(r, c);

@@ -38,9 +38,20 @@ Primitive Movers::at(std::size_t i, double t) const {
   return box;
 }
 
-void Movers::near(const Eigen::Vector3d& origin, double reach, double t, std::vector<Primitive>& out) const {
+void Movers::along_paths_near(const Eigen::Vector3d& origin, double reach, std::vector<std::size_t>& out) const {
   out.clear();
   for (std::size_t i = 0; i < specs_.size(); ++i) {
+    const MoverSpec& m = specs_[i];
+    const Eigen::Vector2d ab = m.to - m.from, p = origin.head<2>();
+    const double s = std::clamp((p - m.from).dot(ab) / ab.squaredNorm(), 0.0, 1.0);
+    if ((p - (m.from + s * ab)).norm() <= reach + 0.5 * m.size.norm()) out.push_back(i);  // xy only: conservative
+  }
+}
+
+void Movers::near(const Eigen::Vector3d& origin, double reach, double t, const std::vector<std::size_t>& candidates,
+                  std::vector<Primitive>& out) const {
+  out.clear();
+  for (const std::size_t i : candidates) {
     Primitive box = at(i, t);
     if ((box.pose.translation() - origin).norm() <= reach + box.size.norm()) out.push_back(std::move(box));
   }

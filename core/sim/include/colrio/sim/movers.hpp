@@ -32,8 +32,11 @@ class Movers {
   const std::vector<MoverSpec>& specs() const { return specs_; }
   /// Mover `i` as a box primitive at time t.
   Primitive at(std::size_t i, double t) const;
-  /// The movers at time t whose box may come within `reach` of `origin`, as primitives.
-  void near(const Eigen::Vector3d& origin, double reach, double t, std::vector<Primitive>& out) const;
+  /// The movers whose path comes within `reach` of `origin` at any time (a sweep's few to test).
+  void along_paths_near(const Eigen::Vector3d& origin, double reach, std::vector<std::size_t>& out) const;
+  /// Of `candidates`, those whose box at time t may come within `reach` of `origin`, as primitives.
+  void near(const Eigen::Vector3d& origin, double reach, double t, const std::vector<std::size_t>& candidates,
+            std::vector<Primitive>& out) const;
   /// True if the segment a-b touches any mover at time t.
   bool blocked(const Eigen::Vector3d& a, const Eigen::Vector3d& b, double t) const;
 
