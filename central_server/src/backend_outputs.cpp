@@ -51,6 +51,7 @@ nlohmann::json backend_json(const backend::SwarmMapper& mapper, const FedInput& 
                       {"alignments", mc.alignments},
                       {"range_alignments", mc.range_alignments},
                       {"range_guided_alignments", mc.range_guided_alignments},
+                      {"height_levellings", mc.height_levellings},
                       {"alignments_vetoed_by_ranges", mc.alignments_vetoed_by_ranges},
                       {"world_moves", mc.world_moves},
                       {"range_alignment_attempts", mc.range_alignment_attempts},

@@ -47,7 +47,7 @@ void RangeConsistency::advance(std::uint16_t robot, double stamp, std::vector<Ma
     const Pair pair{std::get<0>(key), std::get<1>(key)};
     if ((pair.first == robot || pair.second == robot) && (pairs.empty() || pairs.back() != pair)) pairs.push_back(pair);
   }
-  for (const Pair pair : pairs) release(pair, passed, counters);
+  for (const Pair& pair : pairs) release(pair, passed, counters);
 }
 
 void RangeConsistency::flush(std::vector<MapperRange>& passed, MapperCounters& counters) {
@@ -68,7 +68,7 @@ void RangeConsistency::release(Pair pair, std::vector<MapperRange>& passed, Mapp
                             : std::numeric_limits<long long>::min();
   };
   double slowest = std::numeric_limits<double>::infinity(), latest = -slowest;
-  for (const Pair direction : {pair, Pair{pair.second, pair.first}}) {
+  for (const Pair& direction : {pair, Pair{pair.second, pair.first}}) {
     const auto it = newest_.find(direction);
     slowest = std::min(slowest, it != newest_.end() ? it->second : -std::numeric_limits<double>::infinity());
     if (const auto c = clock_.find(direction.first); c != clock_.end()) latest = std::max(latest, c->second);

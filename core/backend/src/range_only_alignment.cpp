@@ -122,6 +122,8 @@ AlignmentDecision align_by_ranges(Trajectory& joining, const AlignmentContext& c
   if (a.accepted) {
     decision.reason = AlignmentReason::accepted;
     decision.world_T_odom = a.world_T_odom;
+    if (with_z.empty())  // the ranges conditioned the height too
+      for (const auto& [id, r] : posed.references) decision.height_measured_against.push_back(id);
     return decision;
   }
   // Fitted but weak in some direction or ambiguous: its minima are seeds for loops verified where

@@ -10,6 +10,7 @@
 #include <Eigen/Eigenvalues>
 
 #include "colrio/backend/frame_alignment.hpp"
+#include "colrio/backend/height_levelling.hpp"
 #include "colrio/backend/mapper_outputs.hpp"
 #include "colrio/backend/world_joining.hpp"
 #include "colrio/codec/cloud_codec.hpp"
@@ -173,6 +174,7 @@ void SwarmMapper::accept_loop(const LoopMeasurement& loop, MapperUpdate& update)
     ++counters_.inter_waiting;
     return;
   }
+  if (!intra) level(loop, update);
   calibration_.add_loop(graph_, between(loop), /*known_inlier=*/intra);  // inter-robot: GNC decides
   ++(intra ? counters_.intra_accepted : counters_.inter_accepted);
   ++update.new_loops;
@@ -230,7 +232,10 @@ bool SwarmMapper::apply(const AlignmentDecision& d, Trajectory& joining, MapperU
   if (d.accepted() && d.new_root) {
     // The lone trajectory leaves the world (its first pose stays fixed, as any unaligned one's) and
     // new_root's odometry frame becomes the world; the lone one can join it later.
-    for (auto& t : book_) t->aligned = false;
+    for (auto& t : book_) {
+      t->aligned = false;
+      t->height_group = t->id;
+    }
     Trajectory& root = book_[d.new_root->id];
     root.aligned = root.joined_this_update = true;
     world_root_ = root.id;
@@ -239,9 +244,20 @@ bool SwarmMapper::apply(const AlignmentDecision& d, Trajectory& joining, MapperU
   }
   if (d.accepted()) {
     join_world(joining, d.world_T_odom, config_.gravity_sigma_rad, graph_);
+    // Its height was measured against the references of its ranges, or the robot of its first
+    // loop: a loop set may reach robots of other height groups, which its other loops then level.
+    std::vector<std::size_t> against = d.height_measured_against;
+    if (!d.loops.empty()) {
+      const LoopMeasurement& first = d.loops.front();
+      against.push_back(trajectory_of_key(trajectory_of_key(first.a) == joining.id ? first.b : first.a));
+    }
+    assign_height_group(joining, against, book_);
     update.newly_aligned.push_back(joining.robot);
     graph_changed_ = poses_moved_ = true;
-    for (const LoopMeasurement& loop : d.loops) calibration_.add_loop(graph_, between(loop), /*known_inlier=*/false);
+    for (const LoopMeasurement& loop : d.loops) {
+      level(loop, update);
+      calibration_.add_loop(graph_, between(loop), /*known_inlier=*/false);
+    }
     counters_.inter_accepted += d.loops.size();
     update.new_loops += d.loops.size();
     ++(by_loops ? counters_.alignments
@@ -249,11 +265,34 @@ bool SwarmMapper::apply(const AlignmentDecision& d, Trajectory& joining, MapperU
   }
   std::vector<std::size_t> taken = d.accepted_waiting;
   taken.insert(taken.end(), d.rejected_waiting.begin(), d.rejected_waiting.end());
+  // The other loops that waited for this robot (found before its frame was fixed, by ranges or
+  // by another set) now join robots in one frame: GNC decides on them as on any other.
+  if (d.accepted())
+    for (std::size_t i = 0; i < waiting_loops_.size(); ++i) {
+      const LoopMeasurement& loop = waiting_loops_[i];
+      if (!book_.of(loop.a).aligned || !book_.of(loop.b).aligned ||
+          std::find(taken.begin(), taken.end(), i) != taken.end())
+        continue;
+      level(loop, update);
+      calibration_.add_loop(graph_, between(loop), /*known_inlier=*/false);
+      ++counters_.inter_accepted;
+      ++update.new_loops;
+      taken.push_back(i);
+    }
   if (!taken.empty()) {
     waiting_loops_ = without(std::move(waiting_loops_), taken);
     counters_.inter_waiting = waiting_loops_.size();
   }
   return d.accepted();
+}
+
+void SwarmMapper::level(const LoopMeasurement& loop, MapperUpdate& update) {
+  const auto levelling = level_heights(loop, world_root_, config_, book_, graph_);
+  if (!levelling) return;
+  update.alignment_log.push_back(levelling->summary);
+  if (levelling->shift_m == 0.0) return;
+  ++counters_.height_levellings;
+  graph_changed_ = poses_moved_ = true;
 }
 
 MapperUpdate SwarmMapper::finish() {

@@ -79,6 +79,7 @@ Trajectory& TrajectoryBook::open(std::uint16_t robot, std::uint32_t session) {
   t->robot = robot;
   t->session = session;
   t->aligned = t->id == 0;
+  t->height_group = t->id;
   ids_[{robot, session}] = t->id;
   trajectories_.push_back(std::move(t));
   return *trajectories_.back();

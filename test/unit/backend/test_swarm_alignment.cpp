@@ -221,11 +221,18 @@ struct TwoCircles {
   /// of the flat ground at z = -0.5 (a 21 x 21 m grid) and of a pole beside it.
   double robot1_height = 0.0;
   bool clouds = false;
+  /// The ground under robot 1 is this much higher than robot 0's (its LiDAR sees it that much
+  /// closer): a height offset taken from the ground as level between the robots is off by it.
+  double robot1_ground_rise = 0.0;
+  Eigen::Vector2d robot1_centre{15.0, 5.0};  ///< of its circle, m (robot 0's: the origin)
+  /// With the keyframes of this index (negative: none), a loop from robot 0's keyframe to robot
+  /// 1's with their true relative pose.
+  int loop_at = -1;
 
   int last_keyframe(int robot, int k) const { return robot == 1 && robot1_stops_at >= 0 ? std::min(k, robot1_stops_at) : k; }
   Eigen::Isometry3d truth(int robot, double t) const {
     if (robot == 1 && robot1_stops_at >= 0) t = std::min(t, double(robot1_stops_at));
-    const Eigen::Vector2d centre = robot == 0 ? Eigen::Vector2d(0.0, 0.0) : Eigen::Vector2d(15.0, 5.0);
+    const Eigen::Vector2d centre = robot == 0 ? Eigen::Vector2d(0.0, 0.0) : robot1_centre;
     const double radius = robot == 0 ? 10.0 : 8.0, rate = robot == 0 ? 0.1 : -0.12, a = rate * t;
     Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
     T.translation() = Eigen::Vector3d(centre.x() + radius * std::cos(a), centre.y() + radius * std::sin(a),
@@ -251,12 +258,20 @@ struct TwoCircles {
         kf.stamp = k;
         kf.odom_T_body = odom(robot, k);
         if (clouds) {
-          const double h = truth(robot, k).translation().z() + 0.5;  // above the ground
+          const double h = truth(robot, k).translation().z() + 0.5 - (robot == 1 ? robot1_ground_rise : 0.0);
           for (int x = -10; x <= 10; ++x)
             for (int y = -10; y <= 10; ++y) kf.cloud.xyz.emplace_back(float(x), float(y), float(-h));
           for (int z = 0; z < 40; ++z) kf.cloud.xyz.emplace_back(3.0f, 0.0f, float(-h + 0.1 * z));
         }
         m.add_keyframe(kf);
+      }
+      if (k == loop_at) {
+        backend::MapperLoop l;
+        l.robot_a = 0, l.session_a = 1, l.index_a = static_cast<std::uint32_t>(k);
+        l.robot_b = 1, l.session_b = 1, l.index_b = static_cast<std::uint32_t>(k);
+        l.a_T_b = truth(0, k).inverse() * truth(1, k);
+        l.covariance = backend::Matrix6d::Identity() * 1e-6;
+        m.add_loop(l);
       }
       for (int j = 0; k + 1 < keyframes && j < ranges_per_second; ++j) {
         const double t = k + first_range_s + 0.1 * j;
@@ -311,6 +326,44 @@ TEST(SwarmMapperAlignment, ARobotStartingHigherIsAlignedAtTheHeightItsLidarSeesA
   ASSERT_TRUE(robot1_aligned(m)) << m.counters().last_range_alignment;
   EXPECT_NE(m.counters().last_range_alignment.find("z = 4.0"), std::string::npos) << m.counters().last_range_alignment;
   expect_robot1_on_its_truth(m, s);
+}
+
+TEST(SwarmMapperAlignment, TheFirstLoopCorrectsTheHeightARangeAlignmentAssumed) {
+  // Robot 1 flies 4 m higher, 60 m away, over ground that is 3 m higher than robot 0's: level
+  // circles leave the height offset to the ground taken as level, 3 m off, and at 50-80 m the
+  // ranges hardly see it (it lengthens them by 0.05-0.1 m, nearly the pair's bias). One loop,
+  // found before the ranges fixed robot 1's frame, waits for it, then measures the height and
+  // levels robot 1 onto it before GNC weighs it.
+  TwoCircles s;
+  s.robot1_centre = {60.0, 10.0};
+  s.keyframes = 80;
+  s.robot1_height = 4.0;
+  s.robot1_ground_rise = 3.0;
+  s.clouds = true;
+  const auto height_error = [&](const backend::SwarmMapper& m) {
+    double worst = 0.0;
+    const auto e = m.estimates();
+    for (std::size_t i = 0; i < e[1].world_T_body.size(); ++i)
+      worst = std::max(worst, std::abs(e[1].world_T_body[i].translation().z() - s.truth(1, e[1].stamps[i]).translation().z()));
+    return worst;
+  };
+  {
+    backend::SwarmMapper m;
+    s.feed(m, 0.05);
+    ASSERT_TRUE(robot1_aligned(m)) << m.counters().last_range_alignment;
+    EXPECT_NE(m.counters().last_range_alignment.find("z = 1.0"), std::string::npos) << m.counters().last_range_alignment;
+    EXPECT_GT(height_error(m), 2.0);  // the ranges leave the assumption metres off
+  }
+  s.loop_at = 50;
+  backend::SwarmMapper m;
+  s.feed(m, 0.05);
+  const auto& c = m.counters();
+  EXPECT_EQ(c.range_alignments, 1u);
+  EXPECT_EQ(c.height_levellings, 1u);
+  EXPECT_EQ(c.inter_accepted, 1u);  // the loop that waited for the alignment
+  EXPECT_EQ(c.inter_waiting, 0u);
+  EXPECT_EQ(c.gnc_loop_outliers, 0u);
+  EXPECT_LT(height_error(m), 0.05);
 }
 
 TEST(SwarmMapperAlignment, RangesToAndFromARobotThatStoppedArePlacedOncePerKeyframeOfTheMover) {

@@ -48,6 +48,10 @@ struct AlignmentDecision {
   /// moves to this trajectory's odometry frame first.
   const Trajectory* new_root = nullptr;
   std::vector<LoopMeasurement> loops;  ///< to add when accepted (inter-robot: GNC decides)
+  /// Trajectories the joining one's height was measured against besides the ends of `loops`
+  /// (height_levelling.hpp): the references of ranges that conditioned the height; empty when the
+  /// height was assumed.
+  std::vector<std::size_t> height_measured_against;
   /// Indices into the waiting loops: taken into the graph (as `loops`) or rejected by the decision.
   std::vector<std::size_t> accepted_waiting, rejected_waiting;
   std::vector<std::string> log;  ///< every attempt with its figures

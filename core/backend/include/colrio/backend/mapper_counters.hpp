@@ -28,6 +28,7 @@ struct MapperCounters {
   std::size_t alignments_vetoed_by_ranges = 0;  ///< consistent loop sets the ranges contradicted
   std::size_t range_guided_alignments = 0;      ///< by a range alignment and the loops it guided
   std::size_t world_moves = 0;  ///< the world moved from the lone first trajectory to two others
+  std::size_t height_levellings = 0;  ///< height groups moved onto a loop between them (height_levelling.hpp)
   std::string last_range_alignment;  ///< outcome of the last attempt, with its figures
   std::string last_alignment;        ///< the last consistent loop set found, its range check and outcome
   std::size_t solves = 0, whole_graph_solves = 0;

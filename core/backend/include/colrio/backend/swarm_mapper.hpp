@@ -7,6 +7,7 @@
 //   range_intake.hpp      range gates, placement, thinning and pair biases
 //   frame_alignment.hpp   where a robot joins the world: loop sets, ranges alone, range-guided loops
 //   world_joining.hpp     re-posing a joining robot, its gravity prior
+//   height_levelling.hpp  robots whose relative heights were measured; the first loop between others
 //   solve_schedule.hpp    whole-graph GNC-TLS or a local solve; the newest keyframes' covariances
 //   noise_calibration.hpp the odometry's and the loops' noise from their residuals
 //   mapper_outputs.hpp    g2o, range CSV and the merged map
@@ -125,6 +126,8 @@ class SwarmMapper {
 
  private:
   void accept_loop(const LoopMeasurement& loop, MapperUpdate& update);
+  /// Before an inter-robot loop enters the graph: levels two height groups it joins (height_levelling.hpp).
+  void level(const LoopMeasurement& loop, MapperUpdate& update);
   /// Alignment rounds until no robot joins: a robot that joins may let another join through it.
   void align(MapperUpdate& update);
   /// Applies a strategy's decision: joins the world, takes or rejects its loops, counts and logs it.

@@ -67,6 +67,12 @@ struct SwarmMapperConfig {
   /// free. Without it nothing in a graph of odometry and ranges fixes a robot's tilt, and the
   /// range noise tilted whole trajectories by 10-20 degrees (robots far apart on open ground).
   double gravity_sigma_rad = 0.005;
+  /// Metres and radians: an inter-robot loop between two height groups (height_levelling.hpp)
+  /// moves one of them vertically only when the pose it gives is this close to the estimate
+  /// horizontally and in rotation. A frame placed by ranges is within decimetres and a few
+  /// hundredths of a radian of the truth (the range alignment accepts at most 0.1 m at one sigma),
+  /// while a false loop between repeated structures is off by their spacing, metres.
+  double height_levelling_gate_m = 1.0, height_levelling_gate_rad = 0.05;
   /// PCM gate for pairs of inter-robot loops, with odometry drift added per metre travelled.
   double pcm_probability = 0.99;
   double drift_per_metre = 0.02;

@@ -37,6 +37,9 @@ struct Trajectory {
   std::uint32_t session = 0;
   bool aligned = false;          ///< in the world frame (else in its own odometry frame)
   bool joined_this_update = false;  ///< aligned in the update under way: not yet solved with its factors
+  /// Aligned trajectories whose heights relative to each other were measured share a group
+  /// (height_levelling.hpp); its id is one of its trajectories'.
+  std::size_t height_group = 0;
   std::vector<std::uint32_t> indices;
   std::vector<double> stamps;
   std::vector<Eigen::Isometry3d> odom;  ///< odom_T_body as the robot sent it
